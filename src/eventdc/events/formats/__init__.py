@@ -1,0 +1,99 @@
+"""Event file readers and writers, behind one entry point.
+
+:func:`iter_events` streams any supported file in chunks (files larger than memory);
+:func:`read_events` loads it whole; :func:`write_events` writes DSEC h5, text or npz by suffix.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+from typing import Iterator
+
+import h5py
+
+from eventdc.errors import EventDCError
+from eventdc.events.formats.aedat4 import MAGIC as AEDAT4_MAGIC, iter_aedat4
+from eventdc.events.formats.dsec import DsecEventFile, DsecWriter, iter_dsec, write_dsec_h5
+from eventdc.events.formats.mvsec import is_mvsec, iter_mvsec
+from eventdc.events.formats.prophesee import iter_dat, iter_raw
+from eventdc.events.formats.rosbag import is_rosbag, iter_rosbag
+from eventdc.events.formats.text import iter_npz, iter_text, write_npz, write_text_events
+from eventdc.events.stream import EventStream, concatenate
+
+FORMATS = ("dsec", "mvsec", "evt2", "evt3", "raw", "dat", "aedat4", "text", "rosbag", "npz")
+
+
+def detect_format(path: str | os.PathLike) -> str:
+    """Guess the format from the magic bytes, then the suffix."""
+    path = Path(path)
+    if not path.exists():
+        raise EventDCError("file not found", path)
+    if is_rosbag(path):
+        return "rosbag"
+    if path.is_dir():
+        raise EventDCError("a folder, and not a ROS2 bag (no metadata.yaml)", path)
+    with open(path, "rb") as f:
+        head = f.read(16)
+    if head.startswith(AEDAT4_MAGIC):
+        return "aedat4"
+    if head.startswith(b"\x89HDF"):
+        try:
+            with h5py.File(path, "r") as h5:
+                return "mvsec" if is_mvsec(h5) else "dsec"
+        except OSError:
+            raise EventDCError("not a readable HDF5 file", path) from None
+    if head.startswith(b"PK"):
+        return "npz"
+    suffix = path.suffix.lower()
+    if suffix == ".raw":
+        return "raw"
+    if suffix == ".dat":
+        return "dat"
+    if suffix in (".txt", ".csv"):
+        return "text"
+    if suffix in (".h5", ".hdf5"):
+        raise EventDCError("has an HDF5 suffix but no HDF5 signature (truncated or not HDF5)", path)
+    if suffix == ".aedat4":
+        raise EventDCError(f"wrong magic {head[:14]!r}: not an AEDAT 4.0 file", path)
+    raise EventDCError(f"unknown event file type {suffix!r} (supported: .h5 DSEC/MVSEC, .raw EVT2/3, "
+                       ".dat, .aedat4, .txt, .npz, ROS .bag or ROS2 folder)", path)
+
+
+def iter_events(path: str | os.PathLike, fmt: str | None = None, chunk_events: int = 1 << 22,
+                **options) -> Iterator[EventStream]:
+    """Stream an event file in chunks of about ``chunk_events`` events."""
+    fmt = fmt or detect_format(path)
+    readers = {
+        "dsec": iter_dsec, "mvsec": iter_mvsec, "dat": iter_dat, "aedat4": iter_aedat4,
+        "text": iter_text, "rosbag": iter_rosbag, "npz": iter_npz,
+    }
+    if fmt in ("raw", "evt2", "evt3"):
+        return iter_raw(path, chunk_words=chunk_events, **options)
+    if fmt not in readers:
+        raise EventDCError(f"unknown event format {fmt!r} (choose from {', '.join(FORMATS)})", path)
+    return readers[fmt](path, chunk_events=chunk_events, **options)
+
+
+def read_events(path: str | os.PathLike, fmt: str | None = None, **options) -> EventStream:
+    """Load a whole event file as one :class:`EventStream`."""
+    return concatenate(list(iter_events(path, fmt, **options)))
+
+
+def write_events(path: str | os.PathLike, events: EventStream) -> None:
+    """Write by suffix: ``.h5`` (DSEC layout, the project's format), ``.txt`` or ``.npz``."""
+    suffix = Path(path).suffix.lower()
+    if suffix in (".h5", ".hdf5"):
+        write_dsec_h5(path, events)
+    elif suffix == ".txt":
+        write_text_events(path, events)
+    elif suffix == ".npz":
+        write_npz(path, events)
+    else:
+        raise EventDCError(f"cannot write events as {suffix!r} (use .h5, .txt or .npz)", path)
+
+
+__all__ = [
+    "FORMATS", "DsecEventFile", "DsecWriter", "detect_format", "iter_events", "read_events",
+    "write_events", "write_dsec_h5", "write_text_events", "write_npz",
+]

@@ -1,0 +1,144 @@
+"""File I/O shared by every module: atomic writes, depth/RGB/mask PNGs, YAML.
+
+Depth PNGs follow the KITTI convention: uint16, metres x 256, 0 = invalid.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import tempfile
+from pathlib import Path
+from typing import Any, Iterator
+
+import cv2
+import numpy as np
+import yaml
+
+from eventdc.errors import EventDCError
+
+DEPTH_SCALE = 256.0  # KITTI: stored value = metres * 256
+MAX_DEPTH_M = 65535 / DEPTH_SCALE  # largest depth a uint16 PNG can hold (255.996 m)
+
+
+@contextlib.contextmanager
+def atomic_path(path: str | os.PathLike) -> Iterator[Path]:
+    """Yield a temporary path in the target's folder; rename it onto ``path`` only on success.
+
+    A reader never sees a half-written file: either the old file, or the complete new one.
+    """
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp" + path.suffix, dir=path.parent)
+    os.close(fd)
+    tmp_path = Path(tmp)
+    try:
+        yield tmp_path
+        os.replace(tmp_path, path)
+    finally:
+        if tmp_path.exists():
+            tmp_path.unlink()
+
+
+def write_text(path: str | os.PathLike, text: str) -> None:
+    with atomic_path(path) as tmp:
+        tmp.write_text(text)
+
+
+def write_yaml(path: str | os.PathLike, data: Any) -> None:
+    write_text(path, yaml.safe_dump(data, sort_keys=False))
+
+
+def read_yaml(path: str | os.PathLike) -> Any:
+    path = Path(path)
+    if not path.is_file():
+        raise EventDCError("file not found", path)
+    try:
+        return yaml.safe_load(path.read_text())
+    except yaml.YAMLError as exc:
+        raise EventDCError(f"invalid YAML ({str(exc).splitlines()[0]})", path) from None
+
+
+def _write_png(path: str | os.PathLike, image: np.ndarray) -> None:
+    with atomic_path(path) as tmp:  # the temp name keeps the .png suffix cv2 needs
+        if not cv2.imwrite(str(tmp), image):
+            raise EventDCError("could not encode PNG", path)
+
+
+def _read_png(path: str | os.PathLike) -> np.ndarray:
+    path = Path(path)
+    if not path.is_file():
+        raise EventDCError("file not found", path)
+    image = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
+    if image is None:
+        raise EventDCError("not a readable image (truncated or not a PNG)", path)
+    return image
+
+
+def depth_to_png16(depth_m: np.ndarray) -> np.ndarray:
+    """Metres (float, 0 or non-finite = invalid) to the uint16 KITTI encoding, rounded to 1/256 m."""
+    depth = np.asarray(depth_m, dtype=np.float64)
+    valid = np.isfinite(depth) & (depth > 0)
+    encoded = np.zeros(depth.shape, dtype=np.uint16)
+    # Clip rather than wrap: a far point must not come back as a near one.
+    encoded[valid] = np.clip(np.round(depth[valid] * DEPTH_SCALE), 1, 65535).astype(np.uint16)
+    return encoded
+
+
+def write_depth(path: str | os.PathLike, depth_m: np.ndarray) -> None:
+    """Write an H x W depth map in metres as a KITTI uint16 PNG (atomically)."""
+    depth = np.asarray(depth_m)
+    if depth.ndim != 2:
+        raise EventDCError(f"depth must be H x W, got shape {depth.shape}", path)
+    _write_png(path, depth_to_png16(depth))
+
+
+def read_depth(path: str | os.PathLike) -> np.ndarray:
+    """Read a KITTI uint16 depth PNG as float32 metres (0 = invalid)."""
+    image = _read_png(path)
+    if image.dtype != np.uint16:
+        raise EventDCError(
+            f"depth PNG must be 16-bit (metres x 256), got {image.dtype} "
+            "(an 8-bit image cannot hold depth)", path)
+    if image.ndim != 2:
+        raise EventDCError(f"depth PNG must have one channel, got {image.shape[2]}", path)
+    return image.astype(np.float32) / DEPTH_SCALE
+
+
+def write_rgb(path: str | os.PathLike, rgb: np.ndarray) -> None:
+    """Write an H x W x 3 uint8 RGB image as PNG (atomically)."""
+    rgb = np.asarray(rgb)
+    if rgb.dtype != np.uint8 or rgb.ndim != 3 or rgb.shape[2] != 3:
+        raise EventDCError(f"RGB must be H x W x 3 uint8, got {rgb.dtype} {rgb.shape}", path)
+    _write_png(path, cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR))
+
+
+def read_rgb(path: str | os.PathLike) -> np.ndarray:
+    """Read an 8-bit PNG as H x W x 3 uint8 RGB (grey images are replicated)."""
+    image = _read_png(path)
+    if image.dtype != np.uint8:
+        raise EventDCError(f"RGB image must be 8-bit, got {image.dtype}", path)
+    if image.ndim == 2:
+        return np.repeat(image[:, :, None], 3, axis=2)
+    if image.shape[2] == 4:
+        image = image[:, :, :3]
+    return cv2.cvtColor(image, cv2.COLOR_BGR2RGB)
+
+
+def write_mask(path: str | os.PathLike, mask: np.ndarray) -> None:
+    """Write a uint8 label image (motion mask or instance ids)."""
+    mask = np.asarray(mask)
+    if mask.ndim != 2:
+        raise EventDCError(f"mask must be H x W, got shape {mask.shape}", path)
+    if mask.dtype == bool:
+        mask = mask.astype(np.uint8) * 255
+    if mask.dtype not in (np.uint8, np.uint16):
+        raise EventDCError(f"mask must be bool, uint8 or uint16, got {mask.dtype}", path)
+    _write_png(path, mask)
+
+
+def read_mask(path: str | os.PathLike) -> np.ndarray:
+    image = _read_png(path)
+    if image.ndim != 2:
+        raise EventDCError(f"mask PNG must have one channel, got shape {image.shape}", path)
+    return image
