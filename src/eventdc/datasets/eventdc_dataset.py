@@ -1,0 +1,73 @@
+"""The torch Dataset over the eventdc layout: one dict per sample (NLSPN style)."""
+
+from __future__ import annotations
+
+import os
+from typing import Callable
+
+import numpy as np
+import torch
+from torch.utils.data import Dataset
+
+from eventdc.datasets.layout import EventDCLayout
+from eventdc.datasets.registry import register_dataset
+from eventdc.events.representations import Representation, make_representation
+
+
+@register_dataset("eventdc")
+class EventDCDataset(Dataset):
+    """Samples of one split as tensors.
+
+    Keys: ``rgb`` 3xHxW float in [0, 1]; ``sparse``, ``gt`` 1xHxW metres (0 = none); ``valid``
+    1xHxW bool (gt > 0); ``motion`` 1xHxW float (zeros when the dataset has no masks); ``events``
+    CxHxW from ``representation``; ``K`` 3x3; ``meta`` (sequence, index, timestamp_us).
+    ``augment(sample, rng)`` acts on the raw sample; its rng depends only on (seed, epoch, index),
+    so results do not depend on worker count.
+    """
+
+    def __init__(self, root: str | os.PathLike, split: str = "train",
+                 representation: Representation | str | dict = "voxel",
+                 augment: Callable | None = None, seed: int = 0):
+        self.layout = EventDCLayout(root)
+        self.samples = self.layout.split(split)
+        if isinstance(representation, str):
+            representation = make_representation(representation)
+        elif isinstance(representation, dict):
+            representation = make_representation(**representation)
+        self.representation = representation
+        self.augment = augment
+        self.seed = seed
+        self.epoch = 0
+
+    def set_epoch(self, epoch: int) -> None:
+        self.epoch = epoch
+
+    def __len__(self) -> int:
+        return len(self.samples)
+
+    def raw(self, index: int) -> dict:
+        return self.layout.read_sample(self.samples[index])
+
+    def __getitem__(self, index: int) -> dict:
+        sample = self.raw(index)
+        if self.augment is not None:
+            sample = self.augment(sample, np.random.default_rng([self.seed, self.epoch, index]))
+        return to_tensors(sample, self.representation)
+
+
+def to_tensors(sample: dict, representation: Representation) -> dict:
+    """Raw numpy sample -> the model's dict of tensors."""
+    H, W = sample["gt"].shape
+    motion = sample.get("motion")
+    gt = torch.from_numpy(np.ascontiguousarray(sample["gt"], dtype=np.float32))[None]
+    return {
+        "rgb": torch.from_numpy(np.ascontiguousarray(sample["rgb"].transpose(2, 0, 1))).float() / 255.0,
+        "sparse": torch.from_numpy(np.ascontiguousarray(sample["sparse"], dtype=np.float32))[None],
+        "gt": gt,
+        "valid": gt > 0,
+        "motion": (torch.zeros(1, H, W) if motion is None
+                   else torch.from_numpy((np.asarray(motion) > 0).astype(np.float32))[None]),
+        "events": representation(sample["events"], H, W),
+        "K": torch.from_numpy(np.asarray(sample["K"], dtype=np.float32)),
+        "meta": {"sequence": sample["sequence"], "index": sample["index"], "timestamp_us": sample["timestamp_us"]},
+    }

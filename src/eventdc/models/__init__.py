@@ -1,0 +1,1 @@
+"""Models. Until the learned models land, the non-learned baselines live in ``baselines``."""

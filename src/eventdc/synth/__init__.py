@@ -1,0 +1,1 @@
+"""Scene generation. ``toy`` is the minimal moving-object scene behind ``eventdc demo``."""
