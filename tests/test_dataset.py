@@ -1,0 +1,108 @@
+import numpy as np
+import pytest
+
+from eventdc.cli import main
+from eventdc.datasets import (Augment, DatasetWriter, EventDCDataset, EventDCLayout, build_dataset,
+                              hflip_sample, make_meta)
+from eventdc.errors import EventDCError
+from eventdc.events import EventStream
+
+
+def make_sample(rng, h=32, w=48):
+    gt = np.round(rng.uniform(1, 60, (h, w)) * 256) / 256
+    gt[:2] = 0
+    sparse = gt * (rng.random((h, w)) < 0.1)
+    return {"rgb": rng.integers(0, 256, (h, w, 3), dtype=np.uint8), "sparse": sparse.astype(np.float32),
+            "gt": gt.astype(np.float32), "motion": (rng.random((h, w)) < 0.2).astype(np.uint8) * 255}
+
+
+def write_dataset(root, rng, n=3, h=32, w=48):
+    writer = DatasetWriter(root, make_meta("unit", w, h, (-15000, 15000), generator={"seed": 1}))
+    K = np.array([[40.0, 0, 23.5], [0, 40.0, 15.5], [0, 0, 1]])
+    seq = writer.sequence("seq_a", K, extrinsics={"T_cam_lidar": np.eye(4)})
+    samples = []
+    t = np.sort(rng.integers(0, 20000 + 100000 * n, 5000))
+    events = EventStream(rng.integers(0, w, 5000), rng.integers(0, h, 5000), t, rng.choice([-1, 1], 5000), w, h)
+    for i in range(n):
+        s = make_sample(rng, h, w)
+        seq.add_sample(i, s["rgb"], s["sparse"], s["gt"], 20000 + 100000 * i, motion=s["motion"])
+        samples.append(s)
+    seq.write_events(events)
+    writer.write_splits({"train": [f"seq_a/{i:06d}" for i in range(n)], "test": ["seq_a/000001"]})
+    writer.finish()
+    return samples, events, K
+
+
+def test_writer_reader_roundtrip_is_exact(tmp_path, rng):
+    samples, events, K = write_dataset(tmp_path, rng)
+    layout = EventDCLayout(tmp_path)
+    assert layout.size == (48, 32) and layout.meta["generator"] == {"seed": 1}
+    for i, ref in enumerate(layout.split("train")):
+        raw = layout.read_sample(ref)
+        for key in ("rgb", "sparse", "gt", "motion"):
+            assert np.array_equal(raw[key], samples[i][key]), key
+        t_mid = 20000 + 100000 * i
+        assert raw["events"] == events.slice_time(t_mid - 15000, t_mid + 15000)
+        assert np.array_equal(raw["K"], K)
+    assert layout.calib("seq_a")["extrinsics"]["T_cam_lidar"] == np.eye(4).tolist()
+
+
+def test_torch_dataset_dict_sample(tmp_path, rng):
+    samples, events, _ = write_dataset(tmp_path, rng)
+    ds = build_dataset("eventdc", root=tmp_path, split="test", representation={"name": "counts"})
+    s = ds[0]
+    assert s["rgb"].shape == (3, 32, 48) and s["rgb"].max() <= 1.0
+    assert s["sparse"].shape == s["gt"].shape == s["valid"].shape == s["motion"].shape == (1, 32, 48)
+    assert bool(s["valid"].any()) and not bool(s["valid"][0, :2].any())
+    window = events.slice_time(100000 + 20000 - 15000, 100000 + 20000 + 15000)
+    assert s["events"].shape == (2, 32, 48) and int(s["events"].sum()) == len(window)
+    assert s["meta"]["timestamp_us"] == 120000
+
+
+def test_hflip_moves_events_with_pixels_and_keeps_K_consistent(tmp_path, rng):
+    write_dataset(tmp_path, rng)
+    layout = EventDCLayout(tmp_path)
+    raw = layout.read_sample(layout.split("test")[0])
+    flipped = hflip_sample(raw)
+    W = raw["gt"].shape[1]
+    assert np.array_equal(flipped["gt"], raw["gt"][:, ::-1])
+    assert np.array_equal(flipped["events"].x, W - 1 - raw["events"].x.astype(int))
+    # A 3D point projects to x with K and to W-1-x with the flipped K after mirroring X.
+    X = np.array([1.3, -0.4, 7.0])
+    u = raw["K"] @ X
+    u_f = flipped["K"] @ (X * [-1, 1, 1])
+    assert u_f[0] / u_f[2] == pytest.approx(W - 1 - u[0] / u[2])
+
+
+def test_augment_crop_is_deterministic_and_consistent(tmp_path, rng):
+    write_dataset(tmp_path, rng)
+    aug = Augment(crop_size=(16, 24))
+    ds = EventDCDataset(tmp_path, "train", representation="counts", augment=aug, seed=3)
+    a, b = ds[1], ds[1]
+    assert a["gt"].shape == (1, 16, 24)
+    assert all(bool((a[k] == b[k]).all()) for k in ("rgb", "gt", "events", "K"))
+    raw = ds.raw(1)
+    out = Augment(crop_size=(16, 24), hflip=False)(raw, np.random.default_rng(5))
+    x0 = int(raw["K"][0, 2] - out["K"][0, 2])
+    y0 = int(raw["K"][1, 2] - out["K"][1, 2])
+    assert np.array_equal(out["gt"], raw["gt"][y0:y0 + 16, x0:x0 + 24])
+    assert len(out["events"]) == int(((raw["events"].x >= x0) & (raw["events"].x < x0 + 24)
+                                      & (raw["events"].y >= y0) & (raw["events"].y < y0 + 16)).sum())
+
+
+def test_missing_and_corrupt_dataset_files(tmp_path, rng):
+    write_dataset(tmp_path, rng)
+    with pytest.raises(EventDCError, match="no meta.yaml"):
+        EventDCLayout(tmp_path / "seq_a")
+    (tmp_path / "seq_a" / "events.h5").write_bytes(b"\x89HDF\r\n\x1a\n garbage")
+    layout = EventDCLayout(tmp_path)
+    with pytest.raises(EventDCError, match=r"events\.h5: not a readable HDF5 file"):
+        layout.read_sample(layout.split("test")[0])
+
+
+def test_unreadable_events_h5_is_one_line_cli_error(tmp_path, capsys):
+    bad = tmp_path / "events.h5"
+    bad.write_bytes(b"not hdf5 at all")
+    assert main(["events", "info", str(bad)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and str(bad) in err
