@@ -193,3 +193,17 @@ def test_events_cli_info_convert_render(tmp_path, rng, capsys):
     assert main(["events", "render", str(tmp_path / "e.h5"), "--window-ms", "10", "--start-us", "900000",
                  "--out", str(tmp_path / "none.png")]) == 2
     assert "no events in" in capsys.readouterr().err
+
+
+def test_undistortion_map_remaps_events_like_cv2():
+    import cv2
+    from eventdc.events import undistortion_map
+    K = np.array([[100.0, 0, 31.5], [0, 100.0, 23.5], [0, 0, 1]])
+    dist = np.array([-0.2, 0.05, 0, 0, 0])
+    m = undistortion_map(K, dist, 64, 48)
+    ev = EventStream.from_arrays([0, 63, 31], [0, 47, 23], [1, 2, 3], [1, 1, 0], 64, 48)
+    xr, yr = ev.remap(m)
+    ref = cv2.undistortPoints(np.array([[[0, 0]], [[63, 47]], [[31, 23]]], np.float64), K, dist, P=K)[:, 0]
+    np.testing.assert_allclose(np.stack([xr, yr], 1), ref, atol=1e-3)
+    assert abs(xr[2] - 31) < 0.1  # the centre barely moves; the corners move outwards (barrel)
+    assert xr[0] < 0 and yr[0] < 0

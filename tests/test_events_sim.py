@@ -80,3 +80,21 @@ def test_simulator_rejects_bad_frames():
         sim.step(np.zeros((4, 4)), 10)
     with pytest.raises(EventDCError, match="preset"):
         simulator_config("bogus")
+
+
+def test_leak_gives_on_events_at_the_leak_rate():
+    frame = np.full((8, 8), 0.5, np.float32)
+    t = np.arange(0, 10_000_001, 100_000)  # 10 s
+    cfg = simulator_config("ideal", leak_rate_hz=0.5)
+    ev = EventSimulator(8, 8, cfg).simulate(np.stack([frame] * len(t)), t)
+    assert (ev.p == 1).all() and len(ev) == 64 * 5  # 0.5 Hz for 10 s, every pixel
+
+
+def test_shot_noise_rate_and_polarity_balance():
+    frame = np.full((32, 32), 0.5, np.float32)
+    t = np.arange(0, 2_000_001, 10_000)  # 2 s
+    ev = EventSimulator(32, 32, simulator_config("ideal", shot_noise_hz=5.0), seed=3).simulate(
+        np.stack([frame] * len(t)), t)
+    expected = 32 * 32 * 5.0 * 2.0
+    assert abs(len(ev) - expected) < 5 * np.sqrt(expected)
+    assert abs((ev.p > 0).mean() - 0.5) < 0.05
