@@ -15,7 +15,7 @@ from pathlib import Path
 from tqdm import tqdm
 
 from eventdc.datasets import EventDCDataset
-from eventdc.io import write_depth
+from eventdc.io import write_depth, write_mask
 from eventdc.metrics import markdown_table, score_folders, write_json
 from eventdc.models.baselines import nearest_fill
 from eventdc.synth.toy import write_toy_dataset
@@ -32,13 +32,13 @@ def run_demo(out: Path, num_frames: int = 6) -> dict:
     panel = None
     for i in tqdm(range(len(dataset)), desc="complete", unit=" samples"):
         raw = dataset.raw(i)
-        sample = dataset[i]
-        assert sample["events"].shape[0] == 5  # the voxel grid the models will consume
+        voxels = dataset[i]["events"]  # the 5-bin voxel grid the learned models will consume
+        if i == 0:
+            print(f"      event voxel grid {tuple(voxels.shape)}, {int((voxels != 0).sum())} non-zero cells")
         pred = nearest_fill(raw["sparse"])
         name = f"{raw['sequence']}/{raw['index']:06d}.png"
         write_depth(pred_dir / name, pred)
         write_depth(gt_dir / name, raw["gt"])
-        from eventdc.io import write_mask
         write_mask(motion_dir / name, (raw["motion"] > 0).astype("uint8") * 255)
         if panel is None:
             panel = depth_panel(raw["rgb"], raw["events"], raw["sparse"], pred, raw["gt"])
