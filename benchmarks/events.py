@@ -91,14 +91,18 @@ def bench_simulator(steps: int) -> None:
               for i in range(steps + 2)]
     samples = steps * H * W
 
-    def run(make):
-        sim = make()
-        counts = 0
-        t0 = time.perf_counter()
-        for i, f in enumerate(frames[2:]):
-            out = sim.step(f, (i + 2) * 1000)
-            counts += len(out[1]) if isinstance(out, tuple) else len(out)
-        return time.perf_counter() - t0, counts
+    def run(make, repeats: int = 3):
+        """Best wall time of ``repeats`` fresh runs (the machine is shared; the minimum is stablest)."""
+        best = float("inf")
+        for _ in range(repeats):
+            sim = make()
+            counts = 0
+            t0 = time.perf_counter()
+            for i, f in enumerate(frames[2:]):
+                out = sim.step(f, (i + 2) * 1000)
+                counts += len(out[1]) if isinstance(out, tuple) else len(out)
+            best = min(best, time.perf_counter() - t0)
+        return best, counts
 
     def ours(preset):
         def make():

@@ -207,3 +207,11 @@ def test_undistortion_map_remaps_events_like_cv2():
     np.testing.assert_allclose(np.stack([xr, yr], 1), ref, atol=1e-3)
     assert abs(xr[2] - 31) < 0.1  # the centre barely moves; the corners move outwards (barrel)
     assert xr[0] < 0 and yr[0] < 0
+
+
+def test_time_order_is_checked_across_chunks(tmp_path):
+    txt = tmp_path / "c.txt"
+    txt.write_text("0.1 1 1 1\n0.2 1 1 1\n0.15 2 2 0\n")  # chunks: [0.1, 0.2] then [0.15]
+    with pytest.raises(EventDCError, match="between chunks") as info:
+        list(iter_events(txt, chunk_events=2, width=4, height=4))
+    assert str(txt) in str(info.value)

@@ -18,7 +18,6 @@ import yaml
 from eventdc.errors import EventDCError
 
 DEPTH_SCALE = 256.0  # KITTI: stored value = metres * 256
-MAX_DEPTH_M = 65535 / DEPTH_SCALE  # largest depth a uint16 PNG can hold (255.996 m)
 
 
 @contextlib.contextmanager

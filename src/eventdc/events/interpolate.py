@@ -20,9 +20,8 @@ def _to_u8(frame: np.ndarray) -> np.ndarray:
     return np.clip(np.round(frame * 255.0), 0, 255).astype(np.uint8)
 
 
-def _warp(img: np.ndarray, flow: np.ndarray, scale: float) -> np.ndarray:
-    h, w = img.shape
-    xs, ys = np.meshgrid(np.arange(w, dtype=np.float32), np.arange(h, dtype=np.float32))
+def _warp(img: np.ndarray, grid: tuple[np.ndarray, np.ndarray], flow: np.ndarray, scale: float) -> np.ndarray:
+    xs, ys = grid
     return cv2.remap(img, xs + scale * flow[..., 0], ys + scale * flow[..., 1], cv2.INTER_LINEAR,
                      borderMode=cv2.BORDER_REPLICATE)
 
@@ -40,6 +39,8 @@ def interpolate_frames(frames: np.ndarray, timestamps_us: np.ndarray, max_px: fl
     if np.any(np.diff(timestamps_us) <= 0):
         raise EventDCError("frame timestamps must increase strictly")
     dis = cv2.DISOpticalFlow_create(cv2.DISOPTICAL_FLOW_PRESET_MEDIUM)
+    h, w = frames.shape[1:]
+    grid = np.meshgrid(np.arange(w, dtype=np.float32), np.arange(h, dtype=np.float32))
     if len(frames):
         yield frames[0], int(timestamps_us[0])
     for i in range(len(frames) - 1):
@@ -54,8 +55,8 @@ def interpolate_frames(frames: np.ndarray, timestamps_us: np.ndarray, max_px: fl
             s = k / steps
             # The frame at fraction s samples a at x + s*bwd(x) and b at x + (1-s)*fwd(x); taking the
             # flow at the target pixel is accurate for the small steps used here.
-            from_a = _warp(a, bwd, s)
-            from_b = _warp(b, fwd, 1.0 - s)
+            from_a = _warp(a, grid, bwd, s)
+            from_b = _warp(b, grid, fwd, 1.0 - s)
             t_k = t0 + int(round(s * (t1 - t0)))
             if t0 < t_k < t1:
                 yield (1.0 - s) * from_a + s * from_b, t_k

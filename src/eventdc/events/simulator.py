@@ -21,7 +21,7 @@ depend on the number of threads or on how a sequence is split into calls.
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, replace
+from dataclasses import dataclass, replace
 
 import numba
 import numpy as np
@@ -294,6 +294,3 @@ class EventSimulator:
             raise EventDCError(f"need T x H x W frames and T timestamps, got {frames.shape} and {len(timestamps_us)}")
         out = [self.step(f, t) for f, t in zip(frames, timestamps_us)]
         return concatenate(out) if out else EventStream.empty(self.width, self.height)
-
-    def describe(self) -> dict:
-        return {"seed": int(self.seed), "log_input": self.log_input, **asdict(self.config)}

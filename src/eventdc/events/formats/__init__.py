@@ -60,9 +60,28 @@ def detect_format(path: str | os.PathLike) -> str:
                        ".dat, .aedat4, .txt, .npz, ROS .bag or ROS2 folder)", path)
 
 
+def _in_time_order(chunks: Iterator[EventStream], path: str | os.PathLike) -> Iterator[EventStream]:
+    """Pass chunks through, failing clearly if time runs backwards from one chunk to the next.
+
+    Each reader checks within its chunks; this is the one check across them, for every format.
+    """
+    last_t = None
+    for chunk in chunks:
+        if len(chunk):
+            if last_t is not None and chunk.t[0] < last_t:
+                raise EventDCError(f"timestamps decrease between chunks ({last_t} -> {int(chunk.t[0])} us); "
+                                   "events must be sorted by time", path)
+            last_t = int(chunk.t[-1])
+        yield chunk
+
+
 def iter_events(path: str | os.PathLike, fmt: str | None = None, chunk_events: int = 1 << 22,
                 **options) -> Iterator[EventStream]:
-    """Stream an event file in chunks of about ``chunk_events`` events."""
+    """Stream an event file in chunks of about ``chunk_events`` events, checked to be in time order."""
+    return _in_time_order(_reader_chunks(path, fmt, chunk_events, **options), path)
+
+
+def _reader_chunks(path, fmt, chunk_events, **options) -> Iterator[EventStream]:
     fmt = fmt or detect_format(path)
     readers = {
         "dsec": iter_dsec, "mvsec": iter_mvsec, "dat": iter_dat, "aedat4": iter_aedat4,

@@ -138,16 +138,11 @@ def iter_aedat4(path: str | os.PathLike, chunk_events: int = 1 << 22,
     end = header["data_table"] if header["data_table"] > 0 else path.stat().st_size
     pending: list[np.ndarray] = []
     pending_n = 0
-    last_t = None
+    yielded = False
 
     def flush() -> EventStream:
-        nonlocal last_t
         ev = np.concatenate(pending) if pending else np.zeros(0, _EVENT_DTYPE)
         check_events(ev["x"], ev["y"], ev["t"], width, height, str(path))
-        if last_t is not None and len(ev) and ev["t"][0] < last_t:
-            raise EventDCError(f"timestamps decrease between packets ({last_t} -> {int(ev['t'][0])} us)", path)
-        if len(ev):
-            last_t = int(ev["t"][-1])
         return EventStream(ev["x"], ev["y"], ev["t"], np.where(ev["on"] > 0, 1, -1), width, height)
 
     with open(path, "rb") as f:
@@ -178,6 +173,6 @@ def iter_aedat4(path: str | os.PathLike, chunk_events: int = 1 << 22,
             pending_n += n
             if pending_n >= chunk_events:
                 yield flush()
-                pending, pending_n = [], 0
-    if pending or last_t is None:
+                pending, pending_n, yielded = [], 0, True
+    if pending or not yielded:
         yield flush()

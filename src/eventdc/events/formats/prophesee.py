@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import os
 import re
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Iterator
 
@@ -35,7 +35,6 @@ class RawHeader:
     evt_format: str | None  # "2.0", "3.0" or None (DAT)
     width: int | None
     height: int | None
-    lines: list[str] = field(default_factory=list)
 
 
 def read_percent_header(path: str | os.PathLike) -> RawHeader:
@@ -81,7 +80,7 @@ def read_percent_header(path: str | os.PathLike) -> RawHeader:
             if key in plugin:
                 width, height = size
                 break
-    return RawHeader(fields, offset, evt, width, height, lines)
+    return RawHeader(fields, offset, evt, width, height)
 
 
 def _int_or_none(value: str | None) -> int | None:
@@ -201,7 +200,6 @@ class _RawDecoder:
                 f"of {self.word_dtype.itemsize}-byte words", self.path)
         time_high = np.int64(0)
         state = np.array([0, 0, 0, 0, 0, -1], np.int64)
-        last_t = None
         with open(self.path, "rb") as f:
             f.seek(self.header.data_offset)
             while True:
@@ -213,11 +211,6 @@ class _RawDecoder:
                 else:
                     x, y, t, p = _evt3_decode(words.astype(np.int64), state)
                 check_events(x, y, t, self.width, self.height, str(self.path))
-                if last_t is not None and len(t) and t[0] < last_t:
-                    raise EventDCError(f"timestamps decrease across chunks ({last_t} -> {int(t[0])} us)",
-                                       self.path)
-                if len(t):
-                    last_t = int(t[-1])
                 yield EventStream(x, y, t, p, self.width, self.height)
 
 

@@ -45,9 +45,7 @@ def is_rosbag(path: Path) -> bool:
 
 
 def _stamp_us(ts) -> int:
-    sec = getattr(ts, "sec", None)
-    nsec = getattr(ts, "nanosec", None)
-    return int(sec) * 1_000_000 + int(nsec) // 1000
+    return int(ts.sec) * 1_000_000 + int(ts.nanosec) // 1000
 
 
 def iter_rosbag(path: str | os.PathLike, topic: str | None = None, chunk_events: int = 1 << 22,
@@ -75,9 +73,9 @@ def iter_rosbag(path: str | os.PathLike, topic: str | None = None, chunk_events:
         topics = {c.topic for c in event_conns}
         if len(topics) > 1:
             raise EventDCError(f"several EventArray topics {sorted(topics)}; choose one with topic=", path)
+        source = f"{path}:{event_conns[0].topic}"
         pending: list[tuple[np.ndarray, ...]] = []
-        n_pending = 0
-        last_t = None
+        n_pending = total = 0
         for conn, _, raw in reader.messages(connections=event_conns):
             msg = reader.deserialize(raw, conn.msgtype)
             w, h = width or int(msg.width), height or int(msg.height)
@@ -86,27 +84,22 @@ def iter_rosbag(path: str | os.PathLike, topic: str | None = None, chunk_events:
             y = np.fromiter((e.y for e in evs), np.int64, len(evs))
             t = np.fromiter((_stamp_us(e.ts) for e in evs), np.int64, len(evs))
             p = np.fromiter((e.polarity for e in evs), np.int8, len(evs))
-            check_events(x, y, t, w, h, f"{path}:{conn.topic}")
-            if last_t is not None and len(t) and t[0] < last_t:
-                raise EventDCError(f"timestamps decrease between messages on {conn.topic} "
-                                   f"({last_t} -> {int(t[0])} us)", path)
-            if len(t):
-                last_t = int(t[-1])
             pending.append((x, y, t, p))
             n_pending += len(t)
+            total += len(t)
             if n_pending >= chunk_events:
-                yield _join(pending, w, h)
+                yield _join(pending, w, h, source)
                 pending, n_pending = [], 0
-        if pending:
-            yield _join(pending, w, h)
-        elif last_t is None:
+        if total == 0:
             raise EventDCError(f"topic {event_conns[0].topic} holds no events", path)
+        if pending:
+            yield _join(pending, w, h, source)
     finally:
         reader.close()
 
 
-def _join(parts, width: int, height: int) -> EventStream:
-    if not parts:
-        return EventStream.empty(max(width, 1), max(height, 1))
-    cols = [np.concatenate([part[k] for part in parts]) for k in range(4)]
-    return EventStream(cols[0], cols[1], cols[2], np.where(cols[3] > 0, 1, -1), width, height)
+def _join(parts, width: int, height: int, source: str) -> EventStream:
+    """One chunk from several messages, checked as a whole (sensor bounds, time order)."""
+    x, y, t, p = (np.concatenate([part[k] for part in parts]) for k in range(4))
+    check_events(x, y, t, width, height, source)
+    return EventStream(x, y, t, np.where(p > 0, 1, -1), width, height)

@@ -48,15 +48,10 @@ def iter_text(path: str | os.PathLike, chunk_events: int = 1 << 20, width: int |
             if len(rows):
                 xmax, ymax = max(xmax, int(rows[:, 1].max())), max(ymax, int(rows[:, 2].max()))
         width, height = width or xmax + 1, height or ymax + 1
-    last = None
     for rows in _text_chunks(path, chunk_events):
         t = np.round(rows[:, 0] * 1e6).astype(np.int64)
         x, y = rows[:, 1].astype(np.int64), rows[:, 2].astype(np.int64)
         check_events(x, y, t, width, height, str(path))
-        if last is not None and len(t) and t[0] < last:
-            raise EventDCError(f"timestamps decrease ({last} -> {int(t[0])} us)", path)
-        if len(t):
-            last = int(t[-1])
         yield EventStream(x, y, t, np.where(rows[:, 3] > 0, 1, -1), width, height)
 
 
