@@ -106,3 +106,14 @@ def test_unreadable_events_h5_is_one_line_cli_error(tmp_path, capsys):
     assert main(["events", "info", str(bad)]) == 2
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and str(bad) in err
+
+
+def test_read_sample_uses_a_given_events_file_even_when_empty(tmp_path, rng):
+    from eventdc.events import write_dsec_h5
+    write_dataset(tmp_path, rng)
+    write_dsec_h5(tmp_path / "seq_a" / "events.h5", EventStream.empty(48, 32))
+    layout = EventDCLayout(tmp_path)
+    with layout.events_file("seq_a") as f:
+        raw = layout.read_sample(layout.split("test")[0], events=f)
+        assert len(raw["events"]) == 0
+        assert f._h5.id.valid  # still open: the caller owns it

@@ -229,8 +229,9 @@ class EventDCLayout:
                                    f"{rgb.shape[1]}x{rgb.shape[0]}", d / label / name)
         motion = read_mask(d / "motion" / name) if (d / "motion" / name).is_file() else None
         lo, hi = self.meta["event_window_us"]
-        own = events is None
-        events = events or self.events_file(ref.sequence)
+        own = events is None  # (not `events or ...`: a file with no events has len 0 and is falsy)
+        if own:
+            events = self.events_file(ref.sequence)
         try:
             window = events.slice_time(t_us + int(lo), t_us + int(hi))
         finally:
