@@ -1,0 +1,410 @@
+"""``eventdc build rosbag``: a ROS1/ROS2 recording of camera, event camera and LiDAR -> eventdc layout.
+
+Three streaming passes over the bag (memory stays bounded for long recordings):
+
+1. header stamps of every image and LiDAR message; each image is paired with the LiDAR scan
+   nearest in time (within ``output.max_sync_us``);
+2. the events (through :func:`eventdc.events.formats.rosbag.iter_rosbag`): the window
+   ``event_window_us`` around every image, moved into the output view, saved per sample;
+3. images and scans again: the image is undistorted and rotated into the output view, the scan is
+   projected (z-buffer, occlusion window) for the GT, and the sparse input keeps the GT pixels of
+   every ``sparse_beam_step``-th beam.
+
+The output view is the event camera (default; RGB is rotated into it at infinite depth, so a
+camera-to-event baseline b leaves ``f*b/Z`` px of parallax) or the colour camera (events are moved
+into it the same way). LiDAR points are projected with the full extrinsics, so depth is exact.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+from pathlib import Path
+
+import cv2
+import numpy as np
+from tqdm import tqdm
+
+from eventdc.datasets.builders.common import (EventWindowStore, check_resume, finish_dataset, frame_keys,
+                                              sequence_done)
+from eventdc.datasets.external import centered_crop_box, remap_events
+from eventdc.datasets.layout import DatasetWriter, make_meta
+from eventdc.datasets.rigs import Rig, load_rig, presets
+from eventdc.errors import EventDCError
+from eventdc.events.formats.rosbag import EVENT_ARRAY_TYPES, dvs_typestore, iter_rosbag
+from eventdc.events.stream import EventStream, concatenate
+from eventdc.geometry import project_points, transform_points
+
+IMAGE_TYPES = ("sensor_msgs/msg/Image", "sensor_msgs/Image")
+COMPRESSED_TYPES = ("sensor_msgs/msg/CompressedImage", "sensor_msgs/CompressedImage")
+CLOUD_TYPES = ("sensor_msgs/msg/PointCloud2", "sensor_msgs/PointCloud2")
+_FIELD_DTYPES = {1: "i1", 2: "u1", 3: "i2", 4: "u2", 5: "i4", 6: "u4", 7: "f4", 8: "f8"}
+_BAYER = {"bayer_rggb8": cv2.COLOR_BayerBG2RGB, "bayer_bggr8": cv2.COLOR_BayerRG2RGB,
+          "bayer_gbrg8": cv2.COLOR_BayerGR2RGB, "bayer_grbg8": cv2.COLOR_BayerGB2RGB}
+
+
+def stamp_us(msg) -> int:
+    s = msg.header.stamp
+    return int(s.sec) * 1_000_000 + int(s.nanosec) // 1000
+
+
+# -- message decoding --------------------------------------------------------------------------
+def decode_image(msg, msgtype: str, source: str = "") -> np.ndarray:
+    """sensor_msgs/Image or CompressedImage -> H x W x 3 uint8 RGB."""
+    if msgtype in COMPRESSED_TYPES:
+        img = cv2.imdecode(np.frombuffer(bytes(msg.data), np.uint8), cv2.IMREAD_UNCHANGED)
+        if img is None:
+            raise EventDCError(f"cannot decode compressed image (format {msg.format!r})", source)
+        if img.dtype == np.uint16:
+            img = (img >> 8).astype(np.uint8)
+        if img.ndim == 2:
+            return cv2.cvtColor(img, cv2.COLOR_GRAY2RGB)
+        return cv2.cvtColor(img, cv2.COLOR_BGRA2RGB if img.shape[2] == 4 else cv2.COLOR_BGR2RGB)
+    enc = msg.encoding.lower()
+    h, w, step = int(msg.height), int(msg.width), int(msg.step)
+    depth = {"rgb8": (3, "u1"), "bgr8": (3, "u1"), "rgba8": (4, "u1"), "bgra8": (4, "u1"), "mono8": (1, "u1"),
+             "8uc1": (1, "u1"), "mono16": (1, "u2"), "16uc1": (1, "u2"), **{k: (1, "u1") for k in _BAYER}}
+    if enc not in depth:
+        raise EventDCError(f"unsupported image encoding {msg.encoding!r} (rgb8, bgr8, rgba8, bgra8, mono8, "
+                           "mono16, bayer_*8)", source)
+    ch, dt = depth[enc]
+    dtype = np.dtype(dt).newbyteorder(">" if msg.is_bigendian else "<")
+    data = np.frombuffer(bytes(msg.data), np.uint8)
+    if data.size < h * step or step < w * ch * dtype.itemsize:
+        raise EventDCError(f"image data has {data.size} bytes, {h} rows of step {step} need {h * step}", source)
+    rows = data[:h * step].reshape(h, step)[:, :w * ch * dtype.itemsize]
+    img = np.ascontiguousarray(rows).view(dtype).reshape(h, w, ch) if ch > 1 else \
+        np.ascontiguousarray(rows).view(dtype).reshape(h, w)
+    if img.dtype.itemsize == 2:
+        img = (img.astype(np.uint16) >> 8).astype(np.uint8)
+    if enc in _BAYER:
+        return cv2.cvtColor(img, _BAYER[enc])
+    if ch == 1:
+        return cv2.cvtColor(img, cv2.COLOR_GRAY2RGB)
+    conv = {"rgb8": None, "bgr8": cv2.COLOR_BGR2RGB, "rgba8": cv2.COLOR_RGBA2RGB, "bgra8": cv2.COLOR_BGRA2RGB}[enc]
+    return np.ascontiguousarray(img) if conv is None else cv2.cvtColor(img, conv)
+
+
+def cloud_fields(msg, source: str = "") -> dict[str, np.ndarray]:
+    """The named fields of a sensor_msgs/PointCloud2 as 1-D arrays (one value per point)."""
+    n = int(msg.width) * int(msg.height)
+    order = ">" if msg.is_bigendian else "<"
+    names, formats, offsets = [], [], []
+    for f in msg.fields:
+        if f.datatype not in _FIELD_DTYPES:
+            raise EventDCError(f"PointCloud2 field {f.name!r} has unknown datatype {f.datatype}", source)
+        names.append(f.name)
+        formats.append((order + _FIELD_DTYPES[f.datatype], (int(f.count),)) if f.count > 1 else order + _FIELD_DTYPES[f.datatype])
+        offsets.append(int(f.offset))
+    dtype = np.dtype({"names": names, "formats": formats, "offsets": offsets, "itemsize": int(msg.point_step)})
+    data = bytes(msg.data)
+    row_step = int(msg.row_step) or int(msg.point_step) * int(msg.width)
+    if len(data) < row_step * int(msg.height) or row_step < int(msg.point_step) * int(msg.width):
+        raise EventDCError(f"PointCloud2 holds {len(data)} bytes, expected {row_step * int(msg.height)}", source)
+    rows = [np.frombuffer(data, dtype, count=int(msg.width), offset=r * row_step) for r in range(int(msg.height))]
+    points = np.concatenate(rows) if rows else np.zeros(0, dtype)
+    assert len(points) == n
+    return {name: points[name] for name in names}
+
+
+def elevation_beams(xyz: np.ndarray, beams: int) -> np.ndarray:
+    """Beam index estimated from the elevation angle, ``beams`` equal bins over the scan's range."""
+    elev = np.arctan2(xyz[:, 2], np.hypot(xyz[:, 0], xyz[:, 1]))
+    lo, hi = float(elev.min()), float(elev.max())
+    if hi <= lo:
+        return np.zeros(len(xyz), np.int64)
+    return np.clip(((elev - lo) / (hi - lo) * beams).astype(np.int64), 0, beams - 1)
+
+
+class ScanDecoder:
+    """PointCloud2 -> (N, 3) points in the LiDAR frame, beam ids and per-point times (or None)."""
+
+    def __init__(self, lidar_cfg: dict, source: str):
+        self.cfg, self.source = lidar_cfg, source
+        self.warned = False
+        self.used_elevation = False
+
+    def __call__(self, msg) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+        fields = cloud_fields(msg, self.source)
+        missing = [c for c in "xyz" if c not in fields]
+        if missing:
+            raise EventDCError(f"PointCloud2 lacks fields {missing}; has {sorted(fields)}", self.source)
+        xyz = np.column_stack([fields[c].astype(np.float64) for c in "xyz"])
+        keep = np.isfinite(xyz).all(1) & (np.abs(xyz).sum(1) > 0)
+        rng = np.linalg.norm(xyz, axis=1)
+        if float(self.cfg.get("min_range_m") or 0) > 0:
+            keep &= rng >= float(self.cfg["min_range_m"])
+        if float(self.cfg.get("max_range_m") or 0) > 0:
+            keep &= rng <= float(self.cfg["max_range_m"])
+        ring_name = self.cfg.get("ring_field") or "ring"
+        if ring_name in fields:
+            ring = fields[ring_name].astype(np.int64)
+        else:
+            if not self.warned:
+                tqdm.write(f"warning: {self.source}: no {ring_name!r} field in the point cloud (fields: "
+                           f"{', '.join(sorted(fields))}); estimating beams by binning elevation into "
+                           f"{int(self.cfg['beams'])} bins", file=sys.stderr)
+                self.warned = True
+            self.used_elevation = True
+            ring = elevation_beams(xyz, int(self.cfg["beams"])) if len(xyz) else np.zeros(0, np.int64)
+        times = None
+        tname = self.cfg.get("time_field")
+        if tname and tname in fields:
+            raw = fields[tname]
+            unit = self.cfg.get("time_unit") or ("s" if raw.dtype.kind == "f" else "ns")
+            scale = {"s": 1e6, "ms": 1e3, "us": 1.0, "ns": 1e-3}.get(unit)
+            if scale is None:
+                raise EventDCError(f"lidar.time_unit must be s, ms, us or ns, got {unit!r}")
+            times = raw.astype(np.float64) * scale
+        return xyz[keep], ring[keep], None if times is None else times[keep]
+
+
+# -- the builder -------------------------------------------------------------------------------
+class _View:
+    """The output view: K, size, and the maps that bring images and events into it."""
+
+    def __init__(self, rig: Rig):
+        out = rig.output
+        if out["view"] == "event":
+            base, self.R_img = rig.event_camera, rig.T_event_cam[:3, :3]
+            self.R_ev = np.eye(3)
+            self.T_view_lidar = rig.T_event_cam @ rig.T_cam_lidar
+        else:
+            base, self.R_img = rig.camera, np.eye(3)
+            self.R_ev = rig.T_event_cam[:3, :3].T
+            self.T_view_lidar = rig.T_cam_lidar
+        w, h = base.width, base.height
+        cw, ch = (int(v) for v in out["crop"]) if out["crop"] else (w, h)
+        x0, y0 = centered_crop_box(w, h, cw, ch)
+        self.K = base.K.copy()
+        self.K[0, 2] -= x0
+        self.K[1, 2] -= y0
+        self.width, self.height = cw, ch
+        self.event_map = rig.event_camera.point_map(self.R_ev, self.K)
+        self.camera = rig.camera
+
+    def rgb(self, image: np.ndarray) -> np.ndarray:
+        return self.camera.remap_image(image, self.width, self.height, self.R_img, self.K)
+
+
+def _connections(reader, rig: Rig, bag: Path) -> dict:
+    have = {c.topic: c for c in reader.connections}
+    listing = ", ".join(sorted(f"{c.topic} ({c.msgtype})" for c in reader.connections)) or "nothing"
+    want = {"image": IMAGE_TYPES + COMPRESSED_TYPES, "events": EVENT_ARRAY_TYPES, "lidar": CLOUD_TYPES}
+    conns = {}
+    for role, types in want.items():
+        topic = rig.topics[role]
+        if topic not in have:
+            raise EventDCError(f"no {role} topic {topic!r} in the bag (rig {rig.source}); the bag has: {listing}", bag)
+        if have[topic].msgtype not in types:
+            raise EventDCError(f"{role} topic {topic} has type {have[topic].msgtype}, expected "
+                               f"{' or '.join(types[::2])}", bag)
+        conns[role] = [c for c in reader.connections if c.topic == topic]
+    return conns
+
+
+def _open(bag: Path):
+    from rosbags.highlevel import AnyReader
+
+    if not bag.exists():
+        raise EventDCError("bag not found", bag)
+    try:
+        reader = AnyReader([bag], default_typestore=dvs_typestore(ros2=bag.is_dir()))
+        reader.open()
+    except Exception as exc:  # rosbags raises its own reader errors
+        raise EventDCError(f"not a readable ROS bag ({exc})", bag) from None
+    return reader
+
+
+def _span(ts) -> str:
+    return f"[{min(ts)}, {max(ts)}] us" if len(ts) else "none"
+
+
+def plan_samples(image_stamps: list[int], lidar_stamps: list[int], rig: Rig, bag: Path,
+                 event_range: tuple[int, int] | None = None) -> dict[int, tuple[int, int]]:
+    """image index -> (image time, scan index) for every image with a scan within max_sync_us
+    (and, when ``event_range`` is given, an event window inside the recorded events)."""
+    out = rig.output
+    every, max_sync = max(1, int(out["every"])), int(out["max_sync_us"])
+    lo, hi = (int(v) for v in out["event_window_us"])
+    lidar_t = np.asarray(lidar_stamps, np.int64) + int(rig.lidar.get("time_offset_us") or 0)
+    plan = {}
+    for i, t in enumerate(image_stamps):
+        if i % every or not len(lidar_t):
+            continue
+        t = int(t) + int(out["image_time_offset_us"])
+        j = int(np.argmin(np.abs(lidar_t - t)))
+        if abs(int(lidar_t[j]) - t) > max_sync:
+            continue
+        if event_range is not None and not (event_range[0] <= t + lo and t + hi <= event_range[1]):
+            continue
+        plan[i] = (t, j)
+    if not plan:
+        ev = f"; events {event_range[0]}..{event_range[1]} us" if event_range else ""
+        raise EventDCError(f"timestamps do not overlap: images {_span(image_stamps)}, LiDAR {_span(lidar_stamps)}"
+                           f"{ev}; no image has a scan within {max_sync} us"
+                           f"{' and a complete event window' if event_range else ''}", bag)
+    return plan
+
+
+def _save_windows(bag: Path, rig: Rig, view: _View, store: EventWindowStore, todo: list[tuple[int, int]],
+                  sequence: str) -> tuple[int | None, int | None]:
+    """Stream the events once; save the window of every (t, index) in ``todo`` (sorted by t) that the
+    recording covers completely. Returns the first and last event time."""
+    lo, hi = (int(v) for v in rig.output["event_window_us"])
+    first_t = last_t = None
+    buffer: EventStream | None = None
+    k = 0
+    with tqdm(total=len(todo), desc=f"{sequence}: event windows", unit=" samples") as bar:
+        for chunk in iter_rosbag(bag, topic=rig.topics["events"]):
+            if len(chunk) == 0:
+                continue
+            first_t = int(chunk.t[0]) if first_t is None else first_t
+            last_t = int(chunk.t[-1])
+            buffer = chunk if buffer is None else concatenate([buffer, chunk])
+            while k < len(todo) and todo[k][0] + hi <= last_t:
+                t, i = todo[k]
+                if t + lo >= first_t:
+                    window = remap_events(buffer.slice_time(t + lo, t + hi), view.event_map, view.width, view.height)
+                    store.save(i, t + lo, t + hi, window)
+                k += 1
+                bar.update(1)
+            # Keep only what later windows can still need.
+            keep_from = todo[k][0] + lo if k < len(todo) else last_t + 1
+            buffer = buffer.slice_time(keep_from, max(keep_from, last_t + 1))
+    return first_t, last_t
+
+
+def build_rosbag(bag: str | os.PathLike, rig: Rig | str | os.PathLike, out: str | os.PathLike,
+                 sequence: str | None = None, split: str = "train", max_samples: int | None = None) -> dict:
+    """Build one sequence of the eventdc layout from a bag; returns counts. Resumes after a kill."""
+    bag = Path(bag)
+    rig = rig if isinstance(rig, Rig) else load_rig(rig)
+    sequence = sequence or bag.stem
+    view = _View(rig)
+    lo, hi = (int(v) for v in rig.output["event_window_us"])
+    params = {"builder": "rosbag", "bag": str(bag.resolve()), "rig": rig.describe(), "max_samples": max_samples}
+    meta = make_meta(f"rosbag:{rig.name}", view.width, view.height, (lo, hi),
+                     sensors={sequence: {"rig": rig.name}}, generator={sequence: params})
+    writer = DatasetWriter(out, meta).sequence(sequence, view.K, {"T_view_lidar": view.T_view_lidar})
+    check_resume(writer.dir, params)
+    source = f"{bag}:{rig.topics['lidar']}"
+
+    # Pass 1: stamps.
+    reader = _open(bag)
+    try:
+        conns = _connections(reader, rig, bag)
+        image_stamps, lidar_stamps = [], []
+        for conn, _, raw in tqdm(reader.messages(connections=conns["image"] + conns["lidar"]), desc="index bag",
+                                 unit=" msgs", leave=False):
+            msg = reader.deserialize(raw, conn.msgtype)
+            (image_stamps if conn.topic == rig.topics["image"] else lidar_stamps).append(stamp_us(msg))
+    finally:
+        reader.close()
+    plan = plan_samples(image_stamps, lidar_stamps, rig, bag)
+    if max_samples is not None:
+        plan = dict(list(plan.items())[:max_samples])
+    if sequence_done(writer):
+        done = [i for i in plan if writer.has_sample(i)]
+        finish_dataset(out, meta, sequence, split, frame_keys(sequence, done))
+        return {"sequence": sequence, "samples": len(done), "written": 0, "skipped_events": 0}
+
+    # Pass 2: event windows.
+    store = EventWindowStore(writer.dir)
+    todo = sorted((t, i) for i, (t, _) in plan.items() if not store.has(i))
+    first_t = last_t = None
+    if todo:
+        first_t, last_t = _save_windows(bag, rig, view, store, todo, sequence)
+        if first_t is None:
+            raise EventDCError(f"event topic {rig.topics['events']} holds no events", bag)
+    plan = {i: v for i, v in plan.items() if store.has(i)}
+    skipped_events = len(todo) - sum(1 for _, i in todo if store.has(i))
+    if not plan:
+        plan_samples(image_stamps, lidar_stamps, rig, bag, (first_t, last_t) if first_t is not None else None)
+        raise EventDCError("no image has a complete event window", bag)
+
+    # Pass 3: images and scans.
+    decode_scan = ScanDecoder(rig.lidar, source)
+    need_scan: dict[int, list[int]] = {}
+    for i, (_, j) in plan.items():
+        if not writer.has_sample(i):
+            need_scan.setdefault(j, []).append(i)
+    waiting_images: dict[int, object] = {}
+    scans: dict[int, object] = {}
+    written = 0
+    step, offset = int(rig.lidar["sparse_beam_step"]), int(rig.lidar.get("sparse_beam_offset") or 0)
+    window = int(rig.output["occlusion_window"])
+
+    def emit(i: int, image_msg, image_type: str, scan_msg) -> None:
+        nonlocal written
+        t, _ = plan[i]
+        rgb = view.rgb(decode_image(image_msg, image_type, f"{bag}:{rig.topics['image']}"))
+        xyz, ring, _ = decode_scan(scan_msg)
+        pts = transform_points(xyz, view.T_view_lidar)
+        gt = project_points(pts, view.K, view.height, view.width, occlusion_window=window)
+        beam = project_points(pts, view.K, view.height, view.width, values=(ring + 1).astype(np.float32),
+                              occlusion_window=window)
+        sparse = np.where((beam > 0) & (((beam.astype(np.int64) - 1) % step) == offset), gt, 0).astype(np.float32)
+        writer.add_sample(i, rgb, sparse, gt, t)
+        written += 1
+        bar.update(1)
+
+    total = sum(len(v) for v in need_scan.values())
+    bar = tqdm(total=total, desc=f"{sequence}: samples", unit=" samples")
+    if total:
+        reader = _open(bag)
+        try:
+            conns = _connections(reader, rig, bag)
+            image_index = scan_index = -1
+            for conn, _, raw in reader.messages(connections=conns["image"] + conns["lidar"]):
+                if conn.topic == rig.topics["image"]:
+                    image_index += 1
+                    i = image_index
+                    if i not in plan or writer.has_sample(i):
+                        continue
+                    j = plan[i][1]
+                    msg = reader.deserialize(raw, conn.msgtype)
+                    if j in scans:
+                        emit(i, msg, conn.msgtype, scans[j])
+                        need_scan[j].remove(i)
+                        if not need_scan[j]:
+                            del scans[j]
+                    else:
+                        waiting_images[i] = (msg, conn.msgtype)
+                else:
+                    scan_index += 1
+                    j = scan_index
+                    if j not in need_scan:
+                        continue
+                    msg = reader.deserialize(raw, conn.msgtype)
+                    for i in [i for i in need_scan[j] if i in waiting_images]:
+                        emit(i, *waiting_images.pop(i), msg)
+                        need_scan[j].remove(i)
+                    if need_scan[j]:
+                        scans[j] = msg
+        finally:
+            reader.close()
+    bar.close()
+    store.finish(writer, view.width, view.height)
+    finish_dataset(out, meta, sequence, split, frame_keys(sequence, plan))
+    return {"sequence": sequence, "samples": len(plan), "written": written, "skipped_events": skipped_events,
+            "elevation_beams": decode_scan.used_elevation}
+
+
+def add_parser(subparsers) -> None:
+    p = subparsers.add_parser("rosbag", help="ROS1/ROS2 bag (camera, EventArray, PointCloud2) -> eventdc layout")
+    p.add_argument("--bag", required=True, help="ROS1 .bag file or ROS2 bag folder")
+    p.add_argument("--rig", required=True, help=f"rig.yaml (may start with 'preset: NAME'; presets: "
+                                                f"{', '.join(presets())})")
+    p.add_argument("--out", required=True)
+    p.add_argument("--sequence", help="sequence name (default: the bag's name)")
+    p.add_argument("--split", default="train", help="train, val or test")
+    p.add_argument("--max-samples", type=int)
+    p.set_defaults(func=_cmd)
+
+
+def _cmd(args) -> int:
+    stats = build_rosbag(args.bag, args.rig, args.out, args.sequence, args.split, args.max_samples)
+    print(f"{stats['sequence']}: {stats['samples']} samples ({stats['written']} written now, "
+          f"{stats['skipped_events']} images without a complete event window) in {args.out}")
+    return 0
