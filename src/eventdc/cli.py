@@ -219,6 +219,9 @@ def build_parser() -> argparse.ArgumentParser:
     m.add_argument("--max-depth", type=float)
     m.set_defaults(func=_cmd_metrics)
 
+    from eventdc.datasets import builders
+    builders.add_parser(sub)
+
     ev = sub.add_parser("events", help="event files: info, convert, render, simulate")
     esub = ev.add_subparsers(dest="events_command", required=True)
     fmt_help = "input format (default: detected): dsec, mvsec, raw, dat, aedat4, text, rosbag, npz"
@@ -259,6 +262,13 @@ def build_parser() -> argparse.ArgumentParser:
     d = sub.add_parser("demo", help="the end-to-end demo: scene -> dataset -> completion -> metrics -> panel")
     d.add_argument("--out", default="outputs/demo")
     d.set_defaults(func=_cmd_demo)
+
+    from eventdc import bench, evaluate, export, infer, train
+    train.add_parser(sub)
+    evaluate.add_parser(sub)
+    infer.add_parser(sub)
+    export.add_parser(sub)
+    bench.add_parser(sub)
     return parser
 
 

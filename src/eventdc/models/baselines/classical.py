@@ -4,8 +4,11 @@ from __future__ import annotations
 
 import cv2
 import numpy as np
+import torch
+from torch import nn
 
 from eventdc.errors import EventDCError
+from eventdc.models.registry import register_model
 
 
 def nearest_fill(sparse_m: np.ndarray) -> np.ndarray:
@@ -24,3 +27,21 @@ def nearest_fill(sparse_m: np.ndarray) -> np.ndarray:
     lut = np.zeros(int(labels.max()) + 1, np.float32)
     lut[labels[valid]] = sparse[valid]
     return lut[labels]
+
+
+class NearestFill(nn.Module):
+    """The nearest-LiDAR-point fill as a model (no parameters): ``pred`` from ``batch["sparse"]``."""
+
+    size_multiple = 1
+
+    def forward(self, batch: dict) -> dict:
+        sparse = batch["sparse"]
+        filled = [torch.from_numpy(nearest_fill(s.detach().cpu().numpy())) for s in sparse]
+        return {"pred": torch.stack(filled)[:, None].to(device=sparse.device, dtype=sparse.dtype)}
+
+
+@register_model("nearest", "nearest-LiDAR-point fill (non-learned floor)")
+def _nearest(**overrides) -> NearestFill:
+    if overrides:
+        raise TypeError(f"takes no options, got {sorted(overrides)}")
+    return NearestFill()

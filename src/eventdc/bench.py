@@ -1,0 +1,212 @@
+"""``eventdc bench latency``: parameters, MACs, median latency and peak memory of models.
+
+- MACs are counted by ``torch.utils.flop_counter.FlopCounterMode`` on one forward pass and reported
+  as FLOPs / 2. It counts convolutions (transposed included) and matrix products; element-wise ops,
+  normalisation, interpolation and ``grid_sample`` are not counted, and non-learned (numpy/OpenCV)
+  methods report 0.
+- Latency is the median over ``--runs`` forward passes after ``--warmup`` untimed ones, batch 1 by
+  default, on inputs of the requested size (random RGB, 5 % sparse depth, sparse events). On CUDA it
+  is measured with CUDA events and synchronisation.
+- Peak memory: on CUDA ``torch.cuda.max_memory_allocated``; on CPU the growth of the process's peak
+  resident set over the timed passes, which is only meaningful in a fresh process, so each
+  measurement runs in its own process (``--no-isolate`` runs in-process and reports no CPU memory).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import statistics
+import time
+from pathlib import Path
+
+import numpy as np
+import torch
+from torch import nn
+
+from eventdc.errors import EventDCError
+
+
+def parse_size(text: str) -> tuple[int, int]:
+    """``"320x256"`` -> (width, height)."""
+    try:
+        w, h = (int(v) for v in text.lower().split("x"))
+    except ValueError:
+        raise EventDCError(f"size {text!r} is not WIDTHxHEIGHT (e.g. 320x256)") from None
+    if w <= 0 or h <= 0:
+        raise EventDCError(f"size {text!r} must be positive")
+    return w, h
+
+
+def synthetic_batch(width: int, height: int, event_channels: int = 5, batch: int = 1, seed: int = 0) -> dict:
+    """Inputs of the model contract with plausible statistics (values do not affect timing much)."""
+    g = torch.Generator().manual_seed(seed)
+    sparse = torch.rand(batch, 1, height, width, generator=g) * 50 + 2
+    sparse *= torch.rand(batch, 1, height, width, generator=g) < 0.05
+    events = torch.randn(batch, event_channels, height, width, generator=g)
+    events *= torch.rand(batch, 1, height, width, generator=g) < 0.1
+    K = torch.tensor([[width, 0, (width - 1) / 2], [0, width, (height - 1) / 2], [0, 0, 1]],
+                     dtype=torch.float32).expand(batch, 3, 3).contiguous()
+    return {"rgb": torch.rand(batch, 3, height, width, generator=g), "sparse": sparse, "events": events, "K": K}
+
+
+def count_macs(model: nn.Module, batch: dict) -> int:
+    from torch.utils.flop_counter import FlopCounterMode
+
+    counter = FlopCounterMode(display=False)
+    with torch.no_grad(), counter:
+        model(batch)
+    return counter.get_total_flops() // 2
+
+
+def _peak_rss_mib() -> float:
+    import resource
+
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0  # Linux reports KiB
+
+
+def _time_cuda(fn, runs: int, warmup: int) -> float:
+    for _ in range(warmup):
+        fn()
+    torch.cuda.synchronize()
+    times = []
+    for _ in range(runs):
+        start, end = torch.cuda.Event(enable_timing=True), torch.cuda.Event(enable_timing=True)
+        start.record()
+        fn()
+        end.record()
+        torch.cuda.synchronize()
+        times.append(start.elapsed_time(end))
+    return statistics.median(times)
+
+
+def measure(model_name: str, width: int, height: int, *, backend: str = "torch", runs: int = 20,
+            warmup: int = 5, device: str = "cpu", threads: int = 0, batch: int = 1, event_channels: int = 5,
+            imports: tuple[str, ...] = (), isolated: bool = False) -> dict:
+    """One row of the table: params, MACs, median latency (ms) and peak memory (MiB, or None)."""
+    from eventdc.checkpoint import import_modules
+    from eventdc.export import export_onnx, median_latency_ms, ort_feeds, ort_session
+    from eventdc.models import build_model
+
+    import_modules(list(imports))
+    if threads:
+        torch.set_num_threads(threads)
+    torch.manual_seed(0)
+    model = build_model(model_name).eval()
+    inputs = synthetic_batch(width, height, event_channels, batch)
+    row = {"model": model_name, "size": f"{width}x{height}", "backend": backend, "device": device,
+           "batch": batch, "threads": torch.get_num_threads(),
+           "params": sum(p.numel() for p in model.parameters()), "macs": count_macs(model, inputs)}
+    if backend == "onnx":
+        import tempfile
+
+        with tempfile.TemporaryDirectory() as tmp:
+            path = Path(tmp) / "model.onnx"
+            export_onnx(model, inputs, path)
+            session = ort_session(path, threads)
+            feeds = ort_feeds(session, inputs)
+            rss0 = _peak_rss_mib()
+            row["latency_ms"] = median_latency_ms(lambda: session.run(None, feeds), runs, warmup)
+            row["peak_mem_mib"] = _peak_rss_mib() - rss0 if isolated else None
+        return row
+    if backend != "torch":
+        raise EventDCError(f"unknown backend {backend!r} (torch, onnx)")
+    dev = torch.device(device)
+    model.to(dev)
+    inputs = {k: v.to(dev) for k, v in inputs.items()}
+
+    def forward():
+        with torch.no_grad():
+            model(inputs)
+
+    if dev.type == "cuda":
+        torch.cuda.reset_peak_memory_stats(dev)
+        base = torch.cuda.memory_allocated(dev)
+        row["latency_ms"] = _time_cuda(forward, runs, warmup)
+        row["peak_mem_mib"] = (torch.cuda.max_memory_allocated(dev) - base) / 2**20
+    else:
+        rss0 = _peak_rss_mib()
+        row["latency_ms"] = median_latency_ms(forward, runs, warmup)
+        row["peak_mem_mib"] = _peak_rss_mib() - rss0 if isolated else None
+    return row
+
+
+def run_all(models: list[str], sizes: list[tuple[int, int]], backends: list[str], isolate: bool = True,
+            progress: bool = True, **options) -> list[dict]:
+    """Every model x size x backend, each in a fresh process when ``isolate``."""
+    from tqdm import tqdm
+
+    jobs = [(m, w, h, b) for m in models for (w, h) in sizes for b in backends]
+    rows = []
+    if isolate:
+        import multiprocessing
+        from concurrent.futures import ProcessPoolExecutor
+
+        ctx = multiprocessing.get_context("spawn")
+        with ProcessPoolExecutor(1, mp_context=ctx, max_tasks_per_child=1) as pool:
+            futures = [pool.submit(measure, m, w, h, backend=b, isolated=True, **options) for m, w, h, b in jobs]
+            for f in tqdm(futures, desc="bench", disable=not progress):
+                rows.append(f.result())
+    else:
+        for m, w, h, b in tqdm(jobs, desc="bench", disable=not progress):
+            rows.append(measure(m, w, h, backend=b, **options))
+    return rows
+
+
+def format_table(rows: list[dict]) -> str:
+    ref = rows[0]["latency_ms"] if rows else 1.0
+    lines = ["| model | size (WxH) | backend | params (M) | MACs (G) | median latency (ms) | FPS | "
+             "× first row | peak memory (MiB) |", "|" + "---|" * 9]
+    for r in rows:
+        mem = "n/a" if r["peak_mem_mib"] is None else f"{r['peak_mem_mib']:.0f}"
+        lines.append(f"| {r['model']} | {r['size']} | {r['backend']} | {r['params'] / 1e6:.2f} | "
+                     f"{r['macs'] / 1e9:.2f} | {r['latency_ms']:.1f} | {1000.0 / r['latency_ms']:.1f} | "
+                     f"{r['latency_ms'] / ref:.2f} | {mem} |")
+    return "\n".join(lines)
+
+
+def _cmd_latency(args) -> int:
+    from eventdc.train import resolve_device
+
+    device = str(resolve_device(args.device))
+    if device.startswith("cuda") and args.backend != "torch":
+        raise EventDCError("--backend onnx times onnxruntime on CPU; use --device cpu")
+    backends = ["torch", "onnx"] if args.backend == "both" else [args.backend]
+    sizes = [parse_size(s) for s in args.size]
+    options = dict(runs=args.runs, warmup=args.warmup, device=device, threads=args.threads, batch=args.batch,
+                   event_channels=args.event_channels, imports=tuple(args.imports))
+    # CUDA measures its own peak memory; a fresh process per row is needed only for CPU memory.
+    rows = run_all(args.model, sizes, backends, isolate=not args.no_isolate and device == "cpu", **options)
+    cpu = os.cpu_count()
+    print(f"device: {device}" + (f" ({torch.cuda.get_device_name(device)})" if device.startswith("cuda") else
+                                 f", {rows[0]['threads']} torch threads of {cpu} cores")
+          + f"; batch {args.batch}; median of {args.runs} runs after {args.warmup} warm-up")
+    print(format_table(rows))
+    print("MACs = FLOPs / 2 from torch.utils.flop_counter (convolutions and matrix products only).")
+    if args.json:
+        from eventdc.io import write_text
+
+        write_text(args.json, json.dumps({"date": time.strftime("%Y-%m-%d"), "rows": rows}, indent=2) + "\n")
+        print(f"wrote {args.json}")
+    return 0
+
+
+def add_parser(subparsers) -> None:
+    p = subparsers.add_parser("bench", help="parameters, MACs, latency and memory of models")
+    sub = p.add_subparsers(dest="bench_command", required=True)
+    lat = sub.add_parser("latency", help="median latency after warm-up, params, MACs, peak memory",
+                         formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    lat.add_argument("--model", nargs="+", required=True, help="registered model name(s)")
+    lat.add_argument("--size", nargs="+", default=["320x256"], help="WIDTHxHEIGHT, one or more")
+    lat.add_argument("--runs", type=int, default=20)
+    lat.add_argument("--warmup", type=int, default=5)
+    lat.add_argument("--batch", type=int, default=1)
+    lat.add_argument("--device", default="cpu", help="cpu, cuda or auto")
+    lat.add_argument("--threads", type=int, default=0, help="torch/onnxruntime threads (0 = default)")
+    lat.add_argument("--backend", default="torch", choices=["torch", "onnx", "both"])
+    lat.add_argument("--event-channels", type=int, default=5, help="event tensor channels (5 = voxel grid)")
+    lat.add_argument("--imports", nargs="*", default=[], help="modules that register extra models")
+    lat.add_argument("--json", help="write the rows here")
+    lat.add_argument("--no-isolate", action="store_true", help="measure in this process (no CPU memory)")
+    lat.set_defaults(func=_cmd_latency)

@@ -1,0 +1,147 @@
+"""``eventdc eval``: the metrics of a checkpoint, or of a non-learned method, on a dataset split.
+
+Predictions are scored as they are stored: quantised to the uint16 PNG grid (1/256 m, KITTI). So the
+numbers printed here are exactly those ``eventdc metrics`` computes on the ``--save-pred`` folders.
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+import numpy as np
+import torch
+from torch import nn
+from torch.utils.data import DataLoader, Subset
+
+from eventdc.errors import EventDCError
+from eventdc.io import DEPTH_SCALE, depth_to_png16
+from eventdc.metrics import MetricAccumulator
+
+
+def quantize_depth(depth_m: np.ndarray) -> np.ndarray:
+    """The depth a uint16 PNG stores (what ``read_depth`` of ``write_depth(depth_m)`` returns)."""
+    return depth_to_png16(depth_m).astype(np.float32) / DEPTH_SCALE
+
+
+def _motion_is_real(dataset, sequence: str, index: int) -> bool:
+    """Whether the sample has a motion mask on disk (the dataset gives zeros when it has none)."""
+    layout = getattr(dataset, "layout", None)
+    if layout is None:
+        return True
+    from eventdc.datasets.layout import frame_name
+
+    return (layout.root / sequence / "motion" / f"{frame_name(index)}.png").is_file()
+
+
+def evaluate(model: nn.Module, dataset, *, device: torch.device | str = "cpu", batch_size: int = 1,
+             num_workers: int = 0, max_samples: int = 0, save_dir: str | Path | None = None,
+             min_depth: float | None = None, max_depth: float | None = None, progress: bool = True,
+             event_channels: int | None = None) -> dict:
+    """Per-region metrics (all / dynamic / static / depth bins) of ``model`` over ``dataset``.
+
+    With ``save_dir``, writes ``pred/``, ``gt/`` and (when the data has masks) ``motion/``, each as
+    ``SEQUENCE/NNNNNN.png``: ``eventdc metrics --pred D/pred --gt D/gt --motion D/motion`` re-scores them.
+    """
+    from tqdm import tqdm
+
+    from eventdc.datasets.layout import frame_name
+    from eventdc.infer import check_inputs, predict
+    from eventdc.io import write_depth, write_mask
+
+    if len(dataset) == 0:
+        raise EventDCError("the split has no samples", getattr(getattr(dataset, "layout", None), "root", None))
+    subset = Subset(dataset, range(min(max_samples, len(dataset)))) if max_samples else dataset
+    loader = DataLoader(subset, batch_size=batch_size, shuffle=False, num_workers=num_workers)
+    acc = MetricAccumulator(min_depth=min_depth, max_depth=max_depth)
+    save_dir = Path(save_dir) if save_dir else None
+    model.eval()
+    for batch in tqdm(loader, desc="eval", unit=" batches", disable=not progress, leave=False):
+        check_inputs(batch, event_channels)
+        inputs = {k: (v.to(device) if torch.is_tensor(v) else v) for k, v in batch.items()}
+        pred = predict(model, inputs).cpu().numpy()
+        meta = batch["meta"]
+        for b in range(len(pred)):
+            seq, idx = meta["sequence"][b], int(meta["index"][b])
+            depth = quantize_depth(pred[b, 0])
+            gt = batch["gt"][b, 0].numpy()
+            motion = batch["motion"][b, 0].numpy() > 0 if _motion_is_real(dataset, seq, idx) else None
+            acc.add(depth, gt, motion)
+            if save_dir is not None:
+                name = f"{seq}/{frame_name(idx)}.png"
+                write_depth(save_dir / "pred" / name, depth)
+                write_depth(save_dir / "gt" / name, gt)
+                if motion is not None:
+                    write_mask(save_dir / "motion" / name, motion)
+    return acc.result()
+
+
+def build_eval_dataset(root: str, split: str, representation: dict, dataset_name: str = "eventdc"):
+    from eventdc.datasets import build_dataset
+
+    dataset = build_dataset(dataset_name, root=root, split=split, representation=representation)
+    if len(dataset) == 0:
+        raise EventDCError(f"split {split!r} has no samples", root)
+    return dataset
+
+
+def _cmd_eval(args) -> int:
+    from eventdc.checkpoint import load_checkpoint, model_from_checkpoint
+    from eventdc.config import DEFAULTS
+    from eventdc.infer import event_channels_of
+    from eventdc.metrics import markdown_table, write_json
+    from eventdc.models import build_model
+    from eventdc.train import resolve_device
+
+    if not args.checkpoint and not args.model:
+        raise EventDCError("give --checkpoint CKPT (a trained model) or --model NAME (a non-learned method)")
+    if args.checkpoint:
+        state = load_checkpoint(args.checkpoint)
+        model = model_from_checkpoint(state, use_ema=not args.no_ema, expect_model=args.model)
+        representation = state["config"]["data"]["representation"]
+        dataset_name = state["config"]["data"]["dataset"]
+        channels = event_channels_of(state)
+        label = f"{state['model_spec']['name']} ({args.checkpoint})"
+    else:
+        model = build_model(args.model)
+        if any(p.numel() for p in model.parameters()):
+            raise EventDCError(f"model {args.model!r} is learned: give its --checkpoint")
+        representation, dataset_name, channels = DEFAULTS["data"]["representation"], "eventdc", None
+        label = args.model
+    device = resolve_device(args.device)
+    model.to(device)
+    dataset = build_eval_dataset(args.data, args.split, representation, dataset_name)
+    results = evaluate(model, dataset, device=device, batch_size=args.batch_size, num_workers=args.workers,
+                       max_samples=args.max_samples, save_dir=args.save_pred, min_depth=args.min_depth,
+                       max_depth=args.max_depth, event_channels=channels)
+    print(f"{label} on {args.data} [{args.split}]")
+    print(markdown_table(results))
+    if args.json:
+        write_json(args.json, results)
+        print(f"wrote {args.json}")
+    if args.save_pred:
+        d = Path(args.save_pred)
+        motion = f" --motion {d / 'motion'}" if (d / "motion").is_dir() else ""
+        print(f"wrote predictions to {d / 'pred'}; re-score with: eventdc metrics --pred {d / 'pred'} "
+              f"--gt {d / 'gt'}{motion}")
+    return 0
+
+
+def add_parser(subparsers) -> None:
+    p = subparsers.add_parser("eval", help="metrics (all / dynamic / static) of a checkpoint or a method",
+                              formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    p.add_argument("--data", required=True, help="dataset folder (eventdc layout)")
+    p.add_argument("--split", default="test", choices=["train", "val", "test", "all"])
+    p.add_argument("--checkpoint", help="a checkpoint written by `eventdc train`")
+    p.add_argument("--model", help="a non-learned method by name (e.g. nearest), or the model the "
+                                   "checkpoint must be of")
+    p.add_argument("--json", help="write the metrics here (the `eventdc metrics` format)")
+    p.add_argument("--save-pred", help="write pred/, gt/ and motion/ PNG folders here")
+    p.add_argument("--batch-size", type=int, default=1)
+    p.add_argument("--workers", type=int, default=0)
+    p.add_argument("--max-samples", type=int, default=0, help="0 = the whole split")
+    p.add_argument("--min-depth", type=float)
+    p.add_argument("--max-depth", type=float)
+    p.add_argument("--device", default="auto")
+    p.add_argument("--no-ema", action="store_true", help="use the raw weights even if EMA weights exist")
+    p.set_defaults(func=_cmd_eval)

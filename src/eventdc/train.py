@@ -1,0 +1,555 @@
+"""``eventdc train``: one config, one command, from a 2-core laptop to a multi-GPU node.
+
+- AdamW with the paper's OneCycle: a linear warm-up from ``schedule.initial_lr`` to ``optim.lr`` over
+  the first ``warmup_fraction`` of the steps, then a cosine decay to ``schedule.final_lr``.
+- Gradient clipping, optional EMA weights, optional AMP (bfloat16 on CPU, float16 + GradScaler on CUDA).
+- ``train.batch_size`` is the *global* batch; under ``torchrun --nproc_per_node N`` each process takes
+  1/N of it (gloo on CPU, nccl on GPU, a DistributedSampler), so a config gives the same optimisation
+  on any number of processes.
+- ``out_dir/checkpoints/last.pt`` (every ``ckpt_every`` steps) and ``best.pt`` (best validation
+  metric) are written atomically and hold the resolved config, version, git hash, model spec,
+  optimizer/scheduler/scaler/EMA state, the step and every process's RNG state. ``--resume``
+  continues from ``last.pt``; data order depends only on (seed, epoch), so a run killed and resumed
+  ends with the same weights as one that never stopped (bit for bit on CPU).
+- TensorBoard scalars and image panels in ``out_dir/tb``; progress on rank 0 only.
+"""
+
+from __future__ import annotations
+
+import argparse
+import copy
+import json
+import math
+import os
+import random
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Callable
+
+import numpy as np
+import torch
+import torch.distributed as dist
+from torch import nn
+from torch.utils.data import DataLoader, DistributedSampler
+
+from eventdc.errors import EventDCError
+
+# Keys that may differ between a checkpoint's config and the one given with --resume.
+RESUME_MUTABLE = ("out_dir", "device", "threads", "data.num_workers", "train.log_every",
+                  "train.ckpt_every", "train.val_every", "train.image_every", "val.max_samples",
+                  "val.batch_size", "data.root")
+
+
+# -- schedule -----------------------------------------------------------------------------------
+def one_cycle_lr(step: int, total_steps: int, peak_lr: float, initial_lr: float, final_lr: float,
+                 warmup_fraction: float) -> float:
+    """Learning rate of optimizer step ``step`` (0-based): linear warm-up, then cosine decay."""
+    warmup = max(1, int(round(warmup_fraction * total_steps)))
+    if step < warmup:
+        return initial_lr + (peak_lr - initial_lr) * step / warmup
+    progress = min(1.0, (step - warmup) / max(1, total_steps - 1 - warmup))
+    return final_lr + (peak_lr - final_lr) * 0.5 * (1.0 + math.cos(math.pi * progress))
+
+
+def build_scheduler(optimizer: torch.optim.Optimizer, cfg: dict) -> torch.optim.lr_scheduler.LambdaLR:
+    peak, sched, steps = cfg["optim"]["lr"], cfg["schedule"], cfg["train"]["steps"]
+    return torch.optim.lr_scheduler.LambdaLR(optimizer, lambda s: one_cycle_lr(
+        s, steps, peak, sched["initial_lr"], sched["final_lr"], sched["warmup_fraction"]) / peak)
+
+
+# -- EMA ----------------------------------------------------------------------------------------
+class ModelEMA:
+    """Exponential moving average of a model's floating-point state (parameters and BN statistics)."""
+
+    def __init__(self, model: nn.Module, decay: float):
+        self.decay = decay
+        self.state = {k: v.detach().clone() for k, v in model.state_dict().items()}
+
+    @torch.no_grad()
+    def update(self, model: nn.Module) -> None:
+        for k, v in model.state_dict().items():
+            if v.dtype.is_floating_point:
+                self.state[k].mul_(self.decay).add_(v.detach(), alpha=1.0 - self.decay)
+            else:
+                self.state[k].copy_(v)
+
+
+# -- distributed --------------------------------------------------------------------------------
+@dataclass
+class Dist:
+    rank: int = 0
+    world: int = 1
+    local_rank: int = 0
+
+    @property
+    def enabled(self) -> bool:
+        return self.world > 1
+
+    @property
+    def main(self) -> bool:
+        return self.rank == 0
+
+
+def resolve_device(name: str = "auto", local_rank: int = 0) -> torch.device:
+    if name == "auto":
+        name = f"cuda:{local_rank}" if torch.cuda.is_available() else "cpu"
+    elif name == "cuda":
+        name = f"cuda:{local_rank}"
+    device = torch.device(name)
+    if device.type == "cuda" and not torch.cuda.is_available():
+        raise EventDCError(f"device {name!r} requested but CUDA is not available")
+    return device
+
+
+def setup_distributed(device_name: str) -> tuple[Dist, torch.device]:
+    """Join the torchrun process group if there is one (WORLD_SIZE > 1)."""
+    world = int(os.environ.get("WORLD_SIZE", "1"))
+    info = Dist(int(os.environ.get("RANK", "0")), world, int(os.environ.get("LOCAL_RANK", "0")))
+    device = resolve_device(device_name, info.local_rank)
+    if info.enabled and not dist.is_initialized():
+        if device.type == "cuda":
+            torch.cuda.set_device(device)
+        dist.init_process_group("nccl" if device.type == "cuda" else "gloo")
+    return info, device
+
+
+def _gather(obj: Any, info: Dist) -> list[Any]:
+    if not info.enabled:
+        return [obj]
+    out: list[Any] = [None] * info.world
+    dist.all_gather_object(out, obj)
+    return out
+
+
+# -- RNG ----------------------------------------------------------------------------------------
+def rng_state() -> dict:
+    np_state = np.random.get_state()
+    state = {"torch": torch.get_rng_state(), "python": random.getstate(),
+             "numpy": (np_state[0], torch.from_numpy(np_state[1].astype(np.int64)), *np_state[2:])}
+    if torch.cuda.is_available():
+        state["cuda"] = torch.cuda.get_rng_state_all()
+    return state
+
+
+def set_rng_state(state: dict) -> None:
+    torch.set_rng_state(state["torch"])
+    random.setstate(state["python"])
+    name, keys, *rest = state["numpy"]
+    np.random.set_state((name, keys.numpy().astype(np.uint32), *rest))
+    if "cuda" in state and torch.cuda.is_available():
+        torch.cuda.set_rng_state_all(state["cuda"])
+
+
+def seed_everything(seed: int) -> None:
+    random.seed(seed)
+    np.random.seed(seed % 2**32)
+    torch.manual_seed(seed)
+
+
+# -- data ---------------------------------------------------------------------------------------
+class ResumableSampler(DistributedSampler):
+    """DistributedSampler that can start mid-epoch (after ``start`` of this rank's samples)."""
+
+    def __init__(self, dataset, num_replicas: int, rank: int, seed: int):
+        super().__init__(dataset, num_replicas=num_replicas, rank=rank, shuffle=True, seed=seed,
+                         drop_last=True)
+        self.start = 0
+
+    def __iter__(self):
+        return iter(list(super().__iter__())[self.start:])
+
+    def __len__(self) -> int:
+        return self.num_samples - self.start
+
+
+def build_datasets(cfg: dict) -> tuple[Any, Any]:
+    from eventdc.datasets import Augment, build_dataset
+
+    data = cfg["data"]
+    crop = data["crop"]
+    if crop is not None and (not isinstance(crop, (list, tuple)) or len(crop) != 2):
+        raise EventDCError(f"data.crop must be [height, width] or null, got {crop!r}")
+    jitter = float(data["color_jitter"])
+    augment = Augment(crop_size=tuple(int(c) for c in crop) if crop else None, hflip=bool(data["hflip"]),
+                      brightness=jitter, contrast=jitter, saturation=jitter)
+    common = dict(root=data["root"], representation=data["representation"])
+    train = build_dataset(data["dataset"], split=data["train_split"], augment=augment, seed=cfg["seed"], **common)
+    if len(train) == 0:
+        raise EventDCError(f"training split {data['train_split']!r} is empty", data["root"])
+    val = None
+    if data["val_split"]:
+        val = build_dataset(data["dataset"], split=data["val_split"], **common)
+        if len(val) == 0:
+            raise EventDCError(f"validation split {data['val_split']!r} is empty", data["root"])
+    return train, val
+
+
+def to_device(batch: dict, device: torch.device) -> dict:
+    return {k: (v.to(device, non_blocking=True) if torch.is_tensor(v) else v) for k, v in batch.items()}
+
+
+# -- the trainer --------------------------------------------------------------------------------
+def _flatten(d: dict, prefix: str = "") -> dict:
+    out = {}
+    for k, v in d.items():
+        if isinstance(v, dict) and f"{prefix}{k}" not in ("model.overrides", "loss", "data.representation"):
+            out.update(_flatten(v, f"{prefix}{k}."))
+        else:
+            out[f"{prefix}{k}"] = v
+    return out
+
+
+def check_resume_config(saved: dict, given: dict, source: str) -> None:
+    """Refuse a resume whose config changes what is being trained (model, data, schedule, ...)."""
+    a, b = _flatten(saved), _flatten(given)
+    changed = sorted(k for k in set(a) | set(b) if a.get(k) != b.get(k) and k not in RESUME_MUTABLE)
+    if changed:
+        if "model.name" in changed or "model.overrides" in changed:
+            raise EventDCError(f"checkpoint is of model {saved['model']['name']!r} "
+                               f"{saved['model']['overrides'] or ''} but the config asks for "
+                               f"{given['model']['name']!r} {given['model']['overrides'] or ''}", source)
+        diffs = "; ".join(f"{k}: {a.get(k)!r} -> {b.get(k)!r}" for k in changed[:4])
+        raise EventDCError(f"cannot resume with a different config ({diffs}); only "
+                           f"{', '.join(RESUME_MUTABLE)} may change", source)
+
+
+def _better(metric: str, new: float, old: float | None) -> bool:
+    if old is None:
+        return True
+    return new > old if metric.startswith("delta") else new < old
+
+
+class Trainer:
+    """Runs ``cfg`` to ``train.steps``; ``stop_after`` (tests) stops as a kill would, after that step."""
+
+    def __init__(self, cfg: dict, resume: str | os.PathLike | None = None, progress: bool = True,
+                 stop_after: int | None = None):
+        from eventdc.checkpoint import import_modules, load_checkpoint
+
+        self.cfg, self.progress, self.stop_after = cfg, progress, stop_after
+        import_modules(cfg["imports"])
+        t = cfg["train"]
+        if int(t["steps"]) <= 0:
+            raise EventDCError(f"train.steps must be positive, got {t['steps']}")
+        self.out = Path(cfg["out_dir"])
+        self.ckpt_dir = self.out / "checkpoints"
+        self.resume_state = None
+        if resume is not None:
+            self.resume_state = load_checkpoint(resume)
+            check_resume_config(self.resume_state["config"], cfg, str(resume))
+            if "optimizer" not in self.resume_state:
+                raise EventDCError("checkpoint has no training state (a best.pt?); resume from last.pt", resume)
+        elif (self.ckpt_dir / "last.pt").exists():
+            raise EventDCError("already holds a checkpoint: pass --resume to continue it, or choose "
+                               "another out_dir", self.ckpt_dir / "last.pt")
+
+    # setup ------------------------------------------------------------------------------------
+    def _setup(self) -> None:
+        from eventdc.losses import build_loss
+        from eventdc.models import build_model
+
+        cfg = self.cfg
+        if cfg["deterministic"]:
+            os.environ.setdefault("CUBLAS_WORKSPACE_CONFIG", ":4096:8")
+            torch.use_deterministic_algorithms(True, warn_only=True)
+        if cfg["threads"]:
+            torch.set_num_threads(int(cfg["threads"]))
+        self.dist, self.device = setup_distributed(cfg["device"])
+        batch = int(cfg["train"]["batch_size"])
+        if batch % self.dist.world:
+            raise EventDCError(f"train.batch_size {batch} (global) does not divide over {self.dist.world} processes")
+        self.local_batch = batch // self.dist.world
+
+        seed_everything(cfg["seed"])  # the same initial weights on every rank
+        model = build_model(cfg["model"]["name"], **(cfg["model"]["overrides"] or {}))
+        self.spec = model.eventdc_spec
+        if self.dist.enabled and self.device.type == "cuda" and cfg["train"]["sync_bn"]:
+            model = nn.SyncBatchNorm.convert_sync_batchnorm(model)
+        self.model = model.to(self.device)
+        self.loss = build_loss(cfg["loss"])
+        o = cfg["optim"]
+        params = [p for p in self.model.parameters() if p.requires_grad]
+        if not params:
+            raise EventDCError(f"model {cfg['model']['name']!r} has no trainable parameters")
+        self.optimizer = torch.optim.AdamW(params, lr=o["lr"], betas=tuple(o["betas"]), eps=o["eps"],
+                                           weight_decay=o["weight_decay"])
+        self.scheduler = build_scheduler(self.optimizer, cfg)
+        self.amp = bool(cfg["train"]["amp"])
+        self.amp_dtype = torch.float16 if self.device.type == "cuda" else torch.bfloat16
+        self.scaler = torch.amp.GradScaler(self.device.type, enabled=self.amp and self.amp_dtype == torch.float16)
+        decay = float(cfg["train"]["ema_decay"])
+        self.ema = ModelEMA(self.model, decay) if decay > 0 else None
+        self.step, self.best, self.history = 0, None, []
+
+        self.train_set, self.val_set = build_datasets(cfg)
+        self.sampler = ResumableSampler(self.train_set, self.dist.world, self.dist.rank, cfg["seed"])
+        self.loader = DataLoader(
+            self.train_set, batch_size=self.local_batch, sampler=self.sampler, drop_last=True,
+            num_workers=int(cfg["data"]["num_workers"]), pin_memory=self.device.type == "cuda",
+            # Its own generator: creating a loader iterator must not draw from the global RNG.
+            generator=torch.Generator().manual_seed(cfg["seed"]))
+        self.steps_per_epoch = len(self.sampler) // self.local_batch
+        if self.steps_per_epoch == 0:
+            raise EventDCError(f"the training split has {len(self.train_set)} samples, fewer than one global "
+                               f"batch of {batch}", cfg["data"]["root"])
+
+        if self.resume_state is not None:
+            self._restore(self.resume_state)
+        else:
+            seed_everything(cfg["seed"] + self.dist.rank)
+        self.ddp = self.model
+        if self.dist.enabled:
+            ids = [self.device.index] if self.device.type == "cuda" else None
+            self.ddp = nn.parallel.DistributedDataParallel(self.model, device_ids=ids)
+
+    def _restore(self, state: dict) -> None:
+        from eventdc.checkpoint import load_weights
+
+        if state["model_spec"] != self.spec:
+            raise EventDCError(f"checkpoint is of model {state['model_spec']} but the config builds {self.spec}",
+                               state["path"])
+        if state.get("train_samples") != len(self.train_set):
+            raise EventDCError(f"the training split had {state.get('train_samples')} samples when the "
+                               f"checkpoint was written and has {len(self.train_set)} now", state["path"])
+        load_weights(self.model, state["model"], state["path"])
+        self.optimizer.load_state_dict(state["optimizer"])
+        self.scheduler.load_state_dict(state["scheduler"])
+        self.scaler.load_state_dict(state["scaler"])
+        if self.ema is not None:
+            self.ema.state = {k: v.to(self.device) for k, v in state["ema"].items()}
+        self.step, self.best, self.history = state["step"], state.get("best"), state.get("history", [])
+        rngs = state["rng"]
+        set_rng_state(rngs[self.dist.rank] if self.dist.rank < len(rngs) else rngs[0])
+
+    # checkpoints ------------------------------------------------------------------------------
+    def _state(self, training_state: bool) -> dict:
+        from eventdc import __version__
+
+        cpu = lambda sd: {k: v.detach().cpu() for k, v in sd.items()}
+        layout = getattr(self.train_set, "layout", None)
+        state = {"version": __version__, "git": self._git, "config": self.cfg, "model_spec": self.spec,
+                 "model": cpu(self.model.state_dict()), "ema": cpu(self.ema.state) if self.ema else None,
+                 "step": self.step, "epoch": self.step // self.steps_per_epoch,
+                 "batch_in_epoch": self.step % self.steps_per_epoch, "best": self.best,
+                 "history": self.history, "train_samples": len(self.train_set),
+                 "event_window_us": list(layout.meta["event_window_us"]) if layout else None,
+                 "world_size": self.dist.world, "ddp_rank_max_diff": getattr(self, "rank_max_diff", None),
+                 "time": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())}
+        if training_state:
+            state.update(optimizer=self.optimizer.state_dict(), scheduler=self.scheduler.state_dict(),
+                         scaler=self.scaler.state_dict())
+        return state
+
+    def _save(self, name: str, rngs: list, training_state: bool = True) -> None:
+        from eventdc.checkpoint import save_checkpoint
+
+        state = self._state(training_state)
+        state["rng"] = rngs
+        save_checkpoint(self.ckpt_dir / name, state)
+
+    def _checkpoint(self) -> None:
+        rngs = _gather(rng_state(), self.dist)  # collective: every rank takes part
+        if self.dist.main:
+            self._save("last.pt", rngs)
+
+    # validation -------------------------------------------------------------------------------
+    def _eval_model(self) -> nn.Module:
+        if self.ema is None:
+            return self.model
+        if not hasattr(self, "_ema_model"):
+            self._ema_model = copy.deepcopy(self.model)
+        self._ema_model.load_state_dict(self.ema.state)
+        return self._ema_model
+
+    def _validate(self, writer) -> None:
+        from eventdc.evaluate import evaluate
+        from eventdc.io import write_text
+
+        v = self.cfg["val"]
+        model = self._eval_model()
+        rng = rng_state()  # validation must not change the training's random stream
+        results = evaluate(model, self.val_set, device=self.device, batch_size=int(v["batch_size"]),
+                           max_samples=int(v["max_samples"]), min_depth=v["min_depth"],
+                           max_depth=v["max_depth"], progress=False)
+        set_rng_state(rng)
+        self.model.train()
+        metric = v["metric"]
+        value = results["all"][metric]
+        self.history.append({"step": self.step, **{f"{r}/{k}": m[k] for r, m in results.items()
+                                                     for k in ("rmse_mm", "mae_mm")}})
+        for region, m in results.items():
+            for k in ("rmse_mm", "mae_mm", "rel", "delta_1_05"):
+                writer.add_scalar(f"val_{region}/{k}", m[k], self.step)
+        if _better(metric, value, None if self.best is None else self.best["value"]):
+            self.best = {"step": self.step, "metric": metric, "value": value}
+            self._save("best.pt", [rng_state()], training_state=False)
+        write_text(self.out / "val_history.json", json.dumps(self.history, indent=1) + "\n")
+
+    def _panel(self, writer) -> None:
+        from eventdc.infer import predict
+        from eventdc.viz import colorize_depth, colorize_sparse, compose_panel, depth_panel, error_map
+
+        dataset = self.val_set if self.val_set is not None else self.train_set
+        sample = dataset[0]
+        batch = to_device({k: (v[None] if torch.is_tensor(v) else v) for k, v in sample.items()}, self.device)
+        rng = rng_state()
+        pred = predict(self._eval_model(), batch)[0, 0].cpu().numpy()
+        set_rng_state(rng)
+        self.model.train()
+        gt, sparse = sample["gt"][0].numpy(), sample["sparse"][0].numpy()
+        rgb = np.round(sample["rgb"].permute(1, 2, 0).numpy() * 255).astype(np.uint8)
+        if hasattr(dataset, "raw") and dataset.augment is None:
+            panel = depth_panel(rgb, dataset.raw(0)["events"], sparse, pred, gt)
+        else:
+            panel = compose_panel([("RGB", rgb), ("sparse", colorize_sparse(sparse)),
+                                   ("prediction", colorize_depth(pred)), ("GT", colorize_depth(gt)),
+                                   ("|error| 0-2 m", error_map(pred, gt))], 3)
+        writer.add_image("panel", panel, self.step, dataformats="HWC")
+
+    # the loop ---------------------------------------------------------------------------------
+    def _train_step(self, batch: dict) -> tuple[float, dict, float]:
+        batch = to_device(batch, self.device)
+        with torch.autocast(self.device.type, dtype=self.amp_dtype, enabled=self.amp):
+            output = self.ddp(batch)
+        output = {k: (v.float() if torch.is_tensor(v) else [x.float() for x in v] if isinstance(v, list) else v)
+                  for k, v in output.items()}
+        total, terms = self.loss(output, batch)
+        if not torch.isfinite(total):
+            raise EventDCError(f"loss is {total.item()} at step {self.step} (lr "
+                               f"{self.scheduler.get_last_lr()[0]:.3g}); lower optim.lr or check the data")
+        self.optimizer.zero_grad(set_to_none=True)
+        self.scaler.scale(total).backward()
+        self.scaler.unscale_(self.optimizer)
+        clip = float(self.cfg["optim"]["grad_clip"])
+        params = [p for p in self.model.parameters() if p.grad is not None]
+        grad_norm = torch.nn.utils.clip_grad_norm_(params, clip if clip > 0 else float("inf"))
+        self.scaler.step(self.optimizer)
+        self.scaler.update()
+        self.scheduler.step()
+        if self.ema is not None:
+            self.ema.update(self.model)
+        return total.item(), {k: v.item() for k, v in terms.items()}, float(grad_norm)
+
+    def run(self) -> dict:
+        """Train to ``train.steps``; returns the final (resumable) checkpoint state."""
+        from tqdm import tqdm
+
+        from eventdc.checkpoint import git_hash
+        from eventdc.io import write_yaml
+
+        self._git = git_hash()
+        self._setup()
+        cfg, t = self.cfg, self.cfg["train"]
+        total = int(t["steps"])
+        main = self.dist.main
+        writer = None
+        if main:
+            from torch.utils.tensorboard import SummaryWriter
+
+            write_yaml(self.out / "config.yaml", cfg)
+            writer = SummaryWriter(str(self.out / "tb"), purge_step=self.step or None)
+        bar = tqdm(total=total, initial=self.step, desc="train", unit=" steps", disable=not (main and self.progress),
+                   dynamic_ncols=True)
+        self.model.train()
+        tic, seen = time.perf_counter(), 0
+        try:
+            while self.step < total:
+                epoch = self.step // self.steps_per_epoch
+                self.sampler.set_epoch(epoch)
+                self.sampler.start = (self.step % self.steps_per_epoch) * self.local_batch
+                if hasattr(self.train_set, "set_epoch"):
+                    self.train_set.set_epoch(epoch)
+                for batch in self.loader:
+                    loss, terms, grad_norm = self._train_step(batch)
+                    self.step += 1
+                    seen += self.local_batch * self.dist.world
+                    bar.update(1)
+                    if main:
+                        lr = self.scheduler.get_last_lr()[0]
+                        bar.set_postfix(loss=f"{loss:.4f}", lr=f"{lr:.2e}", epoch=epoch)
+                        if self.step % int(t["log_every"]) == 0 or self.step == total:
+                            writer.add_scalar("train/loss", loss, self.step)
+                            for k, v in terms.items():
+                                writer.add_scalar(f"train/loss_{k}", v, self.step)
+                            writer.add_scalar("train/lr", lr, self.step)
+                            writer.add_scalar("train/grad_norm", grad_norm, self.step)
+                            writer.add_scalar("train/samples_per_s", seen / (time.perf_counter() - tic), self.step)
+                    done = self.step == total
+                    # Validation first, so that last.pt records the best-so-far it produced.
+                    if main and self.val_set is not None and (self.step % int(t["val_every"]) == 0 or done):
+                        self._validate(writer)
+                    if done and self.dist.enabled:
+                        self._check_ranks_agree()  # before the final checkpoint, which records it
+                    if self.step % int(t["ckpt_every"]) == 0 or done:
+                        self._checkpoint()
+                    if main and (self.step % int(t["image_every"]) == 0 or done):
+                        self._panel(writer)
+                    if self.stop_after is not None and self.step >= self.stop_after:
+                        raise _Stopped()
+                    if done:
+                        break
+        except _Stopped:
+            pass
+        finally:
+            bar.close()
+            if writer is not None:
+                writer.close()
+        return self._state(training_state=True)
+
+    def _check_ranks_agree(self) -> None:
+        """DDP keeps every rank's weights equal; verify it (a silent divergence would be a bug)."""
+        diff = torch.zeros((), device=self.device)
+        for p in self.model.state_dict().values():
+            if p.dtype.is_floating_point:
+                ref = p.detach().clone()
+                dist.broadcast(ref, 0)
+                diff = torch.maximum(diff, (ref - p.detach()).abs().max())
+        dist.all_reduce(diff, op=dist.ReduceOp.MAX)
+        self.rank_max_diff = float(diff)
+        if self.rank_max_diff != 0.0:
+            raise EventDCError(f"DDP ranks ended with different weights (max diff {self.rank_max_diff:g})")
+
+
+class _Stopped(Exception):
+    """Raised by ``stop_after``: the run ends as if killed after that step's checkpoint."""
+
+
+# -- command ------------------------------------------------------------------------------------
+def _cmd_train(args) -> int:
+    from eventdc.checkpoint import load_checkpoint
+    from eventdc.config import apply_overrides, load_config, validate
+
+    resume = Path(args.resume_from) if args.resume_from else None
+    if args.resume and resume is None:
+        if not args.config:
+            raise EventDCError("--resume needs --config (to find out_dir), or use --resume-from CHECKPOINT")
+        resume = Path(load_config(args.config, args.overrides)["out_dir"]) / "checkpoints" / "last.pt"
+    if resume is not None and not args.config:
+        cfg = apply_overrides(load_checkpoint(resume)["config"], args.overrides)
+        validate(cfg, resume)
+    elif args.config or args.overrides:
+        cfg = load_config(args.config, args.overrides)
+    else:
+        raise EventDCError("give --config FILE (see configs/), or --resume-from CHECKPOINT")
+    trainer = Trainer(cfg, resume=resume, progress=not args.no_progress)
+    state = trainer.run()
+    if trainer.dist.main:
+        best = state.get("best")
+        print(f"trained {state['step']} steps; checkpoints in {trainer.ckpt_dir}"
+              + (f"; best val {best['metric']} {best['value']:.1f} at step {best['step']}" if best else ""))
+    if trainer.dist.enabled:
+        dist.destroy_process_group()
+    return 0
+
+
+def add_parser(subparsers) -> None:
+    p = subparsers.add_parser("train", help="train a model from a config (torchrun for DDP)",
+                              formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    p.add_argument("--config", help="YAML config (configs/MODEL/DATASET-cpu.yaml, ...)")
+    p.add_argument("overrides", nargs="*", metavar="key=value", help="config overrides, e.g. train.steps=200")
+    p.add_argument("--resume", action="store_true", help="continue from out_dir/checkpoints/last.pt")
+    p.add_argument("--resume-from", metavar="CKPT", help="continue from this checkpoint (its config is used "
+                                                         "unless --config is given)")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar (logs only)")
+    p.set_defaults(func=_cmd_train)

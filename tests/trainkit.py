@@ -1,0 +1,69 @@
+"""Shared helpers for the train/eval/infer/export/bench tests: a tiny registered model and toy data.
+
+``trainkit-net`` is a two-layer conv net that follows the model contract (dict in, ``pred`` out,
+H and W multiples of 32). Configs name this module in ``imports``, so torchrun workers register it too.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import torch
+import torch.nn.functional as F
+from torch import nn
+
+from eventdc.errors import EventDCError
+from eventdc.models.registry import _MODELS, register_model
+
+TEST_MODEL = "trainkit-net"
+
+try:  # TEMPORARY until the lead's eventdc.models.eventdc lands: the registry imports it
+    import eventdc.models.eventdc  # noqa: F401
+except ImportError:
+    import eventdc.models.registry as _registry
+
+    _registry._import_builtin_models = lambda: __import__("eventdc.models.baselines")
+
+
+class TrainkitNet(nn.Module):
+    def __init__(self, width: int = 8, event_channels: int = 5, batch_norm: bool = False):
+        super().__init__()
+        self.conv1 = nn.Conv2d(3 + 1 + event_channels, width, 3, padding=1)
+        self.norm = nn.BatchNorm2d(width) if batch_norm else nn.Identity()
+        self.conv2 = nn.Conv2d(width, 1, 3, padding=1)
+        self.size_multiple = 32
+
+    def forward(self, batch: dict) -> dict:
+        rgb, sparse, events = batch["rgb"], batch["sparse"], batch["events"]
+        H, W = rgb.shape[-2:]
+        if H % 32 or W % 32:
+            raise EventDCError(f"input {W}x{H}: H and W must be multiples of 32")
+        x = torch.cat([rgb, sparse / 10.0, events], 1)
+        # Depth around 10 m at init, so the loss starts high and falls quickly.
+        return {"pred": 10.0 * F.softplus(self.conv2(torch.relu(self.norm(self.conv1(x)))) + 0.5)}
+
+
+if TEST_MODEL not in _MODELS:
+    register_model(TEST_MODEL, "test-only two-layer conv net")(lambda **kw: TrainkitNet(**kw))
+
+
+def toy_dataset(root: Path, frames: int = 4, width: int = 64, height: int = 64) -> Path:
+    """A small toy dataset (the moving box) written once per path."""
+    from eventdc.synth.toy import ToySceneConfig, write_toy_dataset
+
+    if not (root / "meta.yaml").is_file():
+        write_toy_dataset(root, num_frames=frames, cfg=ToySceneConfig(
+            width=width, height=height, box_size_px=(16, 16), event_window_us=5000, event_rate_hz=1000.0))
+    return root
+
+
+def tiny_config(data: Path, out: Path, **sections) -> dict:
+    """A resolved config for a fast CPU run of ``trainkit-net`` on ``data``."""
+    from eventdc.config import load_config
+
+    overrides = [f"imports=[trainkit]", f"model.name={TEST_MODEL}", f"data.root={data}", f"out_dir={out}",
+                 "data.crop=[32,32]", "train.steps=6", "train.batch_size=2", "train.log_every=1",
+                 "train.ckpt_every=2", "train.val_every=3", "train.image_every=3", "val.max_samples=2",
+                 "optim.lr=0.01", "schedule.initial_lr=0.001", "schedule.final_lr=0.001"]
+    overrides += [f"{k}={v}" for k, v in sections.items()]
+    return load_config(None, overrides)
