@@ -44,10 +44,10 @@ def read_mvsec_calib(path: str | os.PathLike, camera: str = "cam0") -> dict:
                                               cam.get("distortion_model", "radtan"))
         R = np.asarray(cam.get("rectification_matrix", np.eye(3)), np.float64).reshape(3, 3)
         P = np.asarray(cam["projection_matrix"], np.float64).reshape(3, 4)
+    except EventDCError as exc:  # (a ValueError too: catch it first)
+        raise EventDCError(exc.reason, path) from None
     except (KeyError, TypeError, ValueError) as exc:
         raise EventDCError(f"{camera} needs intrinsics, resolution, projection_matrix ({exc})", path) from None
-    except EventDCError as exc:
-        raise EventDCError(exc.reason, path) from None
     T = data.get("T_cam0_lidar")
     T = None if T is None else np.asarray(T, np.float64)
     if T is not None and T.shape != (4, 4):

@@ -62,10 +62,10 @@ def _camera(node, name: str, path: Path) -> Camera:
         w, h = (int(v) for v in node["resolution"])
         return Camera.from_intrinsics(node["intrinsics"], w, h, node.get("distortion", ()),
                                       node.get("distortion_model", "radtan"))
+    except EventDCError as exc:  # (a ValueError too: catch it first)
+        raise EventDCError(f"{name}: {exc.reason}", path) from None
     except (KeyError, TypeError, ValueError) as exc:
         raise EventDCError(f"{name} needs intrinsics [fx, fy, cx, cy] and resolution [w, h] ({exc})", path) from None
-    except EventDCError as exc:
-        raise EventDCError(f"{name}: {exc.reason}", path) from None
 
 
 @dataclass

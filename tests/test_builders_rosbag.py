@@ -1,0 +1,283 @@
+"""``eventdc build rosbag`` end to end on tiny ROS1 and ROS2 bags of a known synthetic scene."""
+
+import numpy as np
+import pytest
+import yaml
+
+from eventdc.datasets import EventDCDataset, EventDCLayout
+from eventdc.datasets.builders.rosbag import build_rosbag, decode_image, elevation_beams
+from eventdc.datasets.rigs import load_rig
+from eventdc.errors import EventDCError
+from eventdc.events.formats.rosbag import dvs_typestore
+
+T0 = 1_000_000_000  # us
+K_CAM = [50.0, 50.0, 31.5, 23.5]  # fx fy cx cy of the 64x48 colour camera
+K_EV = [30.0, 30.0, 19.5, 15.5]  # of the 40x32 event camera
+RINGS, STEP = 16, 8
+# LiDAR (x forward, y left, z up) -> camera (x right, y down, z forward), 10 cm above the camera.
+T_CAM_LIDAR = np.array([[0, -1, 0, 0], [0, 0, -1, 0.1], [1, 0, 0, 0], [0, 0, 0, 1]], float)
+T_EV_CAM = np.array([[1, 0, 0, 0.05], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]], float)
+IMAGE_US = [25_000 + 50_000 * k for k in range(6)]  # the last one has no complete event window
+SCAN_US = [28_000, 128_000, 228_000]
+EVENTS_END_US = 250_000
+
+
+def scene_points():
+    """A wall at 10 m (11 columns x 16 rings) and a post at 5 m in front of its left part."""
+    wall = [(10.0, y, -3.5 + 0.5 * r, r) for r in range(RINGS) for y in np.arange(-5.0, 5.5, 1.0)]
+    post = [(5.0, 3.0, -3.5 + 0.5 * r, r) for r in range(4, 8)]
+    return np.array(wall + post, np.float64)
+
+
+def write_bag(path, ros2, compressed, with_ring=True, scan_shift_us=0, rng=None):
+    from rosbags.typesys.stores.ros1_noetic import builtin_interfaces__msg__Time as Time
+
+    store = dvs_typestore(ros2)
+    T = store.types
+    Header = T["std_msgs/msg/Header"]
+
+    def header(t_us):
+        t_ns = (T0 + t_us) * 1000
+        return Header(**({} if ros2 else {"seq": 0}), stamp=Time(sec=t_ns // 10**9, nanosec=t_ns % 10**9),
+                      frame_id="f")
+
+    if ros2:
+        from rosbags.rosbag2 import Writer
+        writer = Writer(path, version=8)
+    else:
+        from rosbags.rosbag1 import Writer
+        writer = Writer(path)
+    ser = store.serialize_cdr if ros2 else store.serialize_ros1
+    img_type = "sensor_msgs/msg/CompressedImage" if compressed else "sensor_msgs/msg/Image"
+    ramp = np.tile((2 * np.arange(64) + 20).astype(np.uint8), (48, 1))
+    rgb = np.stack([ramp, ramp, np.full_like(ramp, 7)], axis=-1)
+    events_written = []
+    msgs = []
+    for t in IMAGE_US:
+        if compressed:
+            import cv2
+            ok, png = cv2.imencode(".png", rgb[..., ::-1])
+            msg = T[img_type](header=header(t), format="png", data=png.ravel())
+        else:
+            msg = T[img_type](header=header(t), height=48, width=64, encoding="rgb8", is_bigendian=0, step=64 * 3,
+                              data=rgb.ravel())
+        msgs.append((t, "/cam/image", img_type, msg))
+    pts = scene_points()
+    fields = [("x", 0, 7), ("y", 4, 7), ("z", 8, 7), ("intensity", 12, 7)] + ([("ring", 16, 4)] if with_ring else [])
+    fields.append(("t", 20, 6))
+    PointField = T["sensor_msgs/msg/PointField"]
+    for t in SCAN_US:
+        rec = np.zeros(len(pts), np.dtype({"names": ["x", "y", "z", "intensity", "ring", "t"],
+                                           "formats": ["<f4", "<f4", "<f4", "<f4", "<u2", "<u4"],
+                                           "offsets": [0, 4, 8, 12, 16, 20], "itemsize": 24}))
+        rec["x"], rec["y"], rec["z"], rec["ring"] = pts[:, 0], pts[:, 1], pts[:, 2], pts[:, 3]
+        rec["t"] = np.arange(len(pts)) * 1000
+        msg = T["sensor_msgs/msg/PointCloud2"](
+            header=header(t + scan_shift_us), height=1, width=len(pts),
+            fields=[PointField(name=n, offset=o, datatype=d, count=1) for n, o, d in fields],
+            is_bigendian=False, point_step=24, row_step=24 * len(pts), data=rec.view(np.uint8).ravel(), is_dense=True)
+        msgs.append((t, "/lidar/points", "sensor_msgs/msg/PointCloud2", msg))
+    Event, EventArray = T["dvs_msgs/msg/Event"], T["dvs_msgs/msg/EventArray"]
+    rng = rng or np.random.default_rng(0)
+    for start in range(0, EVENTS_END_US, 5000):
+        evs = []
+        for t in np.sort(rng.integers(start, start + 5000, 60)):
+            x, y, p = int(rng.integers(0, 40)), int(rng.integers(0, 32)), bool(rng.integers(0, 2))
+            t_ns = (T0 + int(t)) * 1000
+            evs.append(Event(x=x, y=y, ts=Time(sec=t_ns // 10**9, nanosec=t_ns % 10**9), polarity=p))
+            events_written.append((x, y, T0 + int(t)))
+        msgs.append((start + 5000, "/dvs/events", "dvs_msgs/msg/EventArray",
+                     EventArray(header=header(start), height=32, width=40, events=evs)))
+    with writer:
+        conns = {}
+        for t, topic, mtype, msg in sorted(msgs, key=lambda m: m[0]):
+            if topic not in conns:
+                conns[topic] = writer.add_connection(topic, mtype, typestore=store)
+            writer.write(conns[topic], (T0 + t) * 1000, ser(msg, mtype))
+    return np.array(events_written, np.int64)
+
+
+def write_rig(path, **output):
+    rig = {
+        "name": "testrig",
+        "topics": {"image": "/cam/image", "events": "/dvs/events", "lidar": "/lidar/points"},
+        "camera": {"intrinsics": K_CAM, "resolution": [64, 48], "distortion": [0, 0, 0, 0]},
+        "event_camera": {"intrinsics": K_EV, "resolution": [40, 32], "distortion": [0, 0, 0, 0]},
+        "extrinsics": {"T_cam_lidar": T_CAM_LIDAR.tolist(), "T_event_cam": T_EV_CAM.tolist()},
+        "lidar": {"beams": RINGS, "sparse_beam_step": STEP, "ring_field": "ring", "time_field": "t"},
+        "output": {"view": "event", "occlusion_window": 3, **output},
+    }
+    path.write_text(yaml.safe_dump(rig))
+    return path
+
+
+def expected_pixels(K, x0=0, y0=0):
+    """Pixel, depth and ring of every scene point in the event view, by hand (not via project_points)."""
+    fx, fy, cx, cy = K
+    out = []
+    for X, Y, Z, r in scene_points():
+        xc, yc, zc = -Y + 0.05, -Z + 0.1, X  # T_EV_CAM @ T_CAM_LIDAR
+        out.append((int(np.floor(fx * xc / zc + cx + 0.5)) - x0, int(np.floor(fy * yc / zc + cy + 0.5)) - y0, zc, int(r)))
+    return out
+
+
+@pytest.mark.parametrize("ros2,compressed", [(False, False), (True, True)])
+def test_build_rosbag_known_scene(tmp_path, ros2, compressed):
+    bag = tmp_path / ("rec2" if ros2 else "rec.bag")
+    written = write_bag(bag, ros2, compressed)
+    crop = [32, 24] if ros2 else None
+    rig = write_rig(tmp_path / "rig.yaml", crop=crop)
+    stats = build_rosbag(bag, rig, tmp_path / "out")
+    assert stats["samples"] == 5 and stats["skipped_events"] == 1 and stats["written"] == 5
+    layout = EventDCLayout(tmp_path / "out")
+    x0, y0 = (4, 4) if crop else (0, 0)
+    W, H = crop or (40, 32)
+    assert layout.size == (W, H)
+    refs = layout.split("train")
+    assert [r.index for r in refs] == [0, 1, 2, 3, 4]
+    K = layout.calib(refs[0].sequence)["K"]
+    np.testing.assert_allclose(K, [[30, 0, 19.5 - x0], [0, 30, 15.5 - y0], [0, 0, 1]])
+    sample = layout.read_sample(refs[2])
+    assert sample["timestamp_us"] == T0 + IMAGE_US[2]
+    gt, sparse = sample["gt"], sample["sparse"]
+    post = {(u, v) for u, v, z, r in expected_pixels(K_EV, x0, y0) if z == 5.0}
+    checked = 0
+    for u, v, z, ring in expected_pixels(K_EV, x0, y0):
+        if not (0 <= u < W and 0 <= v < H):
+            continue
+        hidden = z == 10.0 and any(abs(u - pu) <= 1 and abs(v - pv) <= 1 for pu, pv in post)
+        if hidden:  # the occlusion window removes wall points next to the nearer post
+            assert gt[v, u] == 0
+            continue
+        assert gt[v, u] == pytest.approx(z, abs=1 / 256)
+        assert sparse[v, u] == (pytest.approx(z, abs=1 / 256) if ring % STEP == 0 else 0)
+        checked += 1
+    assert checked > 40
+    assert np.count_nonzero(sparse) < np.count_nonzero(gt) / 4
+    assert set(np.unique(sparse[sparse > 0] > 0)) == {True} and np.all(gt[sparse > 0] == sparse[sparse > 0])
+    # The event window holds exactly the written events of [t - 15 ms, t + 15 ms) inside the crop.
+    t = T0 + IMAGE_US[2]
+    sel = (written[:, 2] >= t - 15000) & (written[:, 2] < t + 15000)
+    sel &= (written[:, 0] >= x0) & (written[:, 0] < x0 + W) & (written[:, 1] >= y0) & (written[:, 1] < y0 + H)
+    assert len(sample["events"]) == int(sel.sum()) > 0
+    assert sorted(zip(sample["events"].x.tolist(), sample["events"].y.tolist())) == sorted(
+        (int(x) - x0, int(y) - y0) for x, y, _ in written[sel])
+    # RGB: the ramp 2x+20 of the camera, seen through K_ev (identity rotation, infinite depth).
+    u = np.arange(8, W - 8)
+    x_cam = (u + x0 - 19.5) * 50 / 30 + 31.5
+    np.testing.assert_allclose(sample["rgb"][H // 2, 8:W - 8, 0], 2 * x_cam + 20, atol=1.5)
+    assert np.all(sample["rgb"][H // 2, 8:W - 8, 2] == 7)
+    # And the torch side reads it.
+    item = EventDCDataset(tmp_path / "out", "train")[0]
+    assert item["rgb"].shape == (3, H, W) and item["events"].shape == (5, H, W)
+
+
+def test_resume_after_a_crash_writes_only_the_rest(tmp_path, monkeypatch):
+    from eventdc.datasets import layout as layout_mod
+
+    bag = tmp_path / "rec.bag"
+    write_bag(bag, False, False)
+    rig = write_rig(tmp_path / "rig.yaml")
+    real_add = layout_mod.SequenceWriter.add_sample
+    calls = []
+
+    def flaky(self, *a, **k):
+        calls.append(1)
+        if len(calls) == 3:
+            raise KeyboardInterrupt
+        return real_add(self, *a, **k)
+
+    monkeypatch.setattr(layout_mod.SequenceWriter, "add_sample", flaky)
+    with pytest.raises(KeyboardInterrupt):
+        build_rosbag(bag, rig, tmp_path / "out")
+    assert not (tmp_path / "out" / "meta.yaml").exists()
+    monkeypatch.setattr(layout_mod.SequenceWriter, "add_sample", real_add)
+    stats = build_rosbag(bag, rig, tmp_path / "out")
+    assert stats["written"] == 3 and stats["samples"] == 5
+    build_rosbag(bag, rig, tmp_path / "ref")
+    a, b = EventDCLayout(tmp_path / "out"), EventDCLayout(tmp_path / "ref")
+    for ra, rb in zip(a.split("train"), b.split("train"), strict=True):
+        sa, sb = a.read_sample(ra), b.read_sample(rb)
+        np.testing.assert_array_equal(sa["gt"], sb["gt"])
+        assert sa["events"] == sb["events"]
+    again = build_rosbag(bag, rig, tmp_path / "out")
+    assert again["written"] == 0 and again["samples"] == 5
+    # Resuming with other settings is refused instead of mixing two builds.
+    with pytest.raises(EventDCError, match="other parameters"):
+        build_rosbag(bag, write_rig(tmp_path / "rig2.yaml", occlusion_window=5), tmp_path / "out")
+
+
+def test_missing_ring_field_falls_back_to_elevation_bins(tmp_path, capsys):
+    bag = tmp_path / "noring.bag"
+    write_bag(bag, False, False, with_ring=False)
+    stats = build_rosbag(bag, write_rig(tmp_path / "rig.yaml"), tmp_path / "out")
+    assert stats["elevation_beams"] is True
+    err = capsys.readouterr().err
+    assert "no 'ring' field" in err and "binning elevation into 16 bins" in err
+    sample = EventDCLayout(tmp_path / "out").read_sample(EventDCLayout(tmp_path / "out").split("train")[0])
+    assert 0 < np.count_nonzero(sample["sparse"]) < np.count_nonzero(sample["gt"]) / 4
+
+
+def test_elevation_beams_bins_evenly():
+    elev = np.deg2rad(np.linspace(-10, 10, 8))
+    xyz = np.column_stack([np.cos(elev), np.zeros(8), np.sin(elev)])
+    assert elevation_beams(xyz, 8).tolist() == list(range(8))
+
+
+def test_bad_inputs_are_named(tmp_path):
+    bag = tmp_path / "rec.bag"
+    write_bag(bag, False, False)
+    rig = yaml.safe_load(write_rig(tmp_path / "rig.yaml").read_text())
+    rig["topics"]["lidar"] = "/velodyne_points"
+    (tmp_path / "r1.yaml").write_text(yaml.safe_dump(rig))
+    with pytest.raises(EventDCError, match="no lidar topic '/velodyne_points'.*/lidar/points"):
+        build_rosbag(bag, tmp_path / "r1.yaml", tmp_path / "o1")
+    rig = yaml.safe_load(write_rig(tmp_path / "rig.yaml").read_text())
+    rig["extrinsics"]["T_cam_lidar"][0][0] = 2.0
+    (tmp_path / "r2.yaml").write_text(yaml.safe_dump(rig))
+    with pytest.raises(EventDCError, match="T_cam_lidar has no rotation") as info:
+        load_rig(tmp_path / "r2.yaml")
+    assert "r2.yaml" in str(info.value)
+    rig["extrinsics"]["T_cam_lidar"] = [[1, 0], [0, 1]]
+    (tmp_path / "r3.yaml").write_text(yaml.safe_dump(rig))
+    with pytest.raises(EventDCError, match="4x4"):
+        load_rig(tmp_path / "r3.yaml")
+    rig = yaml.safe_load(write_rig(tmp_path / "rig.yaml").read_text())
+    rig["camera"]["intrinsics"] = [-5, 50, 31.5, 23.5]
+    (tmp_path / "r4.yaml").write_text(yaml.safe_dump(rig))
+    with pytest.raises(EventDCError, match="camera: K must have positive focal lengths"):
+        load_rig(tmp_path / "r4.yaml")
+    late = tmp_path / "late.bag"
+    write_bag(late, False, False, scan_shift_us=10_000_000)
+    with pytest.raises(EventDCError, match="timestamps do not overlap: images .* LiDAR"):
+        build_rosbag(late, tmp_path / "rig.yaml", tmp_path / "o2")
+
+
+def test_preset_supplies_topics_and_crop(tmp_path):
+    rig = yaml.safe_load(write_rig(tmp_path / "rig.yaml").read_text())
+    del rig["topics"], rig["output"]
+    rig["preset"] = "fusionportable"
+    rig["event_camera"]["resolution"] = [346, 260]
+    (tmp_path / "fp.yaml").write_text(yaml.safe_dump(rig))
+    loaded = load_rig(tmp_path / "fp.yaml")
+    assert loaded.output["crop"] == [320, 256] and loaded.output["view"] == "event"
+    assert loaded.topics["events"].endswith("events") and loaded.lidar["sparse_beam_step"] == 8
+    with pytest.raises(EventDCError, match="preset without calibration"):
+        load_rig("fusionportable")
+
+
+def test_decode_image_encodings():
+    from types import SimpleNamespace as NS
+
+    grey = np.arange(12, dtype=np.uint8).reshape(3, 4)
+    out = decode_image(NS(encoding="mono8", height=3, width=4, step=4, is_bigendian=0, data=grey.ravel()),
+                       "sensor_msgs/msg/Image")
+    assert out.shape == (3, 4, 3) and np.all(out[..., 1] == grey)
+    bgr = np.zeros((2, 2, 3), np.uint8)
+    bgr[..., 0] = 200  # blue
+    out = decode_image(NS(encoding="bgr8", height=2, width=2, step=6, is_bigendian=0, data=bgr.ravel()),
+                       "sensor_msgs/msg/Image")
+    assert np.all(out[..., 2] == 200) and np.all(out[..., 0] == 0)
+    with pytest.raises(EventDCError, match="unsupported image encoding"):
+        decode_image(NS(encoding="yuv422", height=2, width=2, step=4, is_bigendian=0, data=bytes(8)),
+                     "sensor_msgs/msg/Image")
