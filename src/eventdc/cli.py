@@ -269,6 +269,8 @@ def build_parser() -> argparse.ArgumentParser:
     infer.add_parser(sub)
     export.add_parser(sub)
     bench.add_parser(sub)
+    from eventdc.synth import cli as synth_cli
+    synth_cli.add_parser(sub)
     return parser
 
 

@@ -1,0 +1,62 @@
+"""``eventdc synth``: generate, resume and merge engine datasets (docs/synth.md)."""
+
+from __future__ import annotations
+
+import argparse
+
+from eventdc.synth.config import DEFAULT_PRESET, PRESETS
+
+
+def _cmd_generate(args) -> int:
+    from eventdc.synth.dataset import generate_dataset
+
+    counts = generate_dataset(args.out, args.preset, args.overrides, args.sequences, args.frames_per_seq, args.seed,
+                              args.workers, args.shard, progress=not args.quiet)
+    state = "finished" if counts["finished"] else "not finished yet (other shards pending)"
+    print(f"{args.out}: {counts['written']} samples written, {counts['skipped']} already there; dataset {state}")
+    return 0
+
+
+def _cmd_merge(args) -> int:
+    from eventdc.synth.dataset import merge_datasets
+
+    counts = merge_datasets(args.out, args.sources)
+    state = "finished" if counts["finished"] else "still missing sequences"
+    print(f"{args.out}: {counts['copied']} sequences copied, {counts['skipped']} already there; dataset {state}")
+    return 0
+
+
+def _cmd_presets(args) -> int:
+    from dataclasses import asdict
+
+    base = asdict(PRESETS[DEFAULT_PRESET])
+    for name, cfg in PRESETS.items():
+        changed = {k: v for k, v in asdict(cfg).items() if v != base[k]} if name != DEFAULT_PRESET else {}
+        print(f"{name}{' (default)' if name == DEFAULT_PRESET else ''}: "
+              + (", ".join(f"{k}={v}" for k, v in changed.items()) or "the defaults below"))
+    print("keys: " + ", ".join(f"{k}={v}" for k, v in base.items()))
+    return 0
+
+
+def add_parser(subparsers) -> None:
+    """Register ``eventdc synth`` (generation), ``eventdc synth-merge`` and ``eventdc synth-presets``."""
+    p = subparsers.add_parser("synth", help="the dynamic-scene data engine: generate a dataset",
+                              description="Generate a dataset in the eventdc layout (docs/synth.md). "
+                              "Deterministic, resumable, shardable. See also 'eventdc synth-merge' and 'eventdc synth-presets'.")
+    p.add_argument("--preset", default=DEFAULT_PRESET, help=f"{', '.join(PRESETS)} (default {DEFAULT_PRESET})")
+    p.add_argument("--out", required=True, help="output folder (created; resumed if it holds the same dataset)")
+    p.add_argument("--sequences", type=int, default=1)
+    p.add_argument("--frames-per-seq", type=int, default=10)
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--workers", type=int, default=1, help="processes (results do not depend on it)")
+    p.add_argument("--shard", help="i/n: make sequences i, i+n, ... only (run the n shards anywhere, then merge)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("overrides", nargs="*", metavar="key=value", help="config overrides ('eventdc synth presets' lists keys)")
+    p.set_defaults(func=_cmd_generate)
+    # Separate commands, not sub-commands of synth, whose free key=value arguments would swallow them.
+    m = subparsers.add_parser("synth-merge", help="merge shard folders of 'eventdc synth' into one dataset")
+    m.add_argument("--out", required=True)
+    m.add_argument("sources", nargs="+")
+    m.set_defaults(func=_cmd_merge)
+    q = subparsers.add_parser("synth-presets", help="list the data engine's presets and config keys")
+    q.set_defaults(func=_cmd_presets)

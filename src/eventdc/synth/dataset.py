@@ -1,0 +1,291 @@
+"""Writing engine datasets: workers, shards, resume and merge.
+
+Protocol on disk (on top of docs/dataset-format.md):
+
+* ``ROOT/synth.yaml`` is written first and holds the generator parameters. A run into a folder
+  whose ``synth.yaml`` differs, or that holds anything else, is refused.
+* A sample's events go to ``SEQUENCE/.events/NNNNNN.npy`` before its line in ``timestamps.txt``.
+  When every sample of a sequence is there, ``events.h5`` is written from those parts (in time
+  order) and the parts are removed. A sequence is complete when ``events.h5`` exists.
+* When all sequences are complete, the splits and ``meta.yaml`` are written (the dataset is then
+  finished). Shards (``--shard i/n`` takes sequences ``i, i+n, ...``) may share one folder, or
+  write their own folders that ``merge_datasets`` joins.
+"""
+
+from __future__ import annotations
+
+import math
+import multiprocessing
+import os
+import shutil
+from pathlib import Path
+from typing import Any, Iterator
+
+import numpy as np
+from tqdm import tqdm
+
+from eventdc.datasets.layout import DatasetWriter, SequenceWriter, _read_timestamps, frame_name, make_meta
+from eventdc.errors import EventDCError
+from eventdc.events.stream import EventStream
+from eventdc.io import atomic_path, read_yaml, write_yaml
+from eventdc.synth.config import ENGINE_VERSION, SynthConfig, make_config
+from eventdc.synth.engine import SequenceEngine
+from eventdc.synth.sensors import LIDAR_MODELS
+
+PARAMS_FILE = "synth.yaml"
+PARTS = ".events"
+
+
+def sequence_name(index: int) -> str:
+    return f"seq_{index:05d}"
+
+
+def parse_shard(text: str | None) -> tuple[int, int]:
+    """``"i/n"`` -> (i, n) with 0 <= i < n."""
+    if text is None:
+        return 0, 1
+    i, sep, n = str(text).partition("/")
+    if not sep or not i.strip().isdigit() or not n.strip().isdigit() or int(n) < 1 or int(i) >= int(n):
+        raise EventDCError(f"--shard must be i/n with 0 <= i < n (e.g. 0/4), got {text!r}")
+    return int(i), int(n)
+
+
+def generator_params(preset: str, cfg: SynthConfig, seed: int, sequences: int, frames: int) -> dict[str, Any]:
+    return {"name": "eventdc.synth", "engine_version": ENGINE_VERSION, "preset": preset, "seed": int(seed),
+            "sequences": int(sequences), "frames_per_seq": int(frames), "config": cfg.to_dict()}
+
+
+def _params_diff(a: dict, b: dict, prefix: str = "") -> list[str]:
+    keys = sorted(set(a) | set(b))
+    out = []
+    for k in keys:
+        va, vb = a.get(k), b.get(k)
+        if isinstance(va, dict) and isinstance(vb, dict):
+            out += _params_diff(va, vb, f"{prefix}{k}.")
+        elif va != vb:
+            out.append(f"{prefix}{k}: {vb!r} there, {va!r} asked")
+    return out
+
+
+def claim_folder(root: Path, params: dict) -> None:
+    """Create ``root`` for this dataset, or check that it already holds the same one."""
+    params_path = root / PARAMS_FILE
+    if params_path.is_file():
+        there = read_yaml(params_path) or {}
+        diff = _params_diff(params, there)
+        if diff:
+            raise EventDCError("holds a different dataset (" + "; ".join(diff[:4]) + (" ..." if len(diff) > 4 else "")
+                               + "); choose another --out", root)
+        return
+    if root.exists():
+        if not root.is_dir():
+            raise EventDCError("exists and is not a folder", root)
+        if any(root.iterdir()):
+            raise EventDCError(f"is not empty and has no {PARAMS_FILE}: it holds something else; choose another --out", root)
+    root.mkdir(parents=True, exist_ok=True)
+    write_yaml(params_path, params)
+
+
+def _sequence_writer(root: Path, engine: SequenceEngine, name: str) -> SequenceWriter:
+    return SequenceWriter(root, name, engine.K, engine.extrinsics)
+
+
+def sequence_complete(root: Path, name: str) -> bool:
+    return (root / name / "events.h5").is_file()
+
+
+def _save_part(path: Path, events: EventStream) -> None:
+    with atomic_path(path) as tmp:
+        with open(tmp, "wb") as f:
+            np.save(f, np.stack([events.x.astype(np.int64), events.y.astype(np.int64), events.t.astype(np.int64),
+                                 events.p.astype(np.int64)]))
+
+
+def _load_part(path: Path, width: int, height: int) -> EventStream:
+    try:
+        a = np.load(path)
+    except (OSError, ValueError) as exc:
+        raise EventDCError(f"unreadable event part ({exc}); delete it and its timestamps.txt line to redo", path) from None
+    return EventStream.from_arrays(a[0], a[1], a[2], a[3], width, height)
+
+
+def _finish_sequence(writer: SequenceWriter, frames: int, width: int, height: int) -> None:
+    parts = writer.dir / PARTS
+    chunks = [_load_part(parts / f"{frame_name(i)}.npy", width, height) for i in range(frames)]
+    writer.write_events(chunks, width, height)
+    shutil.rmtree(parts, ignore_errors=True)
+
+
+def _splits(names: list[str], frames: int) -> dict[str, list[str]]:
+    """Whole sequences per split: the last ~10 % test, the 10 % before val (all in each if < 3)."""
+    keys = [[f"{n}/{frame_name(i)}" for i in range(frames)] for n in names]
+    flat = [k for ks in keys for k in ks]
+    if len(names) < 3:
+        return {"train": flat, "val": flat, "test": flat}
+    n_eval = max(1, int(math.ceil(0.1 * len(names))))
+    train = keys[:len(names) - 2 * n_eval]
+    val = keys[len(names) - 2 * n_eval:len(names) - n_eval]
+    test = keys[len(names) - n_eval:]
+    return {"train": [k for ks in train for k in ks], "val": [k for ks in val for k in ks],
+            "test": [k for ks in test for k in ks]}
+
+
+def _meta(params: dict) -> dict:
+    cfg = params["config"]
+    return make_meta("eventdc-synth-" + params["preset"], cfg["width"], cfg["height"],
+                     (-cfg["event_window_us"], cfg["event_window_us"]),
+                     sensors={"camera": f"pinhole, hfov {cfg['hfov_deg']} deg, global shutter, true motion blur",
+                              "events": f"ESIM simulator, preset {cfg['event_preset']}",
+                              "lidar": f"{cfg['lidar_model']} ({len(LIDAR_MODELS[cfg['lidar_model']])} beams"
+                                       f"{', keep ' + str(cfg['lidar_beams_keep']) if cfg['lidar_beams_keep'] else ''}), "
+                                       f"{cfg['lidar_rate_hz']} Hz sweep, latency {cfg['lidar_latency_us']} us"},
+                     generator=params)
+
+
+def finish_if_complete(root: Path, params: dict) -> bool:
+    """Write the splits and ``meta.yaml`` once every sequence is complete."""
+    names = [sequence_name(i) for i in range(params["sequences"])]
+    if not all(sequence_complete(root, n) for n in names):
+        return False
+    if not (root / "meta.yaml").is_file():
+        writer = DatasetWriter(root, _meta(params))
+        writer.write_splits(_splits(names, params["frames_per_seq"]))
+        writer.finish()
+    return True
+
+
+# -- workers ----------------------------------------------------------------------------------------
+_ENGINES: dict[int, SequenceEngine] = {}
+_JOB: dict[str, Any] = {}
+
+
+def _init_worker(cfg: SynthConfig, seed: int, frames: int, threads: int) -> None:
+    import numba
+
+    numba.set_num_threads(max(1, min(threads, numba.config.NUMBA_NUM_THREADS)))
+    _JOB.update(cfg=cfg, seed=seed, frames=frames)
+    _ENGINES.clear()
+
+
+def _engine(seq: int) -> SequenceEngine:
+    if seq not in _ENGINES:
+        _ENGINES.clear()  # tasks come sequence by sequence; keep one
+        _ENGINES[seq] = SequenceEngine(_JOB["cfg"], _JOB["seed"], seq, _JOB["frames"])
+    return _ENGINES[seq]
+
+
+def _render_task(task: tuple[int, int]):
+    seq, frame = task
+    return seq, frame, _engine(seq).sample(frame)
+
+
+def generate_dataset(out: str | os.PathLike, preset: str = "fullsyn-cpu", overrides: list[str] | None = None,
+                     sequences: int = 1, frames_per_seq: int = 10, seed: int = 0, workers: int = 1,
+                     shard: str | None = None, progress: bool = True) -> dict[str, int]:
+    """Generate (or resume) a dataset; returns counts of written, skipped and pending samples."""
+    if sequences < 1 or frames_per_seq < 1:
+        raise EventDCError(f"--sequences and --frames-per-seq must be >= 1, got {sequences} and {frames_per_seq}")
+    if workers < 1:
+        raise EventDCError(f"--workers must be >= 1, got {workers}")
+    shard_i, shard_n = parse_shard(shard)
+    cfg = make_config(preset, overrides)
+    params = generator_params(preset, cfg, seed, sequences, frames_per_seq)
+    root = Path(out)
+    claim_folder(root, params)
+    mine = [s for s in range(sequences) if s % shard_n == shard_i]
+    tasks, skipped = [], 0
+    for s in mine:
+        name = sequence_name(s)
+        if sequence_complete(root, name):
+            skipped += frames_per_seq
+            continue
+        stamps = root / name / "timestamps.txt"
+        done = set()
+        if stamps.is_file():
+            done = set(_read_timestamps(stamps))
+        done = {i for i in done if (root / name / PARTS / f"{frame_name(i)}.npy").is_file()}
+        skipped += len(done)
+        tasks += [(s, f) for f in range(frames_per_seq) if f not in done]
+    writers: dict[int, SequenceWriter] = {}
+    remaining = {s: sum(1 for t in tasks if t[0] == s) for s in mine}
+
+    def results() -> Iterator:
+        if workers == 1 or len(tasks) <= 1:
+            _init_worker(cfg, seed, frames_per_seq, threads=os.cpu_count() or 1)
+            yield from map(_render_task, tasks)
+            return
+        ctx = multiprocessing.get_context("spawn")  # fork would copy numba's thread pool state
+        threads = max(1, (os.cpu_count() or 1) // workers)
+        with ctx.Pool(workers, initializer=_init_worker, initargs=(cfg, seed, frames_per_seq, threads)) as pool:
+            yield from pool.imap(_render_task, tasks, chunksize=1)
+
+    bar = tqdm(total=len(tasks), desc=f"synth {preset}", unit=" sample", disable=not progress, dynamic_ncols=True)
+    try:
+        for s in mine:  # sequences whose samples are all there but not their events file (killed while finishing)
+            if remaining[s] == 0 and not sequence_complete(root, sequence_name(s)):
+                eng = SequenceEngine(cfg, seed, s, frames_per_seq)
+                _finish_sequence(_sequence_writer(root, eng, sequence_name(s)), frames_per_seq, cfg.width, cfg.height)
+        for seq, frame, sample in results():
+            name = sequence_name(seq)
+            if seq not in writers:
+                writers[seq] = _sequence_writer(root, SequenceEngine(cfg, seed, seq, frames_per_seq), name)
+            w = writers[seq]
+            _save_part(w.dir / PARTS / f"{frame_name(frame)}.npy", sample.events)
+            w.add_sample(frame, sample.rgb, sample.sparse, sample.gt, sample.timestamp_us, motion=sample.motion,
+                         instance=sample.instance)
+            remaining[seq] -= 1
+            if remaining[seq] == 0:
+                _finish_sequence(w, frames_per_seq, cfg.width, cfg.height)
+                del writers[seq]
+            bar.update(1)
+    finally:
+        bar.close()
+    finished = finish_if_complete(root, params)
+    return {"written": len(tasks), "skipped": skipped, "finished": int(finished)}
+
+
+def merge_datasets(out: str | os.PathLike, sources: list[str | os.PathLike]) -> dict[str, int]:
+    """Copy the complete sequences of shard folders into ``out`` (same generator parameters)."""
+    if not sources:
+        raise EventDCError("merge needs at least one source folder")
+    params = None
+    for src in sources:
+        p = Path(src) / PARAMS_FILE
+        if not p.is_file():
+            raise EventDCError(f"no {PARAMS_FILE}: not a folder written by 'eventdc synth'", src)
+        these = read_yaml(p) or {}
+        if params is None:
+            params = these
+        elif _params_diff(these, params):
+            raise EventDCError("was generated with other parameters than " + str(sources[0]) + " ("
+                               + "; ".join(_params_diff(these, params)[:3]) + ")", src)
+    root = Path(out)
+    claim_folder(root, params)
+    copied = skipped = 0
+    for src in sources:
+        src = Path(src)
+        if src.resolve() == root.resolve():
+            continue
+        for i in range(params["sequences"]):
+            name = sequence_name(i)
+            if not sequence_complete(src, name):
+                continue
+            if sequence_complete(root, name):
+                skipped += 1
+                continue
+            if (root / name).exists():
+                raise EventDCError(f"holds a partly written {name}; finish it (rerun 'eventdc synth' with the same "
+                                   "arguments) or remove it, then merge again", root)
+            tmp = root / f".{name}.merge"
+            shutil.rmtree(tmp, ignore_errors=True)
+            shutil.copytree(src / name, tmp)
+            os.replace(tmp, root / name)
+            copied += 1
+    finished = finish_if_complete(root, params)
+    return {"copied": copied, "skipped": skipped, "finished": int(finished)}
+
+
+def config_of(root: str | os.PathLike) -> SynthConfig:
+    """The configuration a synth folder was generated with."""
+    params = read_yaml(Path(root) / PARAMS_FILE) or {}
+    return make_config(params.get("preset", "fullsyn-cpu"), params.get("config", {}))

@@ -1,0 +1,135 @@
+"""One sequence of the data engine: scene, sensors, and the samples they record.
+
+A sample is a pure function of (config, seed, sequence, frame): the scene comes from (seed,
+sequence), the sensor noise from (seed, sequence, frame). Samples can therefore be made in any
+order, by any number of processes, and still give the same bytes.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from eventdc.events.stream import EventStream
+from eventdc.geometry import project_to_pixels
+from eventdc.synth.config import SynthConfig
+from eventdc.synth.scene import Scene, make_scene
+from eventdc.synth.sensors import (Camera, EventCamera, Lidar, exposure_us, hat_weights, intrinsics, render_times,
+                                   rgb_sensor)
+
+START_US = 200_000  # first image instant: leaves room for the exposure, event window and LiDAR latency
+
+
+def frame_time_us(cfg: SynthConfig, frame: int) -> int:
+    return int(round(START_US + frame * 1e6 / cfg.frame_rate_hz))
+
+
+@dataclass
+class Sample:
+    rgb: np.ndarray  # H x W x 3 uint8
+    sparse: np.ndarray  # H x W float32 m, 0 = none
+    gt: np.ndarray  # H x W float32 m, 0 = sky / beyond gt_max_depth_m
+    motion: np.ndarray  # H x W uint8, 255 on moving bodies
+    instance: np.ndarray  # H x W uint16
+    events: EventStream
+    timestamp_us: int
+    stats: dict = field(default_factory=dict)
+
+
+def _rng(seed: int, sequence: int, frame: int, stream: int) -> np.random.Generator:
+    return np.random.default_rng(np.random.SeedSequence([int(seed), int(sequence), int(frame), stream]))
+
+
+class SequenceEngine:
+    """Sensors on one scene; ``sample(frame)`` renders the frame's RGB, events, LiDAR and ground truth."""
+
+    def __init__(self, cfg: SynthConfig, seed: int, sequence: int, frames: int, scene: Scene | None = None):
+        self.cfg, self.seed, self.sequence = cfg, int(seed), int(sequence)
+        duration_s = frame_time_us(cfg, frames) * 1e-6 + 0.2
+        self.scene = scene if scene is not None else make_scene(cfg, seed, sequence, duration_s)
+        self.K = intrinsics(cfg.width, cfg.height, cfg.hfov_deg)
+        self.camera = Camera(self.scene, self.K, cfg.width, cfg.height)
+        own_view = cfg.event_baseline_m != 0 or (cfg.event_hfov_deg and cfg.event_hfov_deg != cfg.hfov_deg)
+        self.K_events = intrinsics(cfg.width, cfg.height, cfg.event_hfov_deg or cfg.hfov_deg)
+        self.event_view = Camera(self.scene, self.K_events, cfg.width, cfg.height, cfg.event_baseline_m) if own_view else None
+        self.lidar = Lidar(self.scene, self.camera, cfg)
+
+    @property
+    def extrinsics(self) -> dict[str, np.ndarray]:
+        out = {"camera_from_lidar": self.lidar.T_cl}
+        if self.event_view is not None:
+            T = np.eye(4)
+            T[0, 3] = -self.cfg.event_baseline_m  # the event camera sits to the right
+            out["events_from_camera"] = T
+        return out
+
+    def sample(self, frame: int) -> Sample:
+        cfg, sc = self.cfg, self.scene
+        t = frame_time_us(cfg, frame)
+        gt_view = self.camera.render(t * 1e-6)
+        exposure = exposure_us(cfg, sc.lighting)
+        half_span = max(exposure / 2, cfg.event_window_us)
+        speed = self.camera.image_speed(t * 1e-6, half_span * 1e-6, gt_view)
+        if self.event_view is not None:
+            speed = max(speed, self.event_view.image_speed(t * 1e-6, half_span * 1e-6, self.event_view.render(t * 1e-6)))
+        speed *= 1.2  # margin for points that enter the view during the window
+        times, capped = render_times(t, half_span, speed, cfg)
+        weights = hat_weights(times.astype(np.float64), t - exposure / 2, t + exposure / 2)
+        ev_cam = EventCamera(self.event_view or self.camera, cfg, sc.lighting, seed=self._event_seed(frame))
+        lo, hi = t - cfg.event_window_us, t + cfg.event_window_us
+        first = max(0, int(np.searchsorted(times, lo, side="right")) - 1)
+        last = min(len(times) - 1, int(np.searchsorted(times, hi, side="left")))
+        linear = np.zeros((cfg.height, cfg.width, 3), np.float64)
+        for k, tk in enumerate(times):
+            in_events = first <= k <= last
+            if weights[k] <= 0 and not in_events:
+                continue
+            view = self.camera.render(tk * 1e-6)
+            if weights[k] > 0:
+                linear += weights[k] * view.radiance
+            if in_events:
+                ev_cam.feed(view.radiance if self.event_view is None else self.event_view.render(tk * 1e-6).radiance, tk)
+        events = ev_cam.events(lo, hi)
+        linear = linear.astype(np.float32)
+        if cfg.radial_blur_strength > 0:
+            from eventdc.synth.blur import radial_blur
+
+            linear = radial_blur(linear, cfg.radial_blur_strength, cfg.radial_blur_steps)
+        rgb = rgb_sensor(linear, sc.lighting, exposure, cfg, _rng(self.seed, self.sequence, frame, 1))
+
+        depth = gt_view.depth
+        gt = np.where(np.isfinite(depth) & (depth <= cfg.gt_max_depth_m), depth, 0.0).astype(np.float32)
+        prim = gt_view.prim
+        body = np.where(prim >= 0, sc.prim_obj[np.maximum(prim, 0)], -1)
+        moving = (body >= 0) & sc.moving[np.maximum(body, 0)]
+        instance = np.where(body >= 0, sc.instance_of_body[np.maximum(body, 0)], 0).astype(np.uint16)
+
+        scan = self.lidar.scan(t, _rng(self.seed, self.sequence, frame, 2))
+        sparse = self.lidar.sparse(scan)
+        stats = {"events": len(events), "sparse_density": float(np.count_nonzero(sparse)) / sparse.size,
+                 "dynamic_fraction": float(moving.mean()), "renders": int(len(times)), "capped": bool(capped),
+                 "speed_px_s": float(speed), "lighting": sc.lighting, "ego_mode": sc.ego_mode,
+                 **lidar_misalignment(scan, gt, self.K)}
+        return Sample(rgb, sparse, gt, (moving * 255).astype(np.uint8), instance, events, t, stats)
+
+    def _event_seed(self, frame: int) -> int:
+        return int(_rng(self.seed, self.sequence, frame, 3).integers(1 << 62))
+
+
+def lidar_misalignment(scan, gt: np.ndarray, K: np.ndarray, px: float = 1.0, metres: float = 0.5) -> dict:
+    """Share of in-image LiDAR returns off their surface at the image instant by > ``px`` pixels or
+    > ``metres`` from the GT depth at the pixel they land on (GT 0 counts as off)."""
+    H, W = gt.shape
+    u, v, z = project_to_pixels(scan.points_cam, K)
+    ut, vt, _ = project_to_pixels(scan.true_cam, K)
+    ui, vi = np.floor(u + 0.5), np.floor(v + 0.5)
+    inside = (z > 0) & (ui >= 0) & (ui < W) & (vi >= 0) & (vi < H)
+    if not inside.any():
+        return {"lidar_points": 0, "lidar_off_fraction": math.nan}
+    disp = np.hypot(u - ut, v - vt)[inside]
+    g = gt[vi[inside].astype(int), ui[inside].astype(int)]
+    off = (disp > px) | (g <= 0) | (np.abs(z[inside] - g) > metres)
+    return {"lidar_points": int(inside.sum()), "lidar_off_fraction": float(off.mean()),
+            "lidar_mean_shift_px": float(np.nanmean(disp))}

@@ -1,0 +1,462 @@
+"""Numba ray caster for the analytic scenes of :mod:`eventdc.synth.scene`.
+
+Two casters share one intersection and one surface routine:
+
+* ``cast_camera``: a pinhole image at one instant. Each primitive is tested only on the pixels of
+  its projected bounding box (computed in numpy per render), so the cost is roughly the depth
+  complexity times the pixel count, not primitives x pixels.
+* ``cast_lidar``: a rotating scan with its own instant and pose per column; each column tests only
+  the primitives whose bounding sphere meets its scan plane, and only the beams near it.
+
+Camera rays are ``R_wc @ K^-1 [u, v, 1]`` (not normalised), so the hit parameter is the z-depth;
+LiDAR rays are unit vectors, so it is the range. Surfaces: the ground is two planes (the road at
+z=0, the sidewalks and verges at ``kerb_height``); objects are boxes, vertical cylinders and
+spheres attached to rigid bodies whose pose comes from a per-instant table ``poses[k, obj] =
+(x, y, z, cos yaw, sin yaw)``. Textures are procedural value noise in object (or road) coordinates,
+low-passed by the pixel footprint so that distant texture does not alias into flicker events.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+BOX, CYLINDER, SPHERE = 0, 1, 2
+# Materials (see _albedo). Ground materials are chosen by road coordinates, not by primitive.
+(M_ASPHALT, M_SIDEWALK, M_VERGE, M_CONCRETE, M_FACADE, M_METAL, M_BARK, M_FOLIAGE, M_PAINT, M_GLASS,
+ M_CLOTH, M_SKIN, M_LAMP, M_TAILLIGHT) = range(14)
+GROUND = -1  # primitive id of a ground hit; -2 = sky (no hit)
+SKY = -2
+_EPS = 1e-6
+
+
+# -- noise ----------------------------------------------------------------------------------------
+@numba.njit(cache=True, inline="always")
+def _hash3(ix, iy, iz, seed):
+    h = (ix * 73856093) ^ (iy * 19349663) ^ (iz * 83492791) ^ (seed * 2654435761)
+    h = (h ^ (h >> 13)) * 1274126177
+    h = h ^ (h >> 16)
+    return (h & 0xFFFFFF) * (1.0 / 16777216.0)
+
+
+@numba.njit(cache=True, inline="always")
+def _smooth(t):
+    return t * t * (3.0 - 2.0 * t)
+
+
+@numba.njit(cache=True)
+def _value_noise(x, y, z, seed):
+    ix, iy, iz = math.floor(x), math.floor(y), math.floor(z)
+    fx, fy, fz = _smooth(x - ix), _smooth(y - iy), _smooth(z - iz)
+    ix, iy, iz = np.int64(ix), np.int64(iy), np.int64(iz)
+    c000 = _hash3(ix, iy, iz, seed)
+    c100 = _hash3(ix + 1, iy, iz, seed)
+    c010 = _hash3(ix, iy + 1, iz, seed)
+    c110 = _hash3(ix + 1, iy + 1, iz, seed)
+    c001 = _hash3(ix, iy, iz + 1, seed)
+    c101 = _hash3(ix + 1, iy, iz + 1, seed)
+    c011 = _hash3(ix, iy + 1, iz + 1, seed)
+    c111 = _hash3(ix + 1, iy + 1, iz + 1, seed)
+    x00 = c000 + fx * (c100 - c000)
+    x10 = c010 + fx * (c110 - c010)
+    x01 = c001 + fx * (c101 - c001)
+    x11 = c011 + fx * (c111 - c011)
+    y0 = x00 + fy * (x10 - x00)
+    y1 = x01 + fy * (x11 - x01)
+    return y0 + fz * (y1 - y0)
+
+
+@numba.njit(cache=True)
+def _fbm(x, y, z, freq, octaves, footprint, seed):
+    """Zero-mean fractal noise in about [-0.5, 0.5]; octaves finer than ~2 footprints fade out."""
+    total, amp, norm = 0.0, 1.0, 0.0
+    for k in range(octaves):
+        fade = min(1.0, max(0.0, 1.5 - 2.0 * footprint * freq))
+        if fade <= 0.0:
+            break
+        total += amp * fade * (_value_noise(x * freq, y * freq, z * freq, seed + 31 * k) - 0.5)
+        norm += amp
+        amp *= 0.5
+        freq *= 2.0
+    return total / norm if norm > 0 else 0.0
+
+
+@numba.njit(cache=True, inline="always")
+def _stripe(coord, period, width, footprint):
+    """1 on stripes of ``width`` every ``period`` (box-filtered by the footprint), else 0."""
+    w = max(footprint, 1e-4)
+    phase = coord / period - math.floor(coord / period)
+    d = min(phase, 1.0 - phase) * period  # distance to the stripe centre
+    return min(1.0, max(0.0, (0.5 * width - d) / w + 0.5)) * min(1.0, width / w)
+
+
+# -- intersection ---------------------------------------------------------------------------------
+@numba.njit(cache=True, inline="always")
+def _intersect(kind, ox, oy, oz, dx, dy, dz, sx, sy, sz):
+    """Nearest positive hit parameter of a local-frame ray with a primitive, or inf."""
+    inf = np.inf
+    if kind == BOX:
+        tmin, tmax = -inf, inf
+        for a in range(3):
+            o = ox if a == 0 else (oy if a == 1 else oz)
+            d = dx if a == 0 else (dy if a == 1 else dz)
+            h = sx if a == 0 else (sy if a == 1 else sz)
+            if abs(d) < 1e-12:
+                if o < -h or o > h:
+                    return inf
+            else:
+                t1, t2 = (-h - o) / d, (h - o) / d
+                if t1 > t2:
+                    t1, t2 = t2, t1
+                tmin, tmax = max(tmin, t1), min(tmax, t2)
+                if tmax < tmin:
+                    return inf
+        return tmin if tmin > _EPS else inf
+    if kind == CYLINDER:
+        best = inf
+        a = dx * dx + dy * dy
+        c = ox * ox + oy * oy - sx * sx
+        if a > 1e-12:
+            b = ox * dx + oy * dy
+            disc = b * b - a * c
+            if disc >= 0:
+                t = (-b - math.sqrt(disc)) / a
+                if t > _EPS and abs(oz + t * dz) <= sz:
+                    best = t
+        if abs(dz) > 1e-12:
+            cap = sz if oz > 0 else -sz
+            t = (cap - oz) / dz
+            if _EPS < t < best:
+                px, py = ox + t * dx, oy + t * dy
+                if px * px + py * py <= sx * sx:
+                    best = t
+        return best
+    # sphere
+    a = dx * dx + dy * dy + dz * dz
+    b = ox * dx + oy * dy + oz * dz
+    c = ox * ox + oy * oy + oz * oz - sx * sx
+    disc = b * b - a * c
+    if disc < 0:
+        return inf
+    t = (-b - math.sqrt(disc)) / a
+    return t if t > _EPS else inf
+
+
+@numba.njit(cache=True, inline="always")
+def _to_local(prim, k, ox, oy, oz, dx, dy, dz, prim_obj, prim_off, poses):
+    j = prim_obj[prim]
+    px, py, pz, c, s = poses[k, j, 0], poses[k, j, 1], poses[k, j, 2], poses[k, j, 3], poses[k, j, 4]
+    rx, ry, rz = ox - px, oy - py, oz - pz
+    lx = c * rx + s * ry - prim_off[prim, 0]
+    ly = -s * rx + c * ry - prim_off[prim, 1]
+    lz = rz - prim_off[prim, 2]
+    return lx, ly, lz, c * dx + s * dy, -s * dx + c * dy, dz
+
+
+@numba.njit(cache=True, inline="always")
+def _ground_region(x, y, road):
+    """Road coordinates (s along, l to the left) and the region: 0 road, 1 sidewalk, 2 verge."""
+    kappa, half_width, sidewalk = road[0], road[1], road[2]
+    if abs(kappa) < 1e-9:
+        s, l = x, y
+    else:
+        r = 1.0 / kappa
+        qx, qy = x, y - r  # from the centre (0, r)
+        rho = math.sqrt(qx * qx + qy * qy)
+        l = (abs(r) - rho) if kappa > 0 else (rho - abs(r))
+        ang = math.atan2(qx, -qy) if kappa > 0 else math.atan2(qx, qy)
+        s = abs(r) * ang
+    a = abs(l)
+    region = 0 if a < half_width else (1 if a < half_width + sidewalk else 2)
+    return s, l, region
+
+
+@numba.njit(cache=True, inline="always")
+def _ground(ox, oy, oz, dx, dy, dz, road):
+    """Hit parameter of the two-level ground (road at 0, the rest at kerb height), or inf."""
+    best = np.inf
+    if dz < -1e-12:
+        t = -oz / dz
+        if t > _EPS:
+            _, _, region = _ground_region(ox + t * dx, oy + t * dy, road)
+            if region == 0:
+                best = t
+        t = (road[4] - oz) / dz
+        if _EPS < t < best:
+            _, _, region = _ground_region(ox + t * dx, oy + t * dy, road)
+            if region != 0:
+                best = t
+    return best
+
+
+@numba.njit(cache=True, inline="always")
+def _nearest(k, ox, oy, oz, dx, dy, dz, prim_type, prim_obj, prim_off, prim_size, poses, road, candidates, n_cand):
+    best_t = _ground(ox, oy, oz, dx, dy, dz, road)
+    best_p = GROUND if best_t < np.inf else SKY
+    for q in range(n_cand):
+        i = candidates[q]
+        lx, ly, lz, ldx, ldy, ldz = _to_local(i, k, ox, oy, oz, dx, dy, dz, prim_obj, prim_off, poses)
+        t = _intersect(prim_type[i], lx, ly, lz, ldx, ldy, ldz, prim_size[i, 0], prim_size[i, 1], prim_size[i, 2])
+        if t < best_t:
+            best_t, best_p = t, i
+    return best_t, best_p
+
+
+# -- casters --------------------------------------------------------------------------------------
+@numba.njit(cache=True, parallel=True)
+def cast_camera(origin, R_wc, Kinv, height, width, bbox, prim_type, prim_obj, prim_off, prim_size, poses,
+                road, out_t, out_prim):
+    """Fill ``out_t`` (z-depth, inf = sky) and ``out_prim`` for one pinhole image (pose row 0)."""
+    n = prim_type.shape[0]
+    for v in numba.prange(height):
+        rows = np.empty(n, np.int64)
+        cand = np.empty(n, np.int64)
+        m = 0
+        for i in range(n):
+            if bbox[i, 2] <= v <= bbox[i, 3]:
+                rows[m] = i
+                m += 1
+        for u in range(width):
+            cx = Kinv[0, 0] * u + Kinv[0, 1] * v + Kinv[0, 2]
+            cy = Kinv[1, 1] * v + Kinv[1, 2]
+            dx = R_wc[0, 0] * cx + R_wc[0, 1] * cy + R_wc[0, 2]
+            dy = R_wc[1, 0] * cx + R_wc[1, 1] * cy + R_wc[1, 2]
+            dz = R_wc[2, 0] * cx + R_wc[2, 1] * cy + R_wc[2, 2]
+            c = 0
+            for q in range(m):
+                i = rows[q]
+                if bbox[i, 0] <= u <= bbox[i, 1]:
+                    cand[c] = i
+                    c += 1
+            t, p = _nearest(0, origin[0], origin[1], origin[2], dx, dy, dz, prim_type, prim_obj, prim_off,
+                            prim_size, poses, road, cand, c)
+            out_t[v, u] = t
+            out_prim[v, u] = p
+
+
+@numba.njit(cache=True, parallel=True)
+def cast_lidar(origins, R_wl, elevations, azimuths, prim_type, prim_obj, prim_off, prim_size, prim_radius,
+               poses, road, out_t, out_prim):
+    """Fill ``out_t`` (range, inf = no hit) and ``out_prim`` (beams x columns); column c uses pose row c."""
+    n = prim_type.shape[0]
+    nb = elevations.shape[0]
+    for c in numba.prange(azimuths.shape[0]):
+        ca, sa = math.cos(azimuths[c]), math.sin(azimuths[c])
+        ox, oy, oz = origins[c, 0], origins[c, 1], origins[c, 2]
+        # The column's rays span the plane through the origin with normal R (-sin a, cos a, 0).
+        nx = -R_wl[c, 0, 0] * sa + R_wl[c, 0, 1] * ca
+        ny = -R_wl[c, 1, 0] * sa + R_wl[c, 1, 1] * ca
+        nz = -R_wl[c, 2, 0] * sa + R_wl[c, 2, 1] * ca
+        fx = R_wl[c, 0, 0] * ca + R_wl[c, 0, 1] * sa
+        fy = R_wl[c, 1, 0] * ca + R_wl[c, 1, 1] * sa
+        fz = R_wl[c, 2, 0] * ca + R_wl[c, 2, 1] * sa
+        ux, uy, uz = R_wl[c, 0, 2], R_wl[c, 1, 2], R_wl[c, 2, 2]
+        cand = np.empty(n, np.int64)
+        lo = np.empty(n)
+        hi = np.empty(n)
+        m = 0
+        for i in range(n):
+            j = prim_obj[i]
+            cs, sn = poses[c, j, 3], poses[c, j, 4]
+            wx = poses[c, j, 0] + cs * prim_off[i, 0] - sn * prim_off[i, 1] - ox
+            wy = poses[c, j, 1] + sn * prim_off[i, 0] + cs * prim_off[i, 1] - oy
+            wz = poses[c, j, 2] + prim_off[i, 2] - oz
+            r = prim_radius[i]
+            if abs(wx * nx + wy * ny + wz * nz) > r:
+                continue
+            fwd = wx * fx + wy * fy + wz * fz
+            if fwd < -r:
+                continue
+            up = wx * ux + wy * uy + wz * uz
+            dist = math.sqrt(wx * wx + wy * wy + wz * wz)
+            if dist <= r:
+                lo[m], hi[m] = -10.0, 10.0
+            else:
+                e = math.atan2(up, max(fwd, 1e-9)) if fwd > 0 else (math.pi / 2 if up > 0 else -math.pi / 2)
+                half = math.asin(min(1.0, r / dist))
+                lo[m], hi[m] = (e - half, e + half) if fwd > 0 else (-10.0, 10.0)
+            cand[m] = i
+            m += 1
+        sub = np.empty(m, np.int64)
+        for b in range(nb):
+            ce, se = math.cos(elevations[b]), math.sin(elevations[b])
+            dx = fx * ce + ux * se
+            dy = fy * ce + uy * se
+            dz = fz * ce + uz * se
+            k = 0
+            for q in range(m):
+                if lo[q] <= elevations[b] <= hi[q]:
+                    sub[k] = cand[q]
+                    k += 1
+            t, p = _nearest(c, ox, oy, oz, dx, dy, dz, prim_type, prim_obj, prim_off, prim_size, poses, road, sub, k)
+            out_t[b, c] = t
+            out_prim[b, c] = p
+
+
+# -- surfaces -------------------------------------------------------------------------------------
+@numba.njit(cache=True)
+def _albedo(mat, colour, seed, px, py, pz, nx, ny, nz, footprint, night):
+    """Albedo (r, g, b) and emission (r, g, b) of a material at local point p with normal n."""
+    r, g, b = colour[0], colour[1], colour[2]
+    er, eg, eb = 0.0, 0.0, 0.0
+    if mat == M_FACADE:
+        # Face coordinate along the wall: x on faces facing +-y, y on faces facing +-x.
+        h = px if abs(ny) > abs(nx) else py
+        n = _fbm(px, py, pz, 2.0, 3, footprint, seed)
+        win_x = _stripe(h, 3.0, 1.5, footprint)
+        win_z = _stripe(pz - 1.5, 3.2, 1.6, footprint)
+        brick = 0.9 + 0.5 * n
+        r, g, b = r * brick, g * brick, b * brick
+        if abs(nz) < 0.5:
+            w = win_x * win_z
+            lit = _hash3(np.int64(math.floor(h / 3.0)), np.int64(math.floor((pz - 1.5) / 3.2)), 7, seed) < 0.35
+            r, g, b = r + w * (0.06 - r), g + w * (0.07 - g), b + w * (0.09 - b)
+            if lit:
+                er, eg, eb = 0.9 * w * night, 0.75 * w * night, 0.45 * w * night
+    elif mat == M_FOLIAGE:
+        n = _fbm(px, py, pz, 3.0, 3, footprint, seed)
+        k = 0.6 + 1.6 * n
+        r, g, b = r * k, g * k, b * k
+    elif mat == M_BARK:
+        n = _fbm(px * 4.0, py * 4.0, pz * 0.5, 4.0, 2, footprint, seed)
+        k = 0.7 + 1.0 * n
+        r, g, b = r * k, g * k, b * k
+    elif mat == M_GLASS:
+        n = _fbm(px, py, pz, 1.5, 2, footprint, seed)
+        k = 1.0 + 1.5 * n
+        r, g, b = r * k, g * k, b * k
+    elif mat == M_CLOTH:
+        n = _fbm(px, py, pz, 8.0, 2, footprint, seed)
+        k = 0.8 + 0.8 * n + 0.3 * _stripe(pz, 0.25, 0.08, footprint)
+        r, g, b = r * k, g * k, b * k
+    elif mat == M_LAMP:
+        er, eg, eb = 1.6 * night, 1.5 * night, 1.2 * night
+    elif mat == M_TAILLIGHT:
+        er, eg, eb = 1.0 * night, 0.1 * night, 0.05 * night
+    else:  # paint, metal, concrete, skin: a little noise so that surfaces give events when they move
+        n = _fbm(px, py, pz, 4.0, 2, footprint, seed)
+        k = 1.0 + 0.35 * n
+        r, g, b = r * k, g * k, b * k
+    return r, g, b, er, eg, eb
+
+
+@numba.njit(cache=True)
+def _ground_albedo(x, y, road, footprint):
+    s, l, region = _ground_region(x, y, road)
+    seed = np.int64(road[5])
+    if region == 0:
+        n = _fbm(x, y, 0.0, 3.0, 3, footprint, seed)
+        v = 0.11 + 0.08 * n
+        half = road[1]
+        centre = _stripe(l, 1e9, 0.15, footprint) * _stripe(s, 6.0, 3.0, footprint)
+        edge = _stripe(abs(l) - (half - 0.35), 1e9, 0.15, footprint)
+        paint = max(centre, edge)
+        v = v + paint * (0.65 - v)
+        return v, v, v * 1.02
+    if region == 1:
+        n = _fbm(x, y, 0.0, 4.0, 2, footprint, seed + 5)
+        v = 0.36 + 0.10 * n
+        joints = max(_stripe(s, 1.2, 0.04, footprint), _stripe(l, 1.2, 0.04, footprint))
+        v = v * (1.0 - 0.5 * joints)
+        return v, v * 0.98, v * 0.94
+    n = _fbm(x, y, 0.0, 1.5, 3, footprint, seed + 9)
+    k = 1.0 + 1.2 * n
+    return 0.12 * k, 0.17 * k, 0.07 * k
+
+
+@numba.njit(cache=True)
+def _surface(prim, k, hx, hy, hz, dist, footprint, prim_type, prim_obj, prim_off, prim_size, prim_mat, prim_colour,
+             prim_seed, poses, road, night):
+    """World normal, albedo and emission at world point h on ``prim`` (GROUND for the ground)."""
+    if prim == GROUND:
+        r, g, b = _ground_albedo(hx, hy, road, footprint)
+        return 0.0, 0.0, 1.0, r, g, b, 0.0, 0.0, 0.0
+    j = prim_obj[prim]
+    px, py, pz, c, s = poses[k, j, 0], poses[k, j, 1], poses[k, j, 2], poses[k, j, 3], poses[k, j, 4]
+    rx, ry, rz = hx - px, hy - py, hz - pz
+    ax, ay, az = c * rx + s * ry, -s * rx + c * ry, rz  # object frame
+    lx, ly, lz = ax - prim_off[prim, 0], ay - prim_off[prim, 1], az - prim_off[prim, 2]
+    sx, sy, sz = prim_size[prim, 0], prim_size[prim, 1], prim_size[prim, 2]
+    kind = prim_type[prim]
+    if kind == BOX:
+        qx, qy, qz = abs(lx) / sx, abs(ly) / sy, abs(lz) / sz
+        if qx >= qy and qx >= qz:
+            nx, ny, nz = math.copysign(1.0, lx), 0.0, 0.0
+        elif qy >= qz:
+            nx, ny, nz = 0.0, math.copysign(1.0, ly), 0.0
+        else:
+            nx, ny, nz = 0.0, 0.0, math.copysign(1.0, lz)
+    elif kind == CYLINDER:
+        if abs(abs(lz) - sz) < 1e-4 * max(1.0, sz) and lx * lx + ly * ly < sx * sx * 0.999:
+            nx, ny, nz = 0.0, 0.0, math.copysign(1.0, lz)
+        else:
+            rr = max(math.sqrt(lx * lx + ly * ly), 1e-9)
+            nx, ny, nz = lx / rr, ly / rr, 0.0
+    else:
+        rr = max(math.sqrt(lx * lx + ly * ly + lz * lz), 1e-9)
+        nx, ny, nz = lx / rr, ly / rr, lz / rr
+    r, g, b, er, eg, eb = _albedo(prim_mat[prim], prim_colour[prim], prim_seed[prim], ax, ay, az, nx, ny, nz,
+                                  footprint, night)
+    return c * nx - s * ny, s * nx + c * ny, nz, r, g, b, er, eg, eb
+
+
+@numba.njit(cache=True, parallel=True)
+def shade_camera(origin, R_wc, Kinv, t_img, prim_img, prim_type, prim_obj, prim_off, prim_size, prim_mat,
+                 prim_colour, prim_seed, poses, road, light, out_rgb):
+    """Linear radiance of a cast image. ``light``: sun dir (3), sun rgb (3), ambient rgb (3), sky zenith
+    rgb (3), sky horizon rgb (3), headlight gain, emission gain, pixel angle (rad)."""
+    height, width = t_img.shape
+    fx_, fy_, fz_ = R_wc[0, 2], R_wc[1, 2], R_wc[2, 2]
+    for v in numba.prange(height):
+        for u in range(width):
+            cx = Kinv[0, 0] * u + Kinv[0, 1] * v + Kinv[0, 2]
+            cy = Kinv[1, 1] * v + Kinv[1, 2]
+            dx = R_wc[0, 0] * cx + R_wc[0, 1] * cy + R_wc[0, 2]
+            dy = R_wc[1, 0] * cx + R_wc[1, 1] * cy + R_wc[1, 2]
+            dz = R_wc[2, 0] * cx + R_wc[2, 1] * cy + R_wc[2, 2]
+            norm = math.sqrt(dx * dx + dy * dy + dz * dz)
+            ex, ey, ez = dx / norm, dy / norm, dz / norm
+            p = prim_img[v, u]
+            if p == SKY:
+                w = math.sqrt(max(ez, 0.0))
+                for ch in range(3):
+                    out_rgb[v, u, ch] = light[12 + ch] + w * (light[9 + ch] - light[12 + ch])
+                continue
+            t = t_img[v, u]
+            dist = t * norm
+            hx, hy, hz = origin[0] + t * dx, origin[1] + t * dy, origin[2] + t * dz
+            nx, ny, nz, r, g, b, er, eg, eb = _surface(p, 0, hx, hy, hz, dist, dist * light[17] * 1.0,
+                                                       prim_type, prim_obj, prim_off, prim_size, prim_mat,
+                                                       prim_colour, prim_seed, poses, road, light[16])
+            cos_view = -(nx * ex + ny * ey + nz * ez)
+            if cos_view < 0:  # back faces of thin geometry: light them as the front
+                nx, ny, nz = -nx, -ny, -nz
+                cos_view = -cos_view
+            sun = max(0.0, nx * light[0] + ny * light[1] + nz * light[2])
+            sky = 0.6 + 0.4 * nz
+            head = 0.0
+            if light[15] > 0:
+                ahead = ex * fx_ + ey * fy_ + ez * fz_
+                cone = min(1.0, max(0.0, (ahead - 0.85) / 0.1))
+                head = light[15] * cone * cos_view / (1.0 + dist * dist * 0.02)
+            out_rgb[v, u, 0] = r * (light[3] * sun + light[6] * sky + head) + er
+            out_rgb[v, u, 1] = g * (light[4] * sun + light[7] * sky + head) + eg
+            out_rgb[v, u, 2] = b * (light[5] * sun + light[8] * sky + head) + eb
+
+
+@numba.njit(cache=True, parallel=True)
+def lidar_surface(origins, dirs, ranges, prims, cols, prim_type, prim_obj, prim_off, prim_size, prim_mat,
+                  prim_colour, prim_seed, poses, road, out):
+    """Per LiDAR return: albedo luminance and |cos| of the incidence angle (for dropout)."""
+    for i in numba.prange(ranges.shape[0]):
+        c = cols[i]
+        t = ranges[i]
+        hx = origins[c, 0] + t * dirs[i, 0]
+        hy = origins[c, 1] + t * dirs[i, 1]
+        hz = origins[c, 2] + t * dirs[i, 2]
+        nx, ny, nz, r, g, b, er, eg, eb = _surface(prims[i], c, hx, hy, hz, t, 0.0, prim_type, prim_obj, prim_off,
+                                                   prim_size, prim_mat, prim_colour, prim_seed, poses, road, 0.0)
+        out[i, 0] = 0.2126 * r + 0.7152 * g + 0.0722 * b
+        out[i, 1] = abs(nx * dirs[i, 0] + ny * dirs[i, 1] + nz * dirs[i, 2])
