@@ -67,3 +67,17 @@ def tiny_config(data: Path, out: Path, **sections) -> dict:
                  "optim.lr=0.01", "schedule.initial_lr=0.001", "schedule.final_lr=0.001"]
     overrides += [f"{k}={v}" for k, v in sections.items()]
     return load_config(None, overrides)
+
+
+def tiny_checkpoint(base: Path, model: str = TEST_MODEL, **overrides) -> Path:
+    """``last.pt`` of a 2-step run of ``model`` on the toy data, trained once per ``base``."""
+    from eventdc.train import Trainer
+
+    data = toy_dataset(base / "trainkit_toy")
+    out = base / f"trainkit_run_{model}"
+    last = out / "checkpoints" / "last.pt"
+    if not last.is_file():
+        settings = {"model.name": model, "train.steps": 2, "train.val_every": 100, "train.image_every": 100}
+        cfg = tiny_config(data, out, **{**settings, **overrides})
+        Trainer(cfg, progress=False).run()
+    return last

@@ -1,0 +1,46 @@
+"""eventdc bench latency: exact parameter and MAC counts, a latency, memory in a fresh process."""
+
+import json
+
+import pytest
+
+import trainkit
+from eventdc.bench import count_macs, parse_size, run_all, synthetic_batch
+from eventdc.cli import main
+from eventdc.errors import EventDCError
+
+
+def test_macs_and_params_are_exact_for_a_known_net(tmp_path, capsys):
+    assert main(["bench", "latency", "--model", trainkit.TEST_MODEL, "nearest", "--size", "64x32", "96x64",
+                 "--runs", "2", "--warmup", "1", "--no-isolate", "--imports", "trainkit",
+                 "--json", str(tmp_path / "b.json")]) == 0
+    printed = capsys.readouterr().out
+    assert "| trainkit-net | 64x32 | torch |" in printed and "MACs = FLOPs / 2" in printed
+    rows = json.loads((tmp_path / "b.json").read_text())["rows"]
+    assert [(r["model"], r["size"]) for r in rows] == [
+        ("trainkit-net", "64x32"), ("trainkit-net", "96x64"), ("nearest", "64x32"), ("nearest", "96x64")]
+    net = rows[0]
+    width, inputs = 8, 3 + 1 + 5
+    assert net["params"] == (inputs * 9 + 1) * width + (width * 9 + 1)
+    pixels = 64 * 32
+    assert net["macs"] == pixels * width * inputs * 9 + pixels * width * 9  # conv1 + conv2
+    assert rows[1]["macs"] == net["macs"] * 3  # 96x64 has 3x the pixels
+    assert rows[2]["params"] == rows[2]["macs"] == 0  # non-learned
+    assert all(r["latency_ms"] > 0 for r in rows)
+
+
+def test_isolated_run_reports_peak_memory():
+    (row,) = run_all(["nearest"], [(64, 32)], ["torch"], isolate=True, progress=False, runs=2, warmup=1,
+                     imports=("trainkit",))
+    assert row["peak_mem_mib"] is not None and row["peak_mem_mib"] >= 0
+
+
+def test_onnx_backend_and_bad_sizes():
+    (row,) = run_all([trainkit.TEST_MODEL], [(64, 32)], ["onnx"], isolate=False, progress=False, runs=2,
+                     warmup=1, imports=("trainkit",))
+    assert row["backend"] == "onnx" and row["latency_ms"] > 0 and row["params"] > 0
+    assert parse_size("320x256") == (320, 256)
+    for bad in ("320", "axb", "0x256"):
+        with pytest.raises(EventDCError, match="size"):
+            parse_size(bad)
+    assert count_macs(trainkit.TrainkitNet(), synthetic_batch(32, 32)) > 0

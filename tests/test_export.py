@@ -1,0 +1,66 @@
+"""eventdc export: ONNX that onnxruntime runs and that matches PyTorch on a real sample."""
+
+import json
+
+import numpy as np
+import onnx
+import pytest
+import torch
+
+import trainkit
+from eventdc.checkpoint import load_checkpoint, model_from_checkpoint
+from eventdc.cli import main
+from eventdc.datasets import EventDCDataset
+from eventdc.export import ort_feeds, ort_session
+from eventdc.infer import pad_inputs, predict
+
+
+@pytest.fixture(scope="module")
+def base(tmp_path_factory):
+    return tmp_path_factory.getbasetemp()
+
+
+def test_onnx_export_matches_torch_on_a_real_sample(base, tmp_path, capsys):
+    ckpt = trainkit.tiny_checkpoint(base)
+    data = base / "trainkit_toy"
+    out = tmp_path / "model.onnx"
+    assert main(["export", "--checkpoint", str(ckpt), "--format", "onnx", "--out", str(out),
+                 "--data", str(data), "--runs", "3", "--warmup", "1"]) == 0
+    printed = capsys.readouterr().out
+    assert "max |ORT - torch|" in printed and "onnxruntime" in printed and " ms" in printed
+    proto = onnx.load(str(out))
+    assert proto.opset_import[0].version >= 17
+    meta = {p.key: json.loads(p.value) for p in proto.metadata_props}
+    assert meta["eventdc_model_spec"]["name"] == trainkit.TEST_MODEL
+    state = load_checkpoint(ckpt)
+    model = model_from_checkpoint(state)
+    session = ort_session(out)
+    for i in range(2):
+        sample = {k: (v[None] if torch.is_tensor(v) else v)
+                  for k, v in EventDCDataset(data, "val", representation=meta["representation"])[i].items()}
+        got = session.run(["pred"], ort_feeds(session, pad_inputs(sample)))[0]
+        assert np.abs(got - predict(model, sample).numpy()).max() <= 1e-3
+
+
+def test_dynamic_export_runs_at_another_size(base, tmp_path):
+    ckpt = trainkit.tiny_checkpoint(base)
+    out = tmp_path / "dyn.onnx"
+    assert main(["export", "--checkpoint", str(ckpt), "--out", str(out), "--data", str(base / "trainkit_toy"),
+                 "--dynamic", "--runs", "1", "--warmup", "0"]) == 0
+    model = model_from_checkpoint(load_checkpoint(ckpt))
+    batch = {"rgb": torch.rand(2, 3, 96, 128), "sparse": torch.rand(2, 1, 96, 128) * 20,
+             "events": torch.randn(2, 5, 96, 128)}
+    session = ort_session(out)
+    got = session.run(["pred"], ort_feeds(session, batch))[0]
+    np.testing.assert_allclose(got, predict(model, batch).numpy(), atol=1e-3)
+
+
+def test_failed_parity_writes_no_file(base, tmp_path, capsys):
+    ckpt = trainkit.tiny_checkpoint(base)
+    out = tmp_path / "model.onnx"
+    assert main(["export", "--checkpoint", str(ckpt), "--out", str(out), "--data", str(base / "trainkit_toy"),
+                 "--tolerance", "-1"]) == 2
+    assert "parity check failed" in capsys.readouterr().err
+    assert not out.exists() and not list(tmp_path.iterdir())
+    assert main(["export", "--checkpoint", str(ckpt), "--out", str(out), "--format", "tflite"]) == 2
+    assert "unknown format 'tflite'" in capsys.readouterr().err
