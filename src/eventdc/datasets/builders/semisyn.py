@@ -36,24 +36,31 @@ def window_events(frames: np.ndarray, stamps_us: np.ndarray, t0_us: int, t1_us: 
                   preset: str = "clean", seed: int = 0, max_steps: int = 64) -> EventStream:
     """Events in [t0, t1) simulated from a few video frames (T x H x W linear [0, 1]) around the window.
 
-    The frames are interpolated to sub-pixel motion first; the simulator starts at the first
-    (interpolated) frame at or after ``t0`` and stops at the last one before ``t1``.
+    The frames are interpolated to sub-pixel motion first; the simulator starts at the last
+    (interpolated) sample at or before ``t0`` and runs to the first at or after ``t1``, and the
+    events (time-interpolated between samples, as in ESIM) are cut to the window.
     """
     frames = np.asarray(frames, np.float32)
     stamps_us = np.asarray(stamps_us, np.int64)
-    if len(frames) < 2 or stamps_us[0] > t0_us or stamps_us[-1] < t1_us - 1:
-        raise EventDCError(f"frames cover [{int(stamps_us[0])}, {int(stamps_us[-1])}] us, the window "
+    if len(frames) < 2 or stamps_us[0] > t0_us or stamps_us[-1] < t1_us:
+        raise EventDCError(f"frames cover [{int(stamps_us[0]) if len(stamps_us) else None}, "
+                           f"{int(stamps_us[-1]) if len(stamps_us) else None}] us, the window "
                            f"[{t0_us}, {t1_us}) us needs frames on both sides")
     h, w = frames.shape[1:]
     sim = EventSimulator(h, w, simulator_config(preset), seed=seed)
     chunks = []
+    previous = None
     for frame, t in interpolate_frames(frames, stamps_us, max_px=max_px, max_steps=max_steps):
-        if t < t0_us:
+        if t <= t0_us:
+            previous = (frame, t)
             continue
+        if sim.time_us is None:
+            sim.reset(np.clip(previous[0], 0.0, 1.0), previous[1])
+        chunks.append(sim.step(np.clip(frame, 0.0, 1.0), t))
         if t >= t1_us:
             break
-        chunks.append(sim.step(np.clip(frame, 0.0, 1.0), t))
-    return concatenate(chunks) if chunks else EventStream.empty(w, h)
+    events = concatenate(chunks) if chunks else EventStream.empty(w, h)
+    return events.slice_time(t0_us, t1_us)
 
 
 def _grey(path: Path, box: tuple[int, int, int, int]) -> np.ndarray:
