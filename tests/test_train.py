@@ -118,7 +118,7 @@ def test_clear_errors(toy, tmp_path):
     empty = tmp_path / "empty"
     shutil.copytree(toy, empty)
     (empty / "splits" / "train.txt").write_text("")
-    with pytest.raises(EventDCError, match="training split 'train' is empty"):
+    with pytest.raises(EventDCError, match="split 'train' has no samples"):
         Trainer(trainkit.tiny_config(empty, tmp_path / "y"), progress=False).run()
     with pytest.raises(EventDCError, match="weights do not fit"):
         state = load_checkpoint(last)

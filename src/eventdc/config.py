@@ -22,7 +22,7 @@ from eventdc.errors import EventDCError
 from eventdc.io import read_yaml
 
 # Sections whose keys are owned (and validated) by another component.
-FREE_FORM = ("model.overrides", "loss", "data.representation")
+FREE_FORM = ("model.overrides", "loss", "data.representation", "data.options")
 
 DEFAULTS: dict[str, Any] = {
     "name": "run",
@@ -35,11 +35,12 @@ DEFAULTS: dict[str, Any] = {
     "model": {"name": "eventdc-tiny", "overrides": {}},
     "loss": {"w_re": 1.0, "w_str": 1.0, "w_mot": 0.1},
     "data": {
-        "dataset": "eventdc",
+        "dataset": "eventdc",  # a registered dataset: eventdc, eventdc-released, kitti-dc, dsec, mvsec
         "root": "data/fullsyn-cpu",
+        "options": {},  # extra keyword arguments of that dataset's constructor
         "train_split": "train",
         "val_split": "val",
-        "representation": {"name": "voxel", "num_bins": 5},
+        "representation": {"name": "voxel", "num_bins": 5},  # for datasets that take one
         "crop": None,  # [height, width] random training crop; null = full frames
         "hflip": True,
         "color_jitter": 0.2,  # brightness, contrast and saturation jitter amplitude

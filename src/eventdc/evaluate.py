@@ -76,18 +76,16 @@ def evaluate(model: nn.Module, dataset, *, device: torch.device | str = "cpu", b
     return acc.result()
 
 
-def build_eval_dataset(root: str, split: str, representation: dict, dataset_name: str = "eventdc"):
-    from eventdc.datasets import build_dataset
+def build_eval_dataset(root: str, split: str, data_config: dict | None = None):
+    """The ``split`` of ``root``, read the way the checkpoint's data config says (default: eventdc)."""
+    from eventdc.config import DEFAULTS
+    from eventdc.train import make_dataset
 
-    dataset = build_dataset(dataset_name, root=root, split=split, representation=representation)
-    if len(dataset) == 0:
-        raise EventDCError(f"split {split!r} has no samples", root)
-    return dataset
+    return make_dataset({**DEFAULTS["data"], **(data_config or {}), "root": root}, split)
 
 
 def _cmd_eval(args) -> int:
     from eventdc.checkpoint import load_checkpoint, model_from_checkpoint
-    from eventdc.config import DEFAULTS
     from eventdc.infer import event_channels_of
     from eventdc.metrics import markdown_table, write_json
     from eventdc.models import build_model
@@ -98,19 +96,18 @@ def _cmd_eval(args) -> int:
     if args.checkpoint:
         state = load_checkpoint(args.checkpoint)
         model = model_from_checkpoint(state, use_ema=not args.no_ema, expect_model=args.model)
-        representation = state["config"]["data"]["representation"]
-        dataset_name = state["config"]["data"]["dataset"]
+        data_config = state["config"]["data"]
         channels = event_channels_of(state)
         label = f"{state['model_spec']['name']} ({args.checkpoint})"
     else:
         model = build_model(args.model)
         if any(p.numel() for p in model.parameters()):
             raise EventDCError(f"model {args.model!r} is learned: give its --checkpoint")
-        representation, dataset_name, channels = DEFAULTS["data"]["representation"], "eventdc", None
+        data_config, channels = None, None
         label = args.model
     device = resolve_device(args.device)
     model.to(device)
-    dataset = build_eval_dataset(args.data, args.split, representation, dataset_name)
+    dataset = build_eval_dataset(args.data, args.split, data_config)
     results = evaluate(model, dataset, device=device, batch_size=args.batch_size, num_workers=args.workers,
                        max_samples=args.max_samples, save_dir=args.save_pred, min_depth=args.min_depth,
                        max_depth=args.max_depth, event_channels=channels)

@@ -101,7 +101,7 @@ def _cmd_export(args) -> int:
     model = model_from_checkpoint(state, use_ema=not args.no_ema)
     cfg = state["config"]
     root = args.data or cfg["data"]["root"]
-    dataset = build_eval_dataset(root, args.split, cfg["data"]["representation"], cfg["data"]["dataset"])
+    dataset = build_eval_dataset(root, args.split, cfg["data"])
     sample = {k: (v[None] if torch.is_tensor(v) else v) for k, v in dataset[0].items()}
     check_inputs(sample, event_channels_of(state), root)
     multiple = int(getattr(model, "size_multiple", 32))

@@ -64,8 +64,11 @@ def predict(model: nn.Module, batch: dict, multiple: int | None = None) -> torch
 
 
 def event_channels_of(state: dict) -> int:
+    """The event channels the checkpoint's model was trained on."""
     from eventdc.events.representations import make_representation
 
+    if state.get("event_channels"):
+        return int(state["event_channels"])
     return make_representation(**state["config"]["data"]["representation"]).channels
 
 

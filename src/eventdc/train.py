@@ -163,8 +163,29 @@ class ResumableSampler(DistributedSampler):
         return self.num_samples - self.start
 
 
+def make_dataset(data: dict, split: str, augment=None, seed: int = 0):
+    """A registered dataset from the ``data`` config section; an empty split is refused."""
+    import inspect
+
+    from eventdc.datasets import build_dataset
+    from eventdc.datasets.registry import _DATASETS
+
+    name = data["dataset"]
+    kwargs = dict(root=data["root"], split=split, augment=augment, seed=seed, **(data.get("options") or {}))
+    factory = _DATASETS.get(name)
+    if factory is not None and "representation" in inspect.signature(factory).parameters:
+        kwargs["representation"] = data["representation"]
+    try:
+        dataset = build_dataset(name, **kwargs)
+    except TypeError as exc:
+        raise EventDCError(f"dataset {name!r}: {exc} (check data.options)") from None
+    if len(dataset) == 0:
+        raise EventDCError(f"split {split!r} has no samples", data["root"])
+    return dataset
+
+
 def build_datasets(cfg: dict) -> tuple[Any, Any]:
-    from eventdc.datasets import Augment, build_dataset
+    from eventdc.datasets import Augment
 
     data = cfg["data"]
     crop = data["crop"]
@@ -173,15 +194,8 @@ def build_datasets(cfg: dict) -> tuple[Any, Any]:
     jitter = float(data["color_jitter"])
     augment = Augment(crop_size=tuple(int(c) for c in crop) if crop else None, hflip=bool(data["hflip"]),
                       brightness=jitter, contrast=jitter, saturation=jitter)
-    common = dict(root=data["root"], representation=data["representation"])
-    train = build_dataset(data["dataset"], split=data["train_split"], augment=augment, seed=cfg["seed"], **common)
-    if len(train) == 0:
-        raise EventDCError(f"training split {data['train_split']!r} is empty", data["root"])
-    val = None
-    if data["val_split"]:
-        val = build_dataset(data["dataset"], split=data["val_split"], **common)
-        if len(val) == 0:
-            raise EventDCError(f"validation split {data['val_split']!r} is empty", data["root"])
+    train = make_dataset(data, data["train_split"], augment, cfg["seed"])
+    val = make_dataset(data, data["val_split"]) if data["val_split"] else None
     return train, val
 
 
@@ -283,6 +297,7 @@ class Trainer:
         self.step, self.best, self.history = 0, None, []
 
         self.train_set, self.val_set = build_datasets(cfg)
+        self.event_channels = int((self.val_set or self.train_set)[0]["events"].shape[0])
         self.sampler = ResumableSampler(self.train_set, self.dist.world, self.dist.rank, cfg["seed"])
         self.loader = DataLoader(
             self.train_set, batch_size=self.local_batch, sampler=self.sampler, drop_last=True,
@@ -334,7 +349,7 @@ class Trainer:
                  "batch_in_epoch": self.step % self.steps_per_epoch, "best": self.best,
                  "history": self.history, "train_samples": len(self.train_set),
                  "event_window_us": list(layout.meta["event_window_us"]) if layout else None,
-                 "world_size": self.dist.world, "ddp_rank_max_diff": getattr(self, "rank_max_diff", None),
+                 "event_channels": self.event_channels, "world_size": self.dist.world, "ddp_rank_max_diff": getattr(self, "rank_max_diff", None),
                  "time": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())}
         if training_state:
             state.update(optimizer=self.optimizer.state_dict(), scheduler=self.scheduler.state_dict(),
