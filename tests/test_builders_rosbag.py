@@ -281,3 +281,42 @@ def test_decode_image_encodings():
     with pytest.raises(EventDCError, match="unsupported image encoding"):
         decode_image(NS(encoding="yuv422", height=2, width=2, step=4, is_bigendian=0, data=bytes(8)),
                      "sensor_msgs/msg/Image")
+
+
+@pytest.mark.parametrize("model,dist", [("radtan", [-0.2, 0.05, 0.001, -0.002]), ("equidistant", [0.1, -0.05, 0.01, 0])])
+def test_camera_point_map_undoes_the_distortion(model, dist):
+    import cv2
+
+    from eventdc.datasets.camera import Camera
+
+    cam = Camera.from_intrinsics([60, 62, 40, 30], 80, 60, dist, model)
+    pmap = cam.point_map()
+    # Distort a few ideal pinhole points with OpenCV's forward model; the map must send them back.
+    ideal = np.array([[20.0, 15.0], [40.0, 30.0], [61.0, 44.0]])
+    rays = np.column_stack([(ideal - [40, 30]) / [60, 62], np.ones(3)])[:, None, :]
+    proj = cv2.fisheye.projectPoints if model == "equidistant" else cv2.projectPoints
+    distorted = proj(rays, np.zeros(3), np.zeros(3), cam.K, np.asarray(dist, float))[0].reshape(-1, 2)
+    for (u, v), (ud, vd) in zip(ideal, distorted):
+        x0, y0 = int(np.floor(ud)), int(np.floor(vd))
+        fx, fy = ud - x0, vd - y0  # bilinear read of the map at the sub-pixel distorted position
+        m = pmap[y0:y0 + 2, x0:x0 + 2]
+        val = (m[0, 0] * (1 - fx) * (1 - fy) + m[0, 1] * fx * (1 - fy) + m[1, 0] * (1 - fx) * fy + m[1, 1] * fx * fy)
+        np.testing.assert_allclose(val, [u, v], atol=0.05)
+    with pytest.raises(EventDCError, match="equidistant model needs 4"):
+        Camera.from_intrinsics([60, 62, 40, 30], 80, 60, [0.1], "equidistant")
+
+
+def test_cli_build_rosbag(tmp_path, capsys):
+    from eventdc.cli import main
+
+    bag = tmp_path / "rec.bag"
+    write_bag(bag, False, False)
+    rig = write_rig(tmp_path / "rig.yaml")
+    assert main(["build", "rosbag", "--bag", str(bag), "--rig", str(rig), "--out", str(tmp_path / "out"),
+                 "--sequence", "run1", "--split", "val"]) == 0
+    assert "run1: 5 samples" in capsys.readouterr().out
+    assert EventDCLayout(tmp_path / "out").split("val")[0].sequence == "run1"
+    assert main(["build", "rosbag", "--bag", str(tmp_path / "nope.bag"), "--rig", str(rig), "--out",
+                 str(tmp_path / "o2")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err[-1].startswith("error: ") and "nope.bag" in err[-1]

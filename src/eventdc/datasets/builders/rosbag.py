@@ -279,6 +279,8 @@ def build_rosbag(bag: str | os.PathLike, rig: Rig | str | os.PathLike, out: str 
                  sequence: str | None = None, split: str = "train", max_samples: int | None = None) -> dict:
     """Build one sequence of the eventdc layout from a bag; returns counts. Resumes after a kill."""
     bag = Path(bag)
+    if not bag.exists():
+        raise EventDCError("bag not found", bag)
     rig = rig if isinstance(rig, Rig) else load_rig(rig)
     sequence = sequence or bag.stem
     view = _View(rig)
