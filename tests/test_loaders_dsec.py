@@ -118,3 +118,13 @@ def test_bad_calibration_is_named(tmp_path):
     with pytest.raises(EventDCError, match="cams_03 must be 4x4") as info:
         read_cam_to_cam(path)
     assert "cam_to_cam.yaml" in str(info.value)
+
+
+def test_split_names_sequences(tmp_path):
+    write_dsec(tmp_path)
+    write_dsec(tmp_path, seq="thun_00_a")
+    assert len(build_dataset("dsec", root=tmp_path, split="train")) == 4
+    ds = build_dataset("dsec", root=tmp_path, split="train:thun_00_a")
+    assert len(ds) == 2 and ds.raw(0)["sequence"] == "thun_00_a"
+    with pytest.raises(EventDCError, match="none of the sequences"):
+        build_dataset("dsec", root=tmp_path, split="train:nowhere")

@@ -87,3 +87,10 @@ def test_mvsec_missing_calibration_and_datasets(tmp_path):
     with pytest.raises(EventDCError, match="depth_image_rect_ts") as info:
         build_dataset("mvsec", root=tmp_path, sequences=["indoor_flying1"])
     assert "indoor_flying1_gt.hdf5" in str(info.value)
+
+
+def test_split_names_the_sequences(tmp_path):
+    write_mvsec(tmp_path)
+    assert len(build_dataset("mvsec", root=tmp_path, split="indoor_flying1")) == 2
+    with pytest.raises(EventDCError, match="no MVSEC sequences"):
+        build_dataset("mvsec", root=tmp_path)

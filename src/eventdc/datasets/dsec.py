@@ -230,15 +230,22 @@ def dsec_sequences(root: str | os.PathLike, split: str | None = "train") -> list
 @register_dataset("dsec")
 class DsecDataset(RawSampleDataset):
     """DSEC sequences with disparity GT. ``view`` ``event`` (640x480, camRect0) or ``image``
-    (1440x1080, camRect1); ``sparse``: how the sparse input is drawn from the GT."""
+    (1440x1080, camRect1); ``sparse``: how the sparse input is drawn from the GT. ``split`` is
+    the sub-folder (``train``), optionally with sequences: ``"train:zurich_city_00_a,thun_00_a"``
+    (DSEC has no validation folder, so a config picks validation sequences this way)."""
 
     def __init__(self, root: str | os.PathLike, split: str | None = "train", view: str = "event",
                  sparse: str = "random:5000", window_us: tuple[int, int] = (-15000, 15000),
                  sequences: list[str] | None = None, representation="voxel", augment=None, seed: int = 0):
         super().__init__(representation, augment, seed)
+        if split and ":" in split:
+            split, _, names = split.partition(":")
+            sequences = [n for n in names.split(",") if n]
         paths = dsec_sequences(root, split)
         if sequences is not None:
             paths = [p for p in paths if p.name in set(sequences)]
+            if not paths:
+                raise EventDCError(f"none of the sequences {sequences} found", root)
         self.sequences = [DsecSequence(p, view) for p in paths]
         self.items = [(s, i) for s in range(len(self.sequences)) for i in range(len(self.sequences[s]))]
         self.sparse, self.window_us = sparse, tuple(int(v) for v in window_us)

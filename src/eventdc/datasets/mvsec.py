@@ -195,12 +195,19 @@ class MvsecSequence:
 
 @register_dataset("mvsec")
 class MvsecDataset(RawSampleDataset):
-    """MVSEC depth frames of the given sequences (e.g. ``["outdoor_day1", "outdoor_day2"]``)."""
+    """MVSEC depth frames of the given sequences (e.g. ``["outdoor_day1", "outdoor_day2"]``).
 
-    def __init__(self, root: str | os.PathLike, sequences: list[str] | str, calib: str | os.PathLike | None = None,
+    ``split`` is another way to name them (``"outdoor_day2"`` or ``"outdoor_day1,outdoor_day2"``),
+    so a training config can pick sequences per split.
+    """
+
+    def __init__(self, root: str | os.PathLike, sequences: list[str] | str | None = None,
+                 split: str | None = None, calib: str | os.PathLike | None = None,
                  camera: str = "left", window_us: tuple[int, int] = (-15000, 15000), lidar_max_dt_us: int = 60_000,
                  occlusion_window: int = 5, representation="voxel", augment=None, seed: int = 0):
         super().__init__(representation, augment, seed)
+        if sequences is None:
+            sequences = [n for n in (split or "").split(",") if n]
         names = [sequences] if isinstance(sequences, str) else list(sequences)
         if not names:
             raise EventDCError("no MVSEC sequences given", root)
