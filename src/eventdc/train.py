@@ -448,13 +448,24 @@ class Trainer:
 
     def run(self) -> dict:
         """Train to ``train.steps``; returns the final (resumable) checkpoint state."""
-        from tqdm import tqdm
-
         from eventdc.checkpoint import git_hash
-        from eventdc.io import write_yaml
 
         self._git = git_hash()
-        self._setup()
+        # Process-wide torch settings this run changes, put back afterwards (library use, tests).
+        saved = (torch.are_deterministic_algorithms_enabled(), torch.is_deterministic_algorithms_warn_only_enabled(),
+                 torch.get_num_threads())
+        try:
+            self._setup()
+            return self._loop()
+        finally:
+            torch.use_deterministic_algorithms(saved[0], warn_only=saved[1])
+            torch.set_num_threads(saved[2])
+
+    def _loop(self) -> dict:
+        from tqdm import tqdm
+
+        from eventdc.io import write_yaml
+
         cfg, t = self.cfg, self.cfg["train"]
         total = int(t["steps"])
         main = self.dist.main

@@ -1,0 +1,7 @@
+# eventdc-tiny, the real-time CPU variant on real: CPU setting for a 2-core machine.
+# eventdc train --config configs/eventdc-tiny/real-cpu.yaml
+base: [../_base/cpu.yaml, ../_data/real.yaml]
+name: eventdc-tiny-real-cpu
+out_dir: runs/eventdc-tiny/real-cpu
+model: {name: eventdc-tiny}
+data: {crop: [128, 160]}   # random 160x128 crops of the 320x256 frames

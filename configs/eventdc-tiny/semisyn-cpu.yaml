@@ -1,0 +1,7 @@
+# eventdc-tiny, the real-time CPU variant on semisyn: CPU setting for a 2-core machine.
+# eventdc train --config configs/eventdc-tiny/semisyn-cpu.yaml
+base: [../_base/cpu.yaml, ../_data/semisyn.yaml]
+name: eventdc-tiny-semisyn-cpu
+out_dir: runs/eventdc-tiny/semisyn-cpu
+model: {name: eventdc-tiny}
+data: {crop: [128, 256]}   # random 256x128 crops of the 1216x256 frames
