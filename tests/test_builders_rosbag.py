@@ -320,3 +320,28 @@ def test_cli_build_rosbag(tmp_path, capsys):
                  str(tmp_path / "o2")]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert err[-1].startswith("error: ") and "nope.bag" in err[-1]
+
+
+def test_camera_view_moves_events_into_the_rgb_camera(tmp_path):
+    bag = tmp_path / "rec.bag"
+    written = write_bag(bag, False, False)
+    build_rosbag(bag, write_rig(tmp_path / "rig.yaml", view="camera", occlusion_window=0), tmp_path / "out")
+    layout = EventDCLayout(tmp_path / "out")
+    assert layout.size == (64, 48)
+    s = layout.read_sample(layout.split("train")[1])
+    fx, fy, cx, cy = K_CAM
+    for X, Y, Z, _ in scene_points()[:20]:
+        xc, yc, zc = -Y, -Z + 0.1, X
+        u, v = int(np.floor(fx * xc / zc + cx + 0.5)), int(np.floor(fy * yc / zc + cy + 0.5))
+        if 0 <= u < 64 and 0 <= v < 48:
+            assert s["gt"][v, u] == pytest.approx(zc, abs=1 / 256)
+    # Events: event pixel -> camera pixel through K_cam K_ev^-1 (identity rotation), rounded.
+    t = T0 + IMAGE_US[1]
+    sel = written[(written[:, 2] >= t - 15000) & (written[:, 2] < t + 15000)]
+    u = np.floor((sel[:, 0] - 19.5) * 50 / 30 + 31.5 + 0.5)
+    v = np.floor((sel[:, 1] - 15.5) * 50 / 30 + 23.5 + 0.5)
+    inside = (u >= 0) & (u < 64) & (v >= 0) & (v < 48)
+    assert len(s["events"]) == int(inside.sum()) > 0
+    assert sorted(zip(s["events"].x.tolist(), s["events"].y.tolist())) == sorted(
+        zip(u[inside].astype(int).tolist(), v[inside].astype(int).tolist()))
+    np.testing.assert_array_equal(s["rgb"][10, 5:60, 1], 2 * np.arange(5, 60) + 20)
