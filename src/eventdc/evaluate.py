@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 import torch
 from torch import nn
-from torch.utils.data import DataLoader, Subset
+from torch.utils.data import Subset
 
 from eventdc.errors import EventDCError
 from eventdc.io import DEPTH_SCALE, depth_to_png16
@@ -48,11 +48,12 @@ def evaluate(model: nn.Module, dataset, *, device: torch.device | str = "cpu", b
     from eventdc.datasets.layout import frame_name
     from eventdc.infer import check_inputs, predict
     from eventdc.io import write_depth, write_mask
+    from eventdc.train import make_loader
 
     if len(dataset) == 0:
         raise EventDCError("the split has no samples", getattr(getattr(dataset, "layout", None), "root", None))
     subset = Subset(dataset, range(min(max_samples, len(dataset)))) if max_samples else dataset
-    loader = DataLoader(subset, batch_size=batch_size, shuffle=False, num_workers=num_workers)
+    loader = make_loader(subset, batch_size, num_workers)
     acc = MetricAccumulator(min_depth=min_depth, max_depth=max_depth)
     save_dir = Path(save_dir) if save_dir else None
     model.eval()

@@ -149,7 +149,11 @@ def seed_everything(seed: int) -> None:
 
 # -- data ---------------------------------------------------------------------------------------
 class ResumableSampler(DistributedSampler):
-    """DistributedSampler that can start mid-epoch (after ``start`` of this rank's samples)."""
+    """DistributedSampler that can start mid-epoch (after ``start`` of this rank's samples).
+
+    It yields ``(epoch, index)``: with persistent worker processes, ``EpochIndexed`` then sets the
+    epoch in the worker's copy of the dataset (its augmentation depends on it).
+    """
 
     def __init__(self, dataset, num_replicas: int, rank: int, seed: int):
         super().__init__(dataset, num_replicas=num_replicas, rank=rank, shuffle=True, seed=seed,
@@ -157,10 +161,39 @@ class ResumableSampler(DistributedSampler):
         self.start = 0
 
     def __iter__(self):
-        return iter(list(super().__iter__())[self.start:])
+        return iter([(self.epoch, i) for i in list(super().__iter__())[self.start:]])
 
     def __len__(self) -> int:
         return self.num_samples - self.start
+
+
+class EpochIndexed(torch.utils.data.Dataset):
+    """``dataset[(epoch, index)]`` = ``dataset[index]`` with the augmentation of that epoch."""
+
+    def __init__(self, dataset):
+        self.dataset = dataset
+
+    def __len__(self) -> int:
+        return len(self.dataset)
+
+    def __getitem__(self, item: tuple[int, int]):
+        epoch, index = item
+        if hasattr(self.dataset, "set_epoch"):
+            self.dataset.set_epoch(epoch)
+        return self.dataset[index]
+
+
+def make_loader(dataset, batch_size: int, num_workers: int = 0, sampler=None, drop_last: bool = False,
+                pin_memory: bool = False, seed: int = 0) -> DataLoader:
+    """A DataLoader whose workers (if any) are spawned, persistent processes.
+
+    Spawned, not forked: numba's OpenMP layer (event representations) aborts a forked child.
+    """
+    workers = dict(multiprocessing_context="spawn", persistent_workers=True) if num_workers > 0 else {}
+    return DataLoader(dataset, batch_size=batch_size, sampler=sampler, shuffle=False, drop_last=drop_last,
+                      num_workers=num_workers, pin_memory=pin_memory,
+                      # Its own generator: creating an iterator must not draw from the global RNG.
+                      generator=torch.Generator().manual_seed(seed), **workers)
 
 
 def make_dataset(data: dict, split: str, augment=None, seed: int = 0):
@@ -299,11 +332,9 @@ class Trainer:
         self.train_set, self.val_set = build_datasets(cfg)
         self.event_channels = int((self.val_set or self.train_set)[0]["events"].shape[0])
         self.sampler = ResumableSampler(self.train_set, self.dist.world, self.dist.rank, cfg["seed"])
-        self.loader = DataLoader(
-            self.train_set, batch_size=self.local_batch, sampler=self.sampler, drop_last=True,
-            num_workers=int(cfg["data"]["num_workers"]), pin_memory=self.device.type == "cuda",
-            # Its own generator: creating a loader iterator must not draw from the global RNG.
-            generator=torch.Generator().manual_seed(cfg["seed"]))
+        self.loader = make_loader(EpochIndexed(self.train_set), self.local_batch, int(cfg["data"]["num_workers"]),
+                                  self.sampler, drop_last=True, pin_memory=self.device.type == "cuda",
+                                  seed=cfg["seed"])
         self.steps_per_epoch = len(self.sampler) // self.local_batch
         if self.steps_per_epoch == 0:
             raise EventDCError(f"the training split has {len(self.train_set)} samples, fewer than one global "
@@ -484,8 +515,6 @@ class Trainer:
                 epoch = self.step // self.steps_per_epoch
                 self.sampler.set_epoch(epoch)
                 self.sampler.start = (self.step % self.steps_per_epoch) * self.local_batch
-                if hasattr(self.train_set, "set_epoch"):
-                    self.train_set.set_epoch(epoch)
                 for batch in self.loader:
                     loss, terms, grad_norm = self._train_step(batch)
                     self.step += 1
