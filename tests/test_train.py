@@ -171,3 +171,14 @@ def test_ddp_two_gloo_processes_equal_one_process(toy, tmp_path):
     assert ddp["step"] == single["step"] == 4
     for name, value in single["model"].items():
         torch.testing.assert_close(ddp["model"][name], value, atol=1e-6, rtol=0)
+
+
+@pytest.mark.slow
+def test_resume_with_worker_processes_is_exact_too(toy, tmp_path):
+    extra = {"train.steps": 5, "data.num_workers": 1}
+    straight = Trainer(trainkit.tiny_config(toy, tmp_path / "a", **{"train.steps": 5}), progress=False).run()
+    cfg = trainkit.tiny_config(toy, tmp_path / "b", **extra)
+    Trainer(cfg, progress=False, stop_after=3).run()
+    resumed = Trainer(cfg, resume=tmp_path / "b" / "checkpoints" / "last.pt", progress=False).run()
+    for name, value in straight["model"].items():
+        assert torch.equal(value, resumed["model"][name]), name

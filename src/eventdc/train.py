@@ -276,6 +276,11 @@ class Trainer:
 
         self.cfg, self.progress, self.stop_after = cfg, progress, stop_after
         import_modules(cfg["imports"])
+        from eventdc.metrics import METRIC_KEYS
+
+        if cfg["val"]["metric"] not in METRIC_KEYS:
+            raise EventDCError(f"val.metric {cfg['val']['metric']!r} is not a metric (choose from "
+                               f"{', '.join(METRIC_KEYS)})")
         t = cfg["train"]
         if int(t["steps"]) <= 0:
             raise EventDCError(f"train.steps must be positive, got {t['steps']}")
@@ -421,6 +426,9 @@ class Trainer:
         set_rng_state(rng)
         self.model.train()
         metric = v["metric"]
+        if "all" not in results:
+            raise EventDCError(f"validation split {self.cfg['data']['val_split']!r} has no valid GT pixel",
+                               self.cfg["data"]["root"])
         value = results["all"][metric]
         self.history.append({"step": self.step, **{f"{r}/{k}": m[k] for r, m in results.items()
                                                      for k in ("rmse_mm", "mae_mm")}})
