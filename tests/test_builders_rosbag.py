@@ -345,3 +345,18 @@ def test_camera_view_moves_events_into_the_rgb_camera(tmp_path):
     assert sorted(zip(s["events"].x.tolist(), s["events"].y.tolist())) == sorted(
         zip(u[inside].astype(int).tolist(), v[inside].astype(int).tolist()))
     np.testing.assert_array_equal(s["rgb"][10, 5:60, 1], 2 * np.arange(5, 60) + 20)
+
+
+def test_point_time_field_limits_points_to_the_image_time(tmp_path):
+    bag = tmp_path / "rec.bag"
+    write_bag(bag, False, False)
+    full = build_rosbag(bag, write_rig(tmp_path / "a.yaml", occlusion_window=0), tmp_path / "a")
+    # Scan 0 is stamped 3 ms after image 0; point k has t = k us, so 3050 us keeps points 0..50.
+    cut = build_rosbag(bag, write_rig(tmp_path / "b.yaml", occlusion_window=0, max_point_dt_us=3050), tmp_path / "b")
+    assert full["samples"] == cut["samples"]
+    a, b = EventDCLayout(tmp_path / "a"), EventDCLayout(tmp_path / "b")
+    ga = a.read_sample(a.split("train")[0])["gt"]
+    gb = b.read_sample(b.split("train")[0])["gt"]
+    visible = [(v, u) for u, v, _, _ in expected_pixels(K_EV) if 0 <= u < 40 and 0 <= v < 32]
+    kept = [(v, u) for k, (u, v, _, _) in enumerate(expected_pixels(K_EV)) if k <= 50 and 0 <= u < 40 and 0 <= v < 32]
+    assert np.count_nonzero(ga) == len(set(visible)) and np.count_nonzero(gb) == len(set(kept)) < len(set(visible))

@@ -336,12 +336,17 @@ def build_rosbag(bag: str | os.PathLike, rig: Rig | str | os.PathLike, out: str 
     written = 0
     step, offset = int(rig.lidar["sparse_beam_step"]), int(rig.lidar.get("sparse_beam_offset") or 0)
     window = int(rig.output["occlusion_window"])
+    max_point_dt = int(rig.output.get("max_point_dt_us") or 0)
 
     def emit(i: int, image_msg, image_type: str, scan_msg) -> None:
         nonlocal written
         t, _ = plan[i]
         rgb = view.rgb(decode_image(image_msg, image_type, f"{bag}:{rig.topics['image']}"))
-        xyz, ring, _ = decode_scan(scan_msg)
+        xyz, ring, times = decode_scan(scan_msg)
+        if max_point_dt and times is not None:
+            # Point time = scan stamp + per-point offset; far from the image time it is out of sync.
+            keep = np.abs(stamp_us(scan_msg) + times - t) <= max_point_dt
+            xyz, ring = xyz[keep], ring[keep]
         pts = transform_points(xyz, view.T_view_lidar)
         gt = project_points(pts, view.K, view.height, view.width, occlusion_window=window)
         beam = project_points(pts, view.K, view.height, view.width, values=(ring + 1).astype(np.float32),

@@ -23,7 +23,8 @@ DEFAULTS = {
               "time_field": None, "time_unit": None, "min_range_m": 0.0, "max_range_m": 0.0,
               "time_offset_us": 0},
     "output": {"view": "event", "crop": None, "event_window_us": [-15000, 15000], "occlusion_window": 7,
-               "max_sync_us": 50000, "image_time_offset_us": 0, "every": 1},
+               "max_sync_us": 50000, "image_time_offset_us": 0, "every": 1,
+               "max_point_dt_us": 0},
 }
 
 
