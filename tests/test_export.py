@@ -12,7 +12,7 @@ from eventdc.checkpoint import load_checkpoint, model_from_checkpoint
 from eventdc.cli import main
 from eventdc.datasets import EventDCDataset
 from eventdc.export import ort_feeds, ort_session
-from eventdc.infer import pad_inputs, predict
+from eventdc.infer import as_batch, pad_inputs, predict
 
 
 @pytest.fixture(scope="module")
@@ -36,8 +36,7 @@ def test_onnx_export_matches_torch_on_a_real_sample(base, tmp_path, capsys):
     model = model_from_checkpoint(state)
     session = ort_session(out)
     for i in range(2):
-        sample = {k: (v[None] if torch.is_tensor(v) else v)
-                  for k, v in EventDCDataset(data, "val", representation=meta["representation"])[i].items()}
+        sample = as_batch(EventDCDataset(data, "val", representation=meta["representation"])[i])
         got = session.run(["pred"], ort_feeds(session, pad_inputs(sample)))[0]
         assert np.abs(got - predict(model, sample).numpy()).max() <= 1e-3
 

@@ -9,7 +9,7 @@ from eventdc.checkpoint import load_checkpoint, model_from_checkpoint
 from eventdc.cli import main
 from eventdc.datasets import EventDCDataset
 from eventdc.errors import EventDCError
-from eventdc.infer import check_inputs, pad_inputs, predict
+from eventdc.infer import as_batch, check_inputs, pad_inputs, predict
 from eventdc.io import read_depth, read_rgb, write_depth, write_rgb
 
 
@@ -48,7 +48,7 @@ def test_infer_on_a_non_multiple_of_32_sample_returns_its_size(odd, ckpt, tmp_pa
         depth = read_depth(out / "depth" / f"{ref.key}.png")
         colour = read_rgb(out / "color" / f"{ref.key}.png")
         assert depth.shape == colour.shape[:2] == (40, 72)
-        sample = {k: (v[None] if torch.is_tensor(v) else v) for k, v in dataset[i].items()}
+        sample = as_batch(dataset[i])
         expected = predict(model, sample)[0, 0].numpy()
         np.testing.assert_allclose(depth, expected, atol=0.5 / 256 + 1e-6)  # the PNG's 1/256 m grid
 

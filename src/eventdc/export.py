@@ -93,7 +93,7 @@ def median_latency_ms(fn, runs: int = 20, warmup: int = 3) -> float:
 def _cmd_export(args) -> int:
     from eventdc.checkpoint import load_checkpoint, model_from_checkpoint
     from eventdc.evaluate import build_eval_dataset
-    from eventdc.infer import check_inputs, event_channels_of, pad_inputs, predict
+    from eventdc.infer import as_batch, check_inputs, event_channels_of, pad_inputs, predict
 
     if args.format != "onnx":
         raise EventDCError(f"unknown format {args.format!r} (supported: onnx)")
@@ -102,7 +102,7 @@ def _cmd_export(args) -> int:
     cfg = state["config"]
     root = args.data or cfg["data"]["root"]
     dataset = build_eval_dataset(root, args.split, cfg["data"])
-    sample = {k: (v[None] if torch.is_tensor(v) else v) for k, v in dataset[0].items()}
+    sample = as_batch(dataset[0])
     check_inputs(sample, event_channels_of(state), root)
     multiple = int(getattr(model, "size_multiple", 32))
     padded = pad_inputs({k: sample[k] for k in INPUTS if k in sample}, multiple)

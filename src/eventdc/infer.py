@@ -73,7 +73,7 @@ def event_channels_of(state: dict) -> int:
 
 
 # -- inputs -------------------------------------------------------------------------------------
-def _one(sample: dict) -> dict:
+def as_batch(sample: dict) -> dict:
     """A dataset sample (C×H×W tensors) as a batch of one."""
     return {k: (v[None] if torch.is_tensor(v) else v) for k, v in sample.items()}
 
@@ -92,7 +92,7 @@ def samples_from_dir(path: Path, representation, split: str, index: int | None) 
         raise EventDCError(f"no sample{'' if index is None else f' with index {index}'} in split "
                            f"{split!r}", path)
     for i in keep:
-        yield dataset.samples[i].key, _one(dataset[i])
+        yield dataset.samples[i].key, as_batch(dataset[i])
 
 
 def sample_from_files(rgb: str, sparse: str, events: str, representation, calib: str | None,
@@ -123,7 +123,7 @@ def sample_from_files(rgb: str, sparse: str, events: str, representation, calib:
     raw = {"rgb": image, "sparse": depth, "gt": np.zeros_like(depth), "motion": None, "events": stream,
            "K": np.eye(3) if K is None else K, "sequence": "", "index": 0,
            "timestamp_us": -1 if timestamp_us is None else timestamp_us}
-    batch = _one(to_tensors(raw, representation))
+    batch = as_batch(to_tensors(raw, representation))
     if K is None:
         del batch["K"]  # no made-up intrinsics: a model that needs K asks for --calib
     return batch

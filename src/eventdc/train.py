@@ -441,12 +441,12 @@ class Trainer:
         write_text(self.out / "val_history.json", json.dumps(self.history, indent=1) + "\n")
 
     def _panel(self, writer) -> None:
-        from eventdc.infer import predict
+        from eventdc.infer import as_batch, predict
         from eventdc.viz import colorize_depth, colorize_sparse, compose_panel, depth_panel, error_map
 
         dataset = self.val_set if self.val_set is not None else self.train_set
         sample = dataset[0]
-        batch = to_device({k: (v[None] if torch.is_tensor(v) else v) for k, v in sample.items()}, self.device)
+        batch = to_device(as_batch(sample), self.device)
         rng = rng_state()
         pred = predict(self._eval_model(), batch)[0, 0].cpu().numpy()
         set_rng_state(rng)
