@@ -175,3 +175,16 @@ def test_slider_depth_frames_through_the_semisyn_event_path():
     assert (events.p > 0).any() and (events.p < 0).any()
     # The same call is deterministic (seeded), so a rebuilt dataset has identical events.
     assert window_events(frames, stamps, t - 15000, t + 15000, max_px=0.5, preset="clean") == events
+
+
+def test_cli_build_semisyn(tmp_path, capsys):
+    from eventdc.cli import main
+
+    raw, dc = write_kitti(tmp_path)
+    args = ["build", "semisyn", "--kitti-raw", str(raw), "--kitti-dc", str(dc), "--out", str(tmp_path / "o"),
+            "--crop", "64", "32", "--blur-steps", "3", "--max-samples", "2"]
+    assert main(args) == 0
+    assert "2 samples in 1 sequences (2 written now)" in capsys.readouterr().out
+    assert EventDCLayout(tmp_path / "o").size == (64, 32)
+    assert main(args[:-4] + ["--crop", "999", "32"]) == 2
+    assert "does not fit" in capsys.readouterr().err

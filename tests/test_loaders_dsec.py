@@ -128,3 +128,14 @@ def test_split_names_sequences(tmp_path):
     assert len(ds) == 2 and ds.raw(0)["sequence"] == "thun_00_a"
     with pytest.raises(EventDCError, match="none of the sequences"):
         build_dataset("dsec", root=tmp_path, split="train:nowhere")
+
+
+def test_cli_build_dsec(tmp_path, capsys):
+    from eventdc.cli import main
+
+    write_dsec(tmp_path)
+    assert main(["build", "dsec", "--root", str(tmp_path), "--out", str(tmp_path / "o"), "--out-split", "test"]) == 0
+    assert "2 samples in 1 sequences" in capsys.readouterr().out
+    assert len(EventDCLayout(tmp_path / "o").split("test")) == 2
+    assert main(["build", "dsec", "--root", str(tmp_path / "nowhere"), "--out", str(tmp_path / "o2")]) == 2
+    assert "DSEC folder not found" in capsys.readouterr().err

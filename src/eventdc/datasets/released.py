@@ -116,7 +116,7 @@ class ReleasedEventDCDataset(RawSampleDataset):
         if not self.root.is_dir():
             raise EventDCError("released EventDC folder not found", self.root)
         self.folders = {**DEFAULT_FOLDERS, **(folders or {})}
-        unknown = set(self.folders) - set(DEFAULT_FOLDERS) - {"intrinsics"}
+        unknown = set(self.folders) - set(DEFAULT_FOLDERS)
         if unknown:
             raise EventDCError(f"unknown folder keys {sorted(unknown)} (use {sorted(DEFAULT_FOLDERS)})")
         self.ext = {k: ".png" for k in self.folders}
