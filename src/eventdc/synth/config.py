@@ -115,7 +115,8 @@ class SynthConfig:
 
 PRESETS: dict[str, SynthConfig] = {
     "fullsyn": SynthConfig(width=512, height=256),
-    "fullsyn-cpu": SynthConfig(),
+    # Half the columns of fullsyn at half its width: one column per pixel in both.
+    "fullsyn-cpu": SynthConfig(lidar_columns=1024),
     # EventDC-Real: FLIR camera, OS1-128 keeping 16 beams, DAVIS346 events ("noisy" in docs/events.md).
     "real-like": SynthConfig(width=320, height=256, hfov_deg=70.0, lidar_model="os1-128", lidar_beams_keep=16,
                              event_preset="noisy", lidar_range_sigma_m=0.03),

@@ -10,6 +10,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
+import cv2
 import numpy as np
 
 from eventdc.events.stream import EventStream
@@ -119,17 +120,24 @@ class SequenceEngine:
 
 
 def lidar_misalignment(scan, gt: np.ndarray, K: np.ndarray, px: float = 1.0, metres: float = 0.5) -> dict:
-    """Share of in-image LiDAR returns off their surface at the image instant by > ``px`` pixels or
-    > ``metres`` from the GT depth at the pixel they land on (GT 0 counts as off)."""
+    """Share of in-image LiDAR returns that are off: their surface point lies more than ``px`` pixels
+    away at the image instant, or their depth is more than ``metres`` outside the GT depths of the
+    3x3 pixels around where they land (the window absorbs pixel rounding on slanted surfaces; GT 0,
+    the sky, counts as off)."""
     H, W = gt.shape
     u, v, z = project_to_pixels(scan.points_cam, K)
     ut, vt, _ = project_to_pixels(scan.true_cam, K)
     ui, vi = np.floor(u + 0.5), np.floor(v + 0.5)
     inside = (z > 0) & (ui >= 0) & (ui < W) & (vi >= 0) & (vi < H)
     if not inside.any():
-        return {"lidar_points": 0, "lidar_off_fraction": math.nan}
-    disp = np.hypot(u - ut, v - vt)[inside]
-    g = gt[vi[inside].astype(int), ui[inside].astype(int)]
-    off = (disp > px) | (g <= 0) | (np.abs(z[inside] - g) > metres)
-    return {"lidar_points": int(inside.sum()), "lidar_off_fraction": float(off.mean()),
-            "lidar_mean_shift_px": float(np.nanmean(disp))}
+        return {"lidar_points": 0, "lidar_off_fraction": math.nan, "lidar_shift_fraction": math.nan,
+                "lidar_depth_off_fraction": math.nan}
+    kernel = np.ones((3, 3), np.uint8)
+    lo = cv2.erode(np.where(gt > 0, gt, np.inf).astype(np.float32), kernel)
+    hi = cv2.dilate(gt, kernel)
+    shift = np.hypot(u - ut, v - vt)[inside] > px
+    r, c = vi[inside].astype(int), ui[inside].astype(int)
+    zz = z[inside]
+    depth_off = (gt[r, c] <= 0) | (zz < lo[r, c] - metres) | (zz > hi[r, c] + metres)
+    return {"lidar_points": int(inside.sum()), "lidar_off_fraction": float((shift | depth_off).mean()),
+            "lidar_shift_fraction": float(shift.mean()), "lidar_depth_off_fraction": float(depth_off.mean())}

@@ -26,7 +26,7 @@ import numpy as np
 BOX, CYLINDER, SPHERE = 0, 1, 2
 # Materials (see _albedo). Ground materials are chosen by road coordinates, not by primitive.
 (M_ASPHALT, M_SIDEWALK, M_VERGE, M_CONCRETE, M_FACADE, M_METAL, M_BARK, M_FOLIAGE, M_PAINT, M_GLASS,
- M_CLOTH, M_SKIN, M_LAMP, M_TAILLIGHT) = range(14)
+ M_CLOTH, M_SKIN, M_LAMP, M_TAILLIGHT, M_FLAT) = range(15)
 GROUND = -1  # primitive id of a ground hit; -2 = sky (no hit)
 SKY = -2
 _EPS = 1e-6
@@ -66,6 +66,46 @@ def _value_noise(x, y, z, seed):
     y0 = x00 + fy * (x10 - x00)
     y1 = x01 + fy * (x11 - x01)
     return y0 + fz * (y1 - y0)
+
+
+@numba.njit(cache=True)
+def _value_noise2(x, y, seed):
+    ix, iy = math.floor(x), math.floor(y)
+    fx, fy = _smooth(x - ix), _smooth(y - iy)
+    ix, iy = np.int64(ix), np.int64(iy)
+    c00 = _hash3(ix, iy, 0, seed)
+    c10 = _hash3(ix + 1, iy, 0, seed)
+    c01 = _hash3(ix, iy + 1, 0, seed)
+    c11 = _hash3(ix + 1, iy + 1, 0, seed)
+    x0 = c00 + fx * (c10 - c00)
+    x1 = c01 + fx * (c11 - c01)
+    return x0 + fy * (x1 - x0)
+
+
+@numba.njit(cache=True)
+def _fbm2(x, y, freq, octaves, footprint, seed):
+    """2D version of :func:`_fbm` (surface coordinates), half the cost."""
+    total, amp, norm = 0.0, 1.0, 0.0
+    for k in range(octaves):
+        fade = min(1.0, max(0.0, 1.5 - 2.0 * footprint * freq))
+        if fade <= 0.0:
+            break
+        total += amp * fade * (_value_noise2(x * freq, y * freq, seed + 31 * k) - 0.5)
+        norm += amp
+        amp *= 0.5
+        freq *= 2.0
+    return total / norm if norm > 0 else 0.0
+
+
+@numba.njit(cache=True, inline="always")
+def _face_coords(px, py, pz, nx, ny, nz):
+    """Two coordinates spanning the surface: the axes other than the normal's dominant one."""
+    ax, ay, az = abs(nx), abs(ny), abs(nz)
+    if az >= ax and az >= ay:
+        return px, py
+    if ax >= ay:
+        return py, pz
+    return px, pz
 
 
 @numba.njit(cache=True)
@@ -304,7 +344,7 @@ def _albedo(mat, colour, seed, px, py, pz, nx, ny, nz, footprint, night):
     if mat == M_FACADE:
         # Face coordinate along the wall: x on faces facing +-y, y on faces facing +-x.
         h = px if abs(ny) > abs(nx) else py
-        n = _fbm(px, py, pz, 2.0, 3, footprint, seed)
+        n = _fbm2(h, pz, 2.0, 3, footprint, seed)
         win_x = _stripe(h, 3.0, 1.5, footprint)
         win_z = _stripe(pz - 1.5, 3.2, 1.6, footprint)
         brick = 0.9 + 0.5 * n
@@ -324,19 +364,23 @@ def _albedo(mat, colour, seed, px, py, pz, nx, ny, nz, footprint, night):
         k = 0.7 + 1.0 * n
         r, g, b = r * k, g * k, b * k
     elif mat == M_GLASS:
-        n = _fbm(px, py, pz, 1.5, 2, footprint, seed)
+        fu, fv = _face_coords(px, py, pz, nx, ny, nz)
+        n = _fbm2(fu, fv, 1.5, 2, footprint, seed)
         k = 1.0 + 1.5 * n
         r, g, b = r * k, g * k, b * k
     elif mat == M_CLOTH:
         n = _fbm(px, py, pz, 8.0, 2, footprint, seed)
         k = 0.8 + 0.8 * n + 0.3 * _stripe(pz, 0.25, 0.08, footprint)
         r, g, b = r * k, g * k, b * k
+    elif mat == M_FLAT:  # untextured (closed-form tests)
+        pass
     elif mat == M_LAMP:
         er, eg, eb = 1.6 * night, 1.5 * night, 1.2 * night
     elif mat == M_TAILLIGHT:
         er, eg, eb = 1.0 * night, 0.1 * night, 0.05 * night
     else:  # paint, metal, concrete, skin: a little noise so that surfaces give events when they move
-        n = _fbm(px, py, pz, 4.0, 2, footprint, seed)
+        fu, fv = _face_coords(px, py, pz, nx, ny, nz)
+        n = _fbm2(fu, fv, 4.0, 2, footprint, seed)
         k = 1.0 + 0.35 * n
         r, g, b = r * k, g * k, b * k
     return r, g, b, er, eg, eb
@@ -347,7 +391,7 @@ def _ground_albedo(x, y, road, footprint):
     s, l, region = _ground_region(x, y, road)
     seed = np.int64(road[5])
     if region == 0:
-        n = _fbm(x, y, 0.0, 3.0, 3, footprint, seed)
+        n = _fbm2(x, y, 3.0, 3, footprint, seed)
         v = 0.11 + 0.08 * n
         half = road[1]
         centre = _stripe(l, 1e9, 0.15, footprint) * _stripe(s, 6.0, 3.0, footprint)
@@ -356,12 +400,12 @@ def _ground_albedo(x, y, road, footprint):
         v = v + paint * (0.65 - v)
         return v, v, v * 1.02
     if region == 1:
-        n = _fbm(x, y, 0.0, 4.0, 2, footprint, seed + 5)
+        n = _fbm2(x, y, 4.0, 2, footprint, seed + 5)
         v = 0.36 + 0.10 * n
         joints = max(_stripe(s, 1.2, 0.04, footprint), _stripe(l, 1.2, 0.04, footprint))
         v = v * (1.0 - 0.5 * joints)
         return v, v * 0.98, v * 0.94
-    n = _fbm(x, y, 0.0, 1.5, 3, footprint, seed + 9)
+    n = _fbm2(x, y, 1.5, 3, footprint, seed + 9)
     k = 1.0 + 1.2 * n
     return 0.12 * k, 0.17 * k, 0.07 * k
 
@@ -460,3 +504,15 @@ def lidar_surface(origins, dirs, ranges, prims, cols, prim_type, prim_obj, prim_
                                                    prim_size, prim_mat, prim_colour, prim_seed, poses, road, 0.0)
         out[i, 0] = 0.2126 * r + 0.7152 * g + 0.0722 * b
         out[i, 1] = abs(nx * dirs[i, 0] + ny * dirs[i, 1] + nz * dirs[i, 2])
+
+
+@numba.njit(cache=True, parallel=True)
+def cast_rays(origin, dirs, pose_row, prim_type, prim_obj, prim_off, prim_size, poses, road, out_t, out_prim):
+    """Brute-force reference caster: every ray against every primitive (tests, and single rays)."""
+    n = prim_type.shape[0]
+    everything = np.arange(n)
+    for i in numba.prange(dirs.shape[0]):
+        t, p = _nearest(pose_row, origin[0], origin[1], origin[2], dirs[i, 0], dirs[i, 1], dirs[i, 2], prim_type,
+                        prim_obj, prim_off, prim_size, poses, road, everything, n)
+        out_t[i] = t
+        out_prim[i] = p

@@ -15,6 +15,10 @@ from eventdc.synth.config import SynthConfig
 from eventdc.synth.scene import Scene
 
 
+# The 12 edges of a box whose 8 corners are ordered as in Camera._corners (x slowest, z fastest).
+_EDGES = np.array([(i, j) for i in range(8) for j in range(i + 1, 8) if bin(i ^ j).count("1") == 1])
+
+
 def _hdl64e() -> np.ndarray:
     # Upper block: +2 to -8.33 deg in 1/3 deg steps; lower block: -8.83 to -24.33 in 1/2 deg steps.
     return np.concatenate([np.linspace(2.0, -8.33, 32), np.linspace(-8.83, -24.33, 32)])
@@ -89,18 +93,28 @@ class Camera:
         world = np.stack([p[:, 0:1] + c * bx - s * by, p[:, 1:2] + s * bx + c * by, p[:, 2:3] + bz], axis=-1)
         R_cw, o = T_wc[:3, :3].T, T_wc[:3, 3]
         cam = (world - o) @ R_cw.T
-        z = cam[..., 2]
-        near = 1e-3
+        near = 1e-2
+        # Clip against the near plane: the visible part's corners are the corners in front plus the
+        # points where the 12 edges cross the plane (else boxes beside the camera cover the image).
+        a, b = cam[:, _EDGES[:, 0]], cam[:, _EDGES[:, 1]]
+        za, zb = a[..., 2], b[..., 2]
+        crosses = (za - near) * (zb - near) < 0
         with np.errstate(divide="ignore", invalid="ignore"):
-            u = self.K[0, 0] * cam[..., 0] / z + self.K[0, 2]
-            v = self.K[1, 1] * cam[..., 1] / z + self.K[1, 2]
-        box = np.stack([np.floor(u.min(1)) - 1, np.ceil(u.max(1)) + 1, np.floor(v.min(1)) - 1, np.ceil(v.max(1)) + 1], 1)
-        straddle = (z <= near).any(1)
-        box[straddle] = [0, self.width - 1, 0, self.height - 1]
-        box = np.nan_to_num(box, nan=0.0, posinf=1e6, neginf=-1e6)
+            f = np.where(crosses, (near - za) / (zb - za), np.nan)
+        cuts = a + f[..., None] * (b - a)  # NaN where the edge does not cross
+        pts = np.concatenate([np.where((cam[..., 2] >= near)[..., None], cam, np.nan), cuts], axis=1)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            u = self.K[0, 0] * pts[..., 0] / pts[..., 2] + self.K[0, 2]
+            v = self.K[1, 1] * pts[..., 1] / pts[..., 2] + self.K[1, 2]
+        visible = np.isfinite(u).any(1)
+        u, v = np.where(np.isfinite(u), u, np.nan), np.where(np.isfinite(v), v, np.nan)
+        box = np.full((len(cam), 4), [1.0, 0.0, 1.0, 0.0])
+        if visible.any():
+            uv, vv = u[visible], v[visible]
+            box[visible] = np.stack([np.floor(np.nanmin(uv, 1)) - 1, np.ceil(np.nanmax(uv, 1)) + 1,
+                                     np.floor(np.nanmin(vv, 1)) - 1, np.ceil(np.nanmax(vv, 1)) + 1], 1)
         box[:, :2] = np.clip(box[:, :2], -1, self.width)
         box[:, 2:] = np.clip(box[:, 2:], -1, self.height)
-        box[(z <= near).all(1)] = [1, 0, 1, 0]
         return box.astype(np.int64)
 
     def render(self, t_s: float, shade: bool = True) -> View:
