@@ -136,8 +136,8 @@ def test_cli_train_then_resume(toy, tmp_path, capsys):
                    f"data: {{root: {toy}, crop: [32, 32]}}\nout_dir: {tmp_path / 'run'}\n"
                    "train: {steps: 2, batch_size: 2, ckpt_every: 1, val_every: 2, image_every: 2}\n"
                    "val: {max_samples: 1}\n")
-    assert main(["train", "--config", str(cfg), "--no-progress"]) == 0
-    assert "trained 2 steps" in capsys.readouterr().out
+    assert main(["train", "--config", str(cfg), "--no-progress", "--resume"]) == 0  # nothing to resume yet
+    assert "starting from step 0" in (out := capsys.readouterr().out) and "trained 2 steps" in out
     assert main(["train", "--config", str(cfg), "--no-progress", "--resume", "train.log_every=5"]) == 0
     ckpt = tmp_path / "run" / "checkpoints" / "last.pt"
     assert main(["train", "--resume-from", str(ckpt), "--no-progress", "train.steps=3"]) == 2

@@ -588,6 +588,9 @@ def _cmd_train(args) -> int:
         if not args.config:
             raise EventDCError("--resume needs --config (to find out_dir), or use --resume-from CHECKPOINT")
         resume = Path(load_config(args.config, args.overrides)["out_dir"]) / "checkpoints" / "last.pt"
+        if not resume.is_file():  # killed before its first checkpoint: nothing to continue
+            print(f"no checkpoint at {resume} yet: starting from step 0")
+            resume = None
     if resume is not None and not args.config:
         cfg = apply_overrides(load_checkpoint(resume)["config"], args.overrides)
         validate(cfg, resume)
