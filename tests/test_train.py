@@ -81,7 +81,12 @@ def test_a_few_steps_lower_the_loss(toy, tmp_path):
     assert ckpt["model_spec"] == {"name": trainkit.TEST_MODEL, "overrides": {}}
     assert {"optimizer", "scheduler", "rng", "git"} <= set(ckpt)
     assert (tmp_path / "run" / "checkpoints" / "best.pt").is_file()
-    assert any(p.name.startswith("events.out.tfevents") for p in (tmp_path / "run" / "tb").iterdir())
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    tb = EventAccumulator(str(tmp_path / "run" / "tb")).Reload()
+    assert [e.step for e in tb.Scalars("train/loss")] == list(range(1, 9))
+    assert {"train/lr", "train/loss_re", "val_all/rmse_mm", "val_dynamic/rmse_mm"} <= set(tb.Tags()["scalars"])
+    assert [e.step for e in tb.Images("panel")] == [3, 6, 8]
 
 
 def test_kill_and_resume_give_the_same_weights_bit_for_bit(toy, tmp_path):
