@@ -56,6 +56,7 @@ DEFAULTS: dict[str, Any] = {
         "amp": False,  # bfloat16 autocast on CPU, float16 with a GradScaler on CUDA
         "ema_decay": 0.0,  # 0 = no EMA weights; e.g. 0.999
         "sync_bn": True,  # SyncBatchNorm under DDP on CUDA (PyTorch has no CPU SyncBatchNorm)
+        "find_unused_parameters": False,  # DDP: needed when an ablation leaves parameters without gradient
         "log_every": 10,
         "ckpt_every": 200,
         "val_every": 500,

@@ -352,7 +352,8 @@ class Trainer:
         self.ddp = self.model
         if self.dist.enabled:
             ids = [self.device.index] if self.device.type == "cuda" else None
-            self.ddp = nn.parallel.DistributedDataParallel(self.model, device_ids=ids)
+            self.ddp = nn.parallel.DistributedDataParallel(
+                self.model, device_ids=ids, find_unused_parameters=bool(cfg["train"]["find_unused_parameters"]))
 
     def _restore(self, state: dict) -> None:
         from eventdc.checkpoint import load_weights
