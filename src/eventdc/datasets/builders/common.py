@@ -30,9 +30,11 @@ class EventWindowStore:
 
     def __init__(self, sequence_dir: Path):
         self.dir = Path(sequence_dir) / WINDOWS_DIR
+        self._saved = {e[0] for e in self.entries()}  # one listing, not one per lookup
 
     def save(self, index: int, t0_us: int, t1_us: int, events: EventStream) -> None:
         write_npz(self.dir / f"{frame_name(index)}_{int(t0_us)}_{int(t1_us)}.npz", events)
+        self._saved.add(int(index))
 
     def entries(self) -> list[tuple[int, int, int, Path]]:
         out = []
@@ -45,7 +47,7 @@ class EventWindowStore:
         return sorted(out, key=lambda e: (e[1], e[0]))
 
     def has(self, index: int) -> bool:
-        return self.dir.is_dir() and any(self.dir.glob(f"{frame_name(index)}_*.npz"))
+        return int(index) in self._saved
 
     def merged(self, width: int, height: int):
         """Time-ordered chunks; where windows overlap, the later one starts at the earlier's end."""
@@ -62,6 +64,7 @@ class EventWindowStore:
     def finish(self, writer: SequenceWriter, width: int, height: int) -> None:
         writer.write_events(self.merged(width, height), width, height)
         shutil.rmtree(self.dir, ignore_errors=True)
+        self._saved.clear()
 
 
 def sequence_done(writer: SequenceWriter) -> bool:
