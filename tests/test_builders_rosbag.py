@@ -29,7 +29,7 @@ def scene_points():
     return np.array(wall + post, np.float64)
 
 
-def write_bag(path, ros2, compressed, with_ring=True, scan_shift_us=0, rng=None):
+def write_bag(path, ros2, compressed, with_ring=True, scan_shift_us=0, event_shift_us=0, rng=None):
     from rosbags.typesys.stores.ros1_noetic import builtin_interfaces__msg__Time as Time
 
     store = dvs_typestore(ros2)
@@ -83,9 +83,9 @@ def write_bag(path, ros2, compressed, with_ring=True, scan_shift_us=0, rng=None)
         evs = []
         for t in np.sort(rng.integers(start, start + 5000, 60)):
             x, y, p = int(rng.integers(0, 40)), int(rng.integers(0, 32)), bool(rng.integers(0, 2))
-            t_ns = (T0 + int(t)) * 1000
+            t_ns = (T0 + int(t) + event_shift_us) * 1000
             evs.append(Event(x=x, y=y, ts=Time(sec=t_ns // 10**9, nanosec=t_ns % 10**9), polarity=p))
-            events_written.append((x, y, T0 + int(t)))
+            events_written.append((x, y, T0 + int(t) + event_shift_us))
         msgs.append((start + 5000, "/dvs/events", "dvs_msgs/msg/EventArray",
                      EventArray(header=header(start), height=32, width=40, events=evs)))
     with writer:
@@ -251,6 +251,15 @@ def test_bad_inputs_are_named(tmp_path):
     write_bag(late, False, False, scan_shift_us=10_000_000)
     with pytest.raises(EventDCError, match="timestamps do not overlap: images .* LiDAR"):
         build_rosbag(late, tmp_path / "rig.yaml", tmp_path / "o2")
+    early = tmp_path / "early.bag"
+    write_bag(early, False, False, event_shift_us=-5_000_000)
+    with pytest.raises(EventDCError, match="timestamps do not overlap: .* events 99[0-9]+..99[0-9]+ us"):
+        build_rosbag(early, tmp_path / "rig.yaml", tmp_path / "o3")
+    rig = yaml.safe_load(write_rig(tmp_path / "rig.yaml").read_text())
+    rig["event_camera"]["resolution"] = [346, 260]
+    (tmp_path / "r5.yaml").write_text(yaml.safe_dump(rig))
+    with pytest.raises(EventDCError, match="40x32 sensor, the rig's event_camera resolution is 346x260"):
+        build_rosbag(bag, tmp_path / "r5.yaml", tmp_path / "o4")
 
 
 def test_preset_supplies_topics_and_crop(tmp_path):

@@ -257,6 +257,9 @@ def _save_windows(bag: Path, rig: Rig, view: _View, store: EventWindowStore, tod
     k = 0
     with tqdm(total=len(todo), desc=f"{sequence}: event windows", unit=" samples") as bar:
         for chunk in iter_rosbag(bag, topic=rig.topics["events"]):
+            if (chunk.width, chunk.height) != (rig.event_camera.width, rig.event_camera.height):
+                raise EventDCError(f"events come from a {chunk.width}x{chunk.height} sensor, the rig's event_camera "
+                                   f"resolution is {rig.event_camera.width}x{rig.event_camera.height}", rig.source)
             if len(chunk) == 0:
                 continue
             first_t = int(chunk.t[0]) if first_t is None else first_t
