@@ -1,0 +1,94 @@
+"""Deformable conv on CPU: F.conv2d vs torchvision.ops.deform_conv2d vs eventdc.ops.deform_conv2d.
+
+Run: ``.venv/bin/python benchmarks/deform_conv.py [--repeats 5] [--threads N]``
+
+Every timing is the median of ``--repeats`` runs after one warm-up, all three kernels interleaved
+in one process on the same tensors (3x3 kernel, C->C channels, DCNv2 with a mask, offsets ~ N(0, 1)
+px). Backward is the time of ``out.backward(g)`` for all inputs that need grads: input and weight
+for the conv; input, offset, mask and weight for the deformable ones.
+"""
+
+from __future__ import annotations
+
+import argparse
+import platform
+import statistics
+import time
+
+import torch
+import torch.nn.functional as F
+import torchvision.ops
+
+from eventdc.ops import deform_conv2d
+
+SHAPES = [(1, 64, 64, 192), (1, 128, 32, 96), (1, 64, 128, 384), (1, 32, 256, 512)]
+
+
+def _time(fn, repeats: int) -> float:
+    fn()
+    times = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t0)
+    return statistics.median(times) * 1e3
+
+
+def bench_shape(shape: tuple[int, int, int, int], repeats: int) -> dict[str, float]:
+    n, c, h, w = shape
+    gen = torch.Generator().manual_seed(0)
+    x = torch.randn(n, c, h, w, generator=gen)
+    weight = torch.randn(c, c, 3, 3, generator=gen) * 0.05
+    bias = torch.zeros(c)
+    offset = torch.randn(n, 18, h, w, generator=gen)
+    mask = torch.rand(n, 9, h, w, generator=gen)
+    grad_out = torch.randn(n, c, h, w, generator=gen)
+
+    def conv(*args):
+        return F.conv2d(args[0], args[1], bias, padding=1)
+
+    def tv(*args):
+        return torchvision.ops.deform_conv2d(args[0], args[2], args[1], bias, padding=(1, 1), mask=args[3])
+
+    def ours(*args):
+        return deform_conv2d(args[0], args[2], args[1], bias, padding=1, mask=args[3])
+
+    results = {}
+    for name, fn, inputs in (("conv", conv, (x, weight)), ("torchvision", tv, (x, weight, offset, mask)),
+                             ("ours", ours, (x, weight, offset, mask))):
+        with torch.no_grad():
+            results[f"{name}_fwd"] = _time(lambda: fn(*inputs), repeats)
+        leaves = [t.detach().requires_grad_() for t in inputs]
+
+        def fwd_bwd():
+            fn(*leaves).backward(grad_out)
+            for t in leaves:
+                t.grad = None
+
+        # Backward alone: the forward+backward time minus the forward (with graph) time.
+        fwd_graph = _time(lambda: fn(*leaves), repeats)
+        results[f"{name}_bwd"] = max(_time(fwd_bwd, repeats) - fwd_graph, 0.0)
+    return results
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--repeats", type=int, default=5)
+    parser.add_argument("--threads", type=int, default=torch.get_num_threads())
+    args = parser.parse_args()
+    torch.set_num_threads(args.threads)
+    print(f"# torch {torch.__version__}, {args.threads} threads, {platform.processor() or platform.machine()}")
+    print("| N,C,H,W | conv fwd ms | tv fwd ms | ours fwd ms | tv/conv | ours/conv | "
+          "conv bwd ms | tv bwd ms | ours bwd ms | tv/conv bwd | ours/conv bwd |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|")
+    for shape in SHAPES:
+        r = bench_shape(shape, args.repeats)
+        print(f"| {','.join(map(str, shape))} | {r['conv_fwd']:.1f} | {r['torchvision_fwd']:.1f} | "
+              f"{r['ours_fwd']:.1f} | {r['torchvision_fwd'] / r['conv_fwd']:.1f}x | "
+              f"{r['ours_fwd'] / r['conv_fwd']:.1f}x | {r['conv_bwd']:.1f} | {r['torchvision_bwd']:.1f} | "
+              f"{r['ours_bwd']:.1f} | {r['torchvision_bwd'] / r['conv_bwd']:.1f}x | "
+              f"{r['ours_bwd'] / r['conv_bwd']:.1f}x |", flush=True)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,115 @@
+"""EventDC's losses (PAPER.md "Losses"): ``L = L_re + w_str·L_str + w_mot·L_mot``.
+
+``build_loss(config)`` gives a module called as ``loss(output, sample) -> (total, terms)``, where
+``output`` is a model's dict and ``sample`` the batch dict (``gt``, optional ``valid``). Terms whose
+intermediates a model does not produce (a baseline has no aligned features or motion masks) are
+skipped, so one loss config serves every model. Every term is a per-image mean, then averaged over
+the batch, so the value does not depend on the batch size.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, fields
+
+import torch
+import torch.nn.functional as F
+from torch import Tensor, nn
+
+from eventdc.errors import EventDCError
+
+
+@dataclass
+class LossConfig:
+    w_re: float = 1.0
+    w_str: float = 1.0
+    w_mot: float = 0.1
+
+
+def _per_image_mean(values: Tensor, weights: Tensor) -> Tensor:
+    """Mean of ``values`` over the pixels where ``weights`` > 0, per image, then over images with any."""
+    dims = tuple(range(1, values.dim()))
+    count = weights.sum(dims)
+    per_image = (values * weights).sum(dims) / count.clamp_min(1)
+    has_pixels = count > 0
+    if not bool(has_pixels.any()):
+        return values.sum() * 0.0  # keeps the graph; no valid pixel contributes nothing
+    return per_image[has_pixels].mean()
+
+
+def reconstruction_loss(pred: Tensor, gt: Tensor, valid: Tensor) -> Tensor:
+    """``L_re``: mean of (D−Z)² + |D−Z| over the valid GT pixels."""
+    err = pred - gt
+    return _per_image_mean(err * err + err.abs(), valid.float())
+
+
+def _gradients(x: Tensor) -> tuple[Tensor, Tensor]:
+    return x[..., :, 1:] - x[..., :, :-1], x[..., 1:, :] - x[..., :-1, :]
+
+
+def _structure_map(feature: Tensor) -> Tensor:
+    # B×C×h×w -> B×1×h×w, scale-free so that the RGB and depth branches are comparable.
+    m = feature.mean(1, keepdim=True)
+    return m / m.abs().mean((2, 3), keepdim=True).clamp_min(1e-6)
+
+
+def structure_loss(aligned_rgb: list[Tensor], aligned_depth: list[Tensor]) -> Tensor:
+    """``L_str``: L1 between the x/y gradients of the aligned RGB and depth features, stage mean."""
+    if len(aligned_rgb) != len(aligned_depth) or not aligned_rgb:
+        raise EventDCError(f"structure loss needs matching non-empty stage lists, got "
+                           f"{len(aligned_rgb)} RGB and {len(aligned_depth)} depth features")
+    total = 0.0
+    for rgb_feat, depth_feat in zip(aligned_rgb, aligned_depth):
+        grx, gry = _gradients(_structure_map(rgb_feat))
+        gdx, gdy = _gradients(_structure_map(depth_feat))
+        total = total + 0.5 * ((grx - gdx).abs().mean((1, 2, 3)) + (gry - gdy).abs().mean((1, 2, 3))).mean()
+    return total / len(aligned_rgb)
+
+
+def motion_loss(pred: Tensor, gt: Tensor, valid: Tensor, motion_mask: Tensor) -> Tensor:
+    """``L_mot``: ``L_re`` on the pixels where the (detached, upsampled) motion mask exceeds its image mean."""
+    mask = F.interpolate(motion_mask.detach().float(), size=pred.shape[-2:], mode="bilinear",
+                         align_corners=False)
+    moving = mask > mask.mean((1, 2, 3), keepdim=True)
+    err = pred - gt
+    return _per_image_mean(err * err + err.abs(), (valid & moving).float())
+
+
+class EventDCLoss(nn.Module):
+    def __init__(self, config: LossConfig):
+        super().__init__()
+        self.config = config
+
+    def forward(self, output: dict, sample: dict) -> tuple[Tensor, dict[str, Tensor]]:
+        pred, gt = output["pred"], sample["gt"]
+        if pred.shape != gt.shape:
+            raise EventDCError(f"prediction {tuple(pred.shape)} and GT {tuple(gt.shape)} differ in shape")
+        valid = sample.get("valid")
+        valid = gt > 0 if valid is None else valid.bool()
+        cfg = self.config
+        terms: dict[str, Tensor] = {}
+        if cfg.w_re:
+            terms["re"] = reconstruction_loss(pred, gt, valid)
+        if cfg.w_str and output.get("aligned_rgb"):
+            terms["str"] = structure_loss(output["aligned_rgb"], output["aligned_depth"])
+        if cfg.w_mot and output.get("motion_masks"):
+            terms["mot"] = motion_loss(pred, gt, valid, output["motion_masks"][-1])
+        if not terms:
+            raise EventDCError("every loss term is off or inapplicable to this model's output")
+        weights = {"re": cfg.w_re, "str": cfg.w_str, "mot": cfg.w_mot}
+        total = sum(weights[k] * v for k, v in terms.items())
+        return total, {k: v.detach() for k, v in terms.items()}
+
+
+def build_loss(config: dict | LossConfig | None = None) -> EventDCLoss:
+    """Loss from a config dict (``{w_re, w_str, w_mot}``; a weight of 0 turns that term off)."""
+    if isinstance(config, LossConfig):
+        return EventDCLoss(config)
+    config = dict(config or {})
+    known = {f.name for f in fields(LossConfig)}
+    unknown = sorted(set(config) - known)
+    if unknown:
+        raise EventDCError(f"unknown loss key(s) {unknown}; known: {sorted(known)}")
+    return EventDCLoss(LossConfig(**{k: float(v) for k, v in config.items()}))
+
+
+__all__ = ["LossConfig", "build_loss", "reconstruction_loss", "structure_loss", "motion_loss"]
