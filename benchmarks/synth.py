@@ -1,0 +1,213 @@
+"""Data-engine throughput and statistics.
+
+    .venv/bin/python benchmarks/synth.py                 # samples/min per preset, renderer alternatives
+    .venv/bin/python benchmarks/synth.py --stats 100     # the statistics table of docs/synth.md
+
+Throughput: ``generate_dataset`` (the code behind ``eventdc synth``) writes ``--samples`` samples
+per preset into a temporary folder, after a warm-up run (JIT cache load), with 1 and 2 workers;
+printed next to the targets of issue 4 (fullsyn-cpu >= 60/min, fullsyn >= 15/min).
+
+Renderer alternatives, timed on the same fullsyn-cpu scene and instant, one thread each: the
+numba caster with projected-bounding-box culling (what the engine uses), the same numba code
+testing every primitive at every pixel, and a NumPy-vectorised ray caster (all pixels x a chunk of
+primitives per step). All three give the same depth image (checked).
+"""
+
+from __future__ import annotations
+
+import argparse
+import platform
+import shutil
+import tempfile
+import time
+from pathlib import Path
+
+import numba
+import numpy as np
+
+from eventdc.synth import render as R
+from eventdc.synth.config import PRESETS, make_config
+from eventdc.synth.dataset import generate_dataset
+from eventdc.synth.engine import SequenceEngine
+
+TARGETS = {"fullsyn-cpu": 60.0, "fullsyn": 15.0}
+
+
+def machine() -> str:
+    return f"{platform.machine()}, {numba.config.NUMBA_NUM_THREADS} cores visible, numba {numba.__version__}"
+
+
+def bench_preset(preset: str, samples: int, workers: int, frames: int) -> float:
+    """Samples per minute of ``eventdc synth`` for this preset (sequences of ``frames`` frames)."""
+    tmp = Path(tempfile.mkdtemp(prefix="synth-bench-"))
+    try:
+        generate_dataset(tmp / "warm", preset, [], 1, 1, seed=999, workers=1, progress=False)
+        sequences = max(1, samples // frames)
+        t0 = time.perf_counter()
+        generate_dataset(tmp / "run", preset, [], sequences, frames, seed=0, workers=workers, progress=False)
+        return sequences * frames / (time.perf_counter() - t0) * 60.0
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+
+
+def numpy_cast(origin, dirs, sc, poses, chunk=32):
+    """Reference caster in NumPy: every primitive at every pixel, vectorised over both."""
+    n = len(dirs)
+    best = np.full(n, np.inf)
+    prim = np.full(n, R.SKY, np.int64)
+    dz = dirs[:, 2]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t0 = np.where(dz < 0, -origin[2] / dz, np.inf)
+        t1 = np.where(dz < 0, (sc.road[4] - origin[2]) / dz, np.inf)
+    for t, want_road in ((t0, True), (t1, False)):
+        x, y = origin[0] + t * dirs[:, 0], origin[1] + t * dirs[:, 1]
+        lateral = np.abs(y) if abs(sc.kappa) < 1e-9 else np.abs(1 / abs(sc.kappa) - np.hypot(x, y - 1 / sc.kappa))
+        ok = (t > 1e-6) & ((lateral < sc.road[1]) == want_road) & (t < best)
+        best[ok], prim[ok] = t[ok], R.GROUND
+    pose = poses[0, sc.prim_obj]
+    for s in range(0, len(sc.prim_type), chunk):
+        sl = slice(s, s + chunk)
+        c, sn = pose[sl, 3:4], pose[sl, 4:5]
+        rx, ry, rz = origin[0] - pose[sl, 0:1], origin[1] - pose[sl, 1:2], origin[2] - pose[sl, 2:3]
+        off, size, kind = sc.prim_off[sl], sc.prim_size[sl], sc.prim_type[sl][:, None]
+        ox, oy, oz = c * rx + sn * ry - off[:, 0:1], -sn * rx + c * ry - off[:, 1:2], rz - off[:, 2:3]
+        dx, dy, dzz = c * dirs[None, :, 0] + sn * dirs[None, :, 1], -sn * dirs[None, :, 0] + c * dirs[None, :, 1], \
+            np.broadcast_to(dirs[None, :, 2], (len(c), n))
+        with np.errstate(divide="ignore", invalid="ignore"):
+            lo, hi = np.full(dx.shape, -np.inf), np.full(dx.shape, np.inf)
+            for o, d, h in ((ox, dx, size[:, 0:1]), (oy, dy, size[:, 1:2]), (oz, dzz, size[:, 2:3])):
+                a, b = (-h - o) / d, (h - o) / d
+                lo, hi = np.maximum(lo, np.minimum(a, b)), np.minimum(hi, np.maximum(a, b))
+            t_box = np.where((hi >= lo) & (lo > 1e-6), lo, np.inf)
+            r = size[:, 0:1]
+            qa = dx * dx + dy * dy
+            qb = ox * dx + oy * dy
+            qc = ox * ox + oy * oy - r * r
+            disc = qb * qb - qa * qc
+            t_side = (-qb - np.sqrt(np.maximum(disc, 0))) / qa
+            t_side = np.where((disc >= 0) & (t_side > 1e-6) & (np.abs(oz + t_side * dzz) <= size[:, 2:3]), t_side, np.inf)
+            cap = np.where(oz > 0, size[:, 2:3], -size[:, 2:3])
+            t_cap = (cap - oz) / dzz
+            px, py = ox + t_cap * dx, oy + t_cap * dy
+            t_cap = np.where((t_cap > 1e-6) & (px * px + py * py <= r * r), t_cap, np.inf)
+            t_cyl = np.minimum(t_side, t_cap)
+            sa = qa + dzz * dzz
+            sb = qb + oz * dzz
+            sc_ = qc + oz * oz
+            sdisc = sb * sb - sa * sc_
+            t_sph = (-sb - np.sqrt(np.maximum(sdisc, 0))) / sa
+            t_sph = np.where((sdisc >= 0) & (t_sph > 1e-6), t_sph, np.inf)
+        t = np.where(kind == R.BOX, t_box, np.where(kind == R.CYLINDER, t_cyl, t_sph))
+        k = np.argmin(t, axis=0)
+        tk = t[k, np.arange(n)]
+        better = tk < best
+        best[better], prim[better] = tk[better], s + k[better]
+    return best, prim
+
+
+def bench_renderers(repeats: int) -> None:
+    numba.set_num_threads(1)
+    cfg = make_config("fullsyn-cpu")
+    eng = SequenceEngine(cfg, 0, 0, 10)
+    cam, sc = eng.camera, eng.scene
+    t = 0.5
+    T, poses = cam.pose(t), sc.poses(np.array([t]))
+    H, W = cfg.height, cfg.width
+    origin, R_wc = np.ascontiguousarray(T[:3, 3]), np.ascontiguousarray(T[:3, :3])
+    vs, us = np.mgrid[0:H, 0:W]
+    dirs = np.ascontiguousarray((np.c_[us.ravel(), vs.ravel(), np.ones(H * W)] @ cam.Kinv.T) @ R_wc.T)
+
+    def culled():
+        d, p = np.empty((H, W)), np.empty((H, W), np.int64)
+        R.cast_camera(origin, R_wc, cam.Kinv, H, W, cam._bboxes(T, poses), sc.prim_type, sc.prim_obj, sc.prim_off,
+                      sc.prim_size, poses, sc.road, d, p)
+        return d.ravel()
+
+    def brute():
+        d, p = np.empty(H * W), np.empty(H * W, np.int64)
+        R.cast_rays(origin, dirs, 0, sc.prim_type, sc.prim_obj, sc.prim_off, sc.prim_size, poses, sc.road, d, p)
+        return d
+
+    results = {}
+    for name, fn in (("numba, bbox culling (engine)", culled), ("numba, every primitive", brute),
+                     ("NumPy, vectorised, every primitive", lambda: numpy_cast(origin, dirs, sc, poses)[0])):
+        fn()
+        times = []
+        for _ in range(repeats):
+            t0 = time.perf_counter()
+            out = fn()
+            times.append(time.perf_counter() - t0)
+        results[name] = (min(times), out)
+    ref = results["numba, bbox culling (engine)"]
+    print(f"\nray casting, fullsyn-cpu scene ({len(sc.prim_type)} primitives), {W}x{H}, 1 thread, best of {repeats}:")
+    print("| caster | ms / image | vs engine | max depth diff (m) |\n|---|---|---|---|")
+    for name, (sec, out) in results.items():
+        both = np.isfinite(out) & np.isfinite(ref[1])
+        same_sky = bool((np.isfinite(out) == np.isfinite(ref[1])).all())
+        diff = float(np.abs(out[both] - ref[1][both]).max()) if same_sky else float("nan")
+        print(f"| {name} | {sec * 1e3:.1f} | {sec / ref[0]:.1f}x | {diff:.1e} |")
+    numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
+
+
+def stats_table(preset: str, samples: int, frames: int, seed: int) -> None:
+    """Engine statistics over ``samples`` samples (``samples / frames`` sequences)."""
+    from tqdm import tqdm
+
+    cfg = make_config(preset)
+    rows = []
+    with tqdm(total=samples, desc=f"stats {preset}", leave=False) as bar:
+        for seq in range((samples + frames - 1) // frames):
+            eng = SequenceEngine(cfg, seed, seq, frames)
+            for f in range(min(frames, samples - seq * frames)):
+                rows.append(eng.sample(f).stats)
+                bar.update(1)
+    def col(key, subset=None):
+        vals = np.array([r[key] for r in rows if subset is None or subset(r)], np.float64)
+        return vals[np.isfinite(vals)]
+
+    print(f"\n{preset}: {len(rows)} samples ({len(rows) // frames} sequences x {frames} frames, seed {seed})")
+    print("| subset | samples | events / sample (median) | sparse density | LiDAR off > 1 px or 0.5 m | "
+          "of which > 1 px | dynamic pixels | renders / sample |\n|---|---|---|---|---|---|---|---|")
+    subsets = [("all", None)] + [(v, (lambda r, v=v: r["lighting"] == v)) for v in ("day", "dusk", "night")] + \
+              [(v, (lambda r, v=v: r["ego_mode"] == v)) for v in ("driving", "handheld")]
+    for name, sub in subsets:
+        n = len(col("events", sub))
+        if n == 0:
+            continue
+        print(f"| {name} | {n} | {np.mean(col('events', sub)):,.0f} ({np.median(col('events', sub)):,.0f}) | "
+              f"{100 * np.mean(col('sparse_density', sub)):.1f} % | {100 * np.mean(col('lidar_off_fraction', sub)):.1f} % | "
+              f"{100 * np.mean(col('lidar_shift_fraction', sub)):.1f} % | {100 * np.mean(col('dynamic_fraction', sub)):.1f} % | "
+              f"{np.mean(col('renders', sub)):.0f} |")
+    capped = sum(r["capped"] for r in rows)
+    print(f"samples whose render count hit max_renders: {capped}")
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--presets", nargs="+", default=list(PRESETS))
+    ap.add_argument("--samples", type=int, default=20, help="samples per preset and worker count")
+    ap.add_argument("--frames", type=int, default=5, help="frames per sequence")
+    ap.add_argument("--workers", type=int, nargs="+", default=[1, 2])
+    ap.add_argument("--repeats", type=int, default=5, help="renderer timing: best of this many")
+    ap.add_argument("--stats", type=int, default=0, help="print the statistics table over this many samples instead")
+    ap.add_argument("--seed", type=int, default=0)
+    args = ap.parse_args()
+    print(f"machine: {machine()}")
+    if args.stats:
+        for preset in args.presets:
+            stats_table(preset, args.stats, args.frames, args.seed)
+        return
+    print("| preset | size | workers | samples | samples / min | target | vs target |\n|---|---|---|---|---|---|---|")
+    for preset in args.presets:
+        cfg = PRESETS[preset]
+        for workers in args.workers:
+            rate = bench_preset(preset, args.samples, workers, args.frames)
+            target = TARGETS.get(preset)
+            vs = f"{rate / target:.2f}x" if target else "-"
+            print(f"| {preset} | {cfg.width}x{cfg.height} | {workers} | {args.samples} | {rate:.1f} | "
+                  f"{target or '-'} | {vs} |", flush=True)
+    bench_renderers(args.repeats)
+
+
+if __name__ == "__main__":
+    main()
