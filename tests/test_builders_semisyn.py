@@ -188,3 +188,22 @@ def test_cli_build_semisyn(tmp_path, capsys):
     assert EventDCLayout(tmp_path / "o").size == (64, 32)
     assert main(args[:-4] + ["--crop", "999", "32"]) == 2
     assert "does not fit" in capsys.readouterr().err
+
+
+def test_semisyn_sparse_from_the_raw_velodyne_scan(tmp_path):
+    raw, dc = write_kitti(tmp_path)
+    drive = raw / "2011_09_26" / DRIVE / "velodyne_points" / "data"
+    for f in (3, 4):  # frame 2's scan is written by write_kitti
+        np.array([[10, 1, -0.5, 0.3], [20, -2, 0.2, 0.9]], np.float32).tofile(drive / f"{f:010d}.bin")
+    build_semisyn(raw, dc, tmp_path / "o", blur_strength=0.0, blur_steps=1, crop=(32, 64), sparse="velodyne:1")
+    layout = EventDCLayout(tmp_path / "o")
+    s = layout.read_sample(layout.split("train")[0])
+    # velodyne (x fwd, y left, z up) -> camera: (-y, -z - 0.08, x - 0.27), then [I | 0.06] and K, crop (8, 8).
+    for X, Y, Z in [(10, 1, -0.5), (20, -2, 0.2)]:
+        xc, yc, zc = -Y + 0.06, -Z - 0.08, X - 0.27
+        u = int(np.floor(60 * xc / zc + 39.5 + 0.5)) - 8
+        v = int(np.floor(60 * yc / zc + 19.5 + 0.5)) - 8
+        assert s["sparse"][v, u] == pytest.approx(zc, abs=1 / 256)
+    assert np.count_nonzero(s["sparse"]) == 2
+    with pytest.raises(EventDCError, match="velodyne:K"):
+        build_semisyn(raw, dc, tmp_path / "x", sparse="lidar")

@@ -20,16 +20,42 @@ from tqdm import tqdm
 from eventdc.datasets.builders.common import (EventWindowStore, check_resume, finish_dataset, frame_keys,
                                               luminance, linear_to_srgb, sequence_done, srgb_to_linear)
 from eventdc.datasets.external import centered_crop_box, sample_seed
-from eventdc.datasets.kitti import CAMERAS, KittiRawDrive, kitti_dc_frames
+from eventdc.datasets.builders.rosbag import elevation_beams
+from eventdc.datasets.kitti import CAMERAS, KittiRawDrive, kitti_dc_frames, read_velodyne_bin
 from eventdc.datasets.layout import DatasetWriter, make_meta
 from eventdc.errors import EventDCError
 from eventdc.events.interpolate import interpolate_frames
 from eventdc.events.simulator import EventSimulator, simulator_config
 from eventdc.events.stream import EventStream, concatenate
+from eventdc.geometry import project_points, transform_points
 from eventdc.io import read_depth, read_rgb
 from eventdc.synth.blur import radial_blur
 
 DEFAULT_CROP = (256, 1216)  # height, width (PAPER.md: 1216x256)
+VELODYNE_BEAMS = 64  # HDL-64E
+
+
+def parse_sparse_mode(mode: str) -> int:
+    """``dc`` -> 0 (DC's velodyne_raw); ``velodyne:K`` -> K (every K-th beam of the raw scan)."""
+    if mode == "dc":
+        return 0
+    kind, _, arg = mode.partition(":")
+    if kind == "velodyne" and arg.isdigit() and int(arg) >= 1:
+        return int(arg)
+    raise EventDCError(f"sparse must be 'dc' or 'velodyne:K' (every K-th of the 64 beams), got {mode!r}")
+
+
+def velodyne_sparse(scan: np.ndarray, T_cam_velo: np.ndarray, K: np.ndarray, height: int, width: int,
+                    beam_step: int, occlusion_window: int = 0) -> np.ndarray:
+    """A raw KITTI scan projected into the (cropped) camera, keeping every ``beam_step``-th beam.
+
+    KITTI scans carry no ring index: beams come from equal elevation bins (the HDL-64E's beams
+    are not evenly spaced, so a bin is a close but not exact stand-in for a beam).
+    """
+    xyz = scan[:, :3].astype(np.float64)
+    if beam_step > 1 and len(xyz):
+        xyz = xyz[elevation_beams(xyz, VELODYNE_BEAMS) % beam_step == 0]
+    return project_points(transform_points(xyz, T_cam_velo), K, height, width, occlusion_window=occlusion_window)
 
 
 def window_events(frames: np.ndarray, stamps_us: np.ndarray, t0_us: int, t1_us: int, max_px: float = 1.0,
@@ -72,8 +98,14 @@ def build_semisyn(kitti_raw: str | os.PathLike, kitti_dc: str | os.PathLike, out
                   split: str = "train", blur_strength: float = 0.04, blur_steps: int = 8,
                   crop: tuple[int, int] = DEFAULT_CROP, window_us: tuple[int, int] = (-15000, 15000),
                   max_px: float = 1.0, simulator: str = "clean", seed: int = 0, cameras=("image_02",),
-                  drives: list[str] | None = None, every: int = 1, max_samples: int | None = None) -> dict:
-    """Build SemiSyn from the DC ``split`` (train or val) into ``out``; resumes after a kill."""
+                  drives: list[str] | None = None, every: int = 1, max_samples: int | None = None,
+                  sparse: str = "dc") -> dict:
+    """Build SemiSyn from the DC ``split`` (train or val) into ``out``; resumes after a kill.
+
+    ``sparse``: ``dc`` takes DC's velodyne_raw; ``velodyne:K`` projects the raw scan and keeps
+    every K-th beam (e.g. ``velodyne:4`` for a 16-beam LiDAR).
+    """
+    beam_step = parse_sparse_mode(sparse)
     lo, hi = (int(v) for v in window_us)
     if hi <= lo:
         raise EventDCError(f"event window must end after it starts, got {window_us}")
@@ -92,7 +124,7 @@ def build_semisyn(kitti_raw: str | os.PathLike, kitti_dc: str | os.PathLike, out
               "kitti_dc": str(Path(kitti_dc).resolve()), "split": split, "blur_strength": float(blur_strength),
               "blur_steps": int(blur_steps), "crop": [int(ch), int(cw)], "window_us": [lo, hi],
               "max_px": float(max_px), "simulator": simulator, "seed": int(seed), "every": int(every),
-              "max_samples": max_samples}
+              "max_samples": max_samples, "sparse": sparse}
     by_sequence: dict[str, list] = {}
     for drive, cam, frame in items:
         by_sequence.setdefault(f"{drive}_{cam[-2:]}", []).append((drive, cam, frame))
@@ -135,14 +167,20 @@ def build_semisyn(kitti_raw: str | os.PathLike, kitti_dc: str | os.PathLike, out
             rgb = read_rgb(drive.image_path(cam, frame))
             blurred = linear_to_srgb(radial_blur(srgb_to_linear(rgb), blur_strength, blur_steps))
             png = f"{frame:010d}.png"
-            sparse = read_depth(dc_root / frames[0][0] / "proj_depth" / "velodyne_raw" / cam / png)
             gt = read_depth(dc_root / frames[0][0] / "proj_depth" / "groundtruth" / cam / png)
-            for label, img in (("velodyne_raw", sparse), ("groundtruth", gt)):
-                if img.shape != (H, W):
+            sl = (slice(y0, y0 + ch), slice(x0, x0 + cw))
+            if beam_step:
+                sparse_m = velodyne_sparse(read_velodyne_bin(drive.velodyne_path(frame)), T_cam_velo, Kc, ch, cw,
+                                           beam_step)
+            else:
+                sparse_m = read_depth(dc_root / frames[0][0] / "proj_depth" / "velodyne_raw" / cam / png)
+            for label, img in (("velodyne_raw", sparse_m), ("groundtruth", gt)):
+                if img.shape != (H, W) and not (label == "velodyne_raw" and beam_step):
                     raise EventDCError(f"{label} is {img.shape[1]}x{img.shape[0]}, the image {W}x{H}",
                                        dc_root / frames[0][0] / "proj_depth" / label / cam / png)
-            sl = (slice(y0, y0 + ch), slice(x0, x0 + cw))
-            writer.add_sample(frame, np.ascontiguousarray(blurred[sl]), sparse[sl], gt[sl], t)
+            if not beam_step:
+                sparse_m = sparse_m[sl]
+            writer.add_sample(frame, np.ascontiguousarray(blurred[sl]), sparse_m, gt[sl], t)
             written += 1
             bar.update(1)
         store.finish(writer, cw, ch)
@@ -165,6 +203,7 @@ def add_parser(subparsers) -> None:
     p.add_argument("--window-us", type=int, nargs=2, default=[-15000, 15000], metavar=("START", "END"))
     p.add_argument("--max-px", type=float, default=1.0, help="largest motion between simulator samples")
     p.add_argument("--simulator", default="clean", help="simulator preset: ideal, clean, noisy")
+    p.add_argument("--sparse", default="dc", help="dc (DC's velodyne_raw) or velodyne:K (raw scan, every K-th beam)")
     p.add_argument("--cameras", nargs="+", default=["image_02"])
     p.add_argument("--drives", nargs="+", help="only these drives")
     p.add_argument("--every", type=int, default=1, help="keep every n-th frame")
@@ -176,7 +215,7 @@ def add_parser(subparsers) -> None:
 def _cmd(args) -> int:
     stats = build_semisyn(args.kitti_raw, args.kitti_dc, args.out, args.split, args.blur_strength, args.blur_steps,
                           (args.crop[1], args.crop[0]), tuple(args.window_us), args.max_px, args.simulator,
-                          args.seed, tuple(args.cameras), args.drives, args.every, args.max_samples)
+                          args.seed, tuple(args.cameras), args.drives, args.every, args.max_samples, args.sparse)
     print(f"{stats['samples']} samples in {stats['sequences']} sequences ({stats['written']} written now) "
           f"in {args.out}")
     return 0
