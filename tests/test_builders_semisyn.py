@@ -207,3 +207,10 @@ def test_semisyn_sparse_from_the_raw_velodyne_scan(tmp_path):
     assert np.count_nonzero(s["sparse"]) == 2
     with pytest.raises(EventDCError, match="velodyne:K"):
         build_semisyn(raw, dc, tmp_path / "x", sparse="lidar")
+
+
+def test_semisyn_names_the_drive_when_neighbour_frames_are_missing(tmp_path):
+    raw, dc = write_kitti(tmp_path)
+    (raw / "2011_09_26" / DRIVE / "image_02" / "data" / "0000000001.png").unlink()
+    with pytest.raises(EventDCError, match=r"image_02/data: frame 2: .*needs frames on both sides"):
+        build_semisyn(raw, dc, tmp_path / "o", crop=(32, 64))

@@ -129,7 +129,9 @@ def build_semisyn(kitti_raw: str | os.PathLike, kitti_dc: str | os.PathLike, out
     for drive, cam, frame in items:
         by_sequence.setdefault(f"{drive}_{cam[-2:]}", []).append((drive, cam, frame))
     meta = make_meta("semisyn", cw, ch, (lo, hi), sensors={"camera": "KITTI (Flea2), radial blur",
-                     "lidar": "Velodyne HDL-64E (KITTI DC)", "events": f"simulated ({simulator})"},
+                     "lidar": "Velodyne HDL-64E, " + (f"raw scan, every {beam_step}-th beam" if beam_step
+                                                      else "KITTI DC velodyne_raw"),
+                     "events": f"simulated ({simulator})"},
                      generator={name: params for name in by_sequence})
     dc_root = Path(kitti_dc) / split
     written = 0
@@ -161,8 +163,12 @@ def build_semisyn(kitti_raw: str | os.PathLike, kitti_dc: str | os.PathLike, out
                 neighbours = [f for f in (frame - 1, frame, frame + 1) if drive.image_path(cam, f).is_file()]
                 stamps = np.array([drive.timestamp(cam, f) for f in neighbours], np.int64)
                 grey = np.stack([_grey(drive.image_path(cam, f), (x0, y0, cw, ch)) for f in neighbours])
-                events = window_events(grey, stamps, t + lo, t + hi, max_px, simulator,
-                                       seed=int(np.random.default_rng(sample_seed(seed, name, frame)).integers(1 << 31)))
+                try:
+                    events = window_events(grey, stamps, t + lo, t + hi, max_px, simulator,
+                                           seed=int(np.random.default_rng(sample_seed(seed, name, frame)).integers(1 << 31)))
+                except EventDCError as exc:
+                    raise EventDCError(f"frame {frame}: {exc.reason} (raw frames {neighbours} found)",
+                                       drive.dir / cam / "data") from None
                 store.save(frame, t + lo, t + hi, events)
             rgb = read_rgb(drive.image_path(cam, frame))
             blurred = linear_to_srgb(radial_blur(srgb_to_linear(rgb), blur_strength, blur_steps))
