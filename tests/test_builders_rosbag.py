@@ -369,3 +369,38 @@ def test_point_time_field_limits_points_to_the_image_time(tmp_path):
     visible = [(v, u) for u, v, _, _ in expected_pixels(K_EV) if 0 <= u < 40 and 0 <= v < 32]
     kept = [(v, u) for k, (u, v, _, _) in enumerate(expected_pixels(K_EV)) if k <= 50 and 0 <= u < 40 and 0 <= v < 32]
     assert np.count_nonzero(ga) == len(set(visible)) and np.count_nonzero(gb) == len(set(kept)) < len(set(visible))
+
+
+def test_view_maps_match_opencv_at_infinity_and_the_plane_in_closed_form():
+    import cv2
+
+    from eventdc.datasets.camera import Camera
+    from eventdc.geometry import rotation_xyz
+
+    cam = Camera.from_intrinsics([60, 62, 40, 30], 80, 60, [-0.2, 0.05, 0.001, -0.002], "radtan")
+    R = rotation_xyz(0.02, -0.03, 0.01)
+    P = np.array([[50.0, 0, 30], [0, 50.0, 20], [0, 0, 1]])
+    mx, my = cam.view_maps(64, 48, P, R)
+    rx, ry = cv2.initUndistortRectifyMap(cam.K, cam.dist, R, P, (64, 48), cv2.CV_32FC1)
+    np.testing.assert_allclose(mx, rx, atol=2e-3)
+    np.testing.assert_allclose(my, ry, atol=2e-3)
+    # Undistorted camera, view 0.1 m to its right (X_view = X_cam - 0.1): through the plane Z = 5 m,
+    # view pixel u samples camera pixel fx_c * ((u - cx_v) / fx_v + 0.1 / 5) + cx_c.
+    pin = Camera.from_intrinsics([60, 60, 40, 30], 80, 60)
+    mx, _ = pin.view_maps(64, 48, P, None, [-0.1, 0, 0], plane_depth_m=5.0)
+    u = np.arange(64)
+    np.testing.assert_allclose(mx[24], 60 * ((u - 30) / 50 + 0.1 / 5) + 40, atol=1e-3)
+
+
+def test_rgb_plane_depth_shifts_the_image_by_the_baseline(tmp_path):
+    bag = tmp_path / "rec.bag"
+    write_bag(bag, False, False)
+    build_rosbag(bag, write_rig(tmp_path / "rig.yaml", rgb_plane_depth_m=1.0), tmp_path / "out")
+    layout = EventDCLayout(tmp_path / "out")
+    rgb = layout.read_sample(layout.split("train")[0])["rgb"]
+    # T_event_cam moves 5 cm along x: through Z = 1 m, x_cam/z = x_ev/z - 0.05.
+    u = np.arange(8, 32)
+    x_cam = 50 * ((u - 19.5) / 30 - 0.05) + 31.5
+    np.testing.assert_allclose(rgb[16, 8:32, 0], 2 * x_cam + 20, atol=0.75)
+    with pytest.raises(EventDCError, match="rgb_plane_depth_m must be a positive"):
+        load_rig(write_rig(tmp_path / "bad.yaml", rgb_plane_depth_m=-2))

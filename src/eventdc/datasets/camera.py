@@ -82,16 +82,47 @@ class Camera:
             out[z <= 0] = np.nan
         return out.reshape(self.height, self.width, 2).astype(np.float32)
 
+    def view_maps(self, width: int, height: int, P: np.ndarray | None = None, R: np.ndarray | None = None,
+                  t: np.ndarray | None = None, plane_depth_m: float | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """For every pixel of a ``width`` x ``height`` pinhole view ``P``, where to sample this camera's
+        raw (distorted) image: the ``cv2.remap`` maps.
+
+        ``R``, ``t``: this camera -> the view (``X_view = R @ X_cam + t``). Each view pixel's ray is
+        cut with the plane ``Z_view = plane_depth_m``; ``None`` puts the plane at infinity, where
+        only ``R`` matters (then this equals ``cv2.initUndistortRectifyMap``). A finite plane
+        removes the parallax of the baseline ``t`` for scene points near that depth.
+        """
+        P = self.K if P is None else np.asarray(P, dtype=np.float64)[:3, :3]
+        R = np.eye(3) if R is None else np.asarray(R, dtype=np.float64)
+        t = np.zeros(3) if t is None else np.asarray(t, dtype=np.float64).reshape(3)
+        xs, ys = np.meshgrid(np.arange(width, dtype=np.float64), np.arange(height, dtype=np.float64))
+        rays = np.stack([xs.ravel(), ys.ravel(), np.ones(xs.size)], axis=1) @ np.linalg.inv(P).T
+        inv_depth = 0.0 if plane_depth_m is None else 1.0 / float(plane_depth_m)
+        # X_cam = R^T (d * ray - t), up to the scale 1/d that projection ignores.
+        pts = (rays - inv_depth * t) @ R
+        behind = pts[:, 2] <= 1e-9
+        pts[behind] = [0.0, 0.0, 1.0]
+        if self.fisheye:
+            uv = cv2.fisheye.projectPoints(pts[:, None, :], np.zeros(3), np.zeros(3), self.K, self._dist())[0]
+        else:
+            uv = cv2.projectPoints(pts, np.zeros(3), np.zeros(3), self.K, self._dist())[0]
+        uv = uv.reshape(-1, 2)
+        uv[behind] = -1.0
+        return (uv[:, 0].reshape(height, width).astype(np.float32), uv[:, 1].reshape(height, width).astype(np.float32))
+
     def remap_image(self, image: np.ndarray, width: int, height: int, R: np.ndarray | None = None,
-                    P: np.ndarray | None = None, interpolation: int = cv2.INTER_LINEAR) -> np.ndarray:
-        """Resample a raw image of this camera into the ``width`` x ``height`` view (R, P)."""
+                    P: np.ndarray | None = None, t: np.ndarray | None = None, plane_depth_m: float | None = None,
+                    interpolation: int = cv2.INTER_LINEAR) -> np.ndarray:
+        """Resample a raw image of this camera into the ``width`` x ``height`` view (see ``view_maps``)."""
         if image.shape[:2] != (self.height, self.width):
             raise EventDCError(f"image is {image.shape[1]}x{image.shape[0]}, the calibration says "
                                f"{self.width}x{self.height}")
-        P = self.K if P is None else np.asarray(P, dtype=np.float64)[:3, :3]
-        R = np.eye(3) if R is None else np.asarray(R, dtype=np.float64)
-        if self.fisheye:
-            mx, my = cv2.fisheye.initUndistortRectifyMap(self.K, self._dist(), R, P, (width, height), cv2.CV_32FC1)
-        else:
-            mx, my = cv2.initUndistortRectifyMap(self.K, self._dist(), R, P, (width, height), cv2.CV_32FC1)
+        key = (width, height, None if R is None else np.asarray(R, np.float64).tobytes(),
+               None if P is None else np.asarray(P, np.float64)[:3, :3].tobytes(),
+               None if t is None else np.asarray(t, np.float64).tobytes(), plane_depth_m)
+        cache = self.__dict__.setdefault("_map_cache", {})
+        if key not in cache:
+            cache.clear()  # one view at a time is the common case; do not grow without bound
+            cache[key] = self.view_maps(width, height, P, R, t, plane_depth_m)
+        mx, my = cache[key]
         return cv2.remap(image, mx, my, interpolation, borderMode=cv2.BORDER_CONSTANT)

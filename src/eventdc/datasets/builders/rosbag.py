@@ -10,9 +10,10 @@ Three streaming passes over the bag (memory stays bounded for long recordings):
    projected (z-buffer, occlusion window) for the GT, and the sparse input keeps the GT pixels of
    every ``sparse_beam_step``-th beam.
 
-The output view is the event camera (default; RGB is rotated into it at infinite depth, so a
-camera-to-event baseline b leaves ``f*b/Z`` px of parallax) or the colour camera (events are moved
-into it the same way). LiDAR points are projected with the full extrinsics, so depth is exact.
+The output view is the event camera (default; RGB is moved into it through the plane
+``output.rgb_plane_depth_m``, at infinity by default, so a camera-to-event baseline b leaves
+``f*b*|1/Z - 1/d|`` px of parallax at depth Z) or the colour camera (events are moved into it
+at infinite depth). LiDAR points are projected with the full extrinsics, so depth is exact.
 """
 
 from __future__ import annotations
@@ -166,11 +167,11 @@ class _View:
     def __init__(self, rig: Rig):
         out = rig.output
         if out["view"] == "event":
-            base, self.R_img = rig.event_camera, rig.T_event_cam[:3, :3]
+            base, self.R_img, self.t_img = rig.event_camera, rig.T_event_cam[:3, :3], rig.T_event_cam[:3, 3]
             self.R_ev = np.eye(3)
             self.T_view_lidar = rig.T_event_cam @ rig.T_cam_lidar
         else:
-            base, self.R_img = rig.camera, np.eye(3)
+            base, self.R_img, self.t_img = rig.camera, np.eye(3), np.zeros(3)
             self.R_ev = rig.T_event_cam[:3, :3].T
             self.T_view_lidar = rig.T_cam_lidar
         w, h = base.width, base.height
@@ -182,9 +183,11 @@ class _View:
         self.width, self.height = cw, ch
         self.event_map = rig.event_camera.point_map(self.R_ev, self.K)
         self.camera = rig.camera
+        self.plane_depth_m = out.get("rgb_plane_depth_m")
 
     def rgb(self, image: np.ndarray) -> np.ndarray:
-        return self.camera.remap_image(image, self.width, self.height, self.R_img, self.K)
+        return self.camera.remap_image(image, self.width, self.height, self.R_img, self.K, self.t_img,
+                                       self.plane_depth_m)
 
 
 def _connections(reader, rig: Rig, bag: Path) -> dict:

@@ -24,7 +24,7 @@ DEFAULTS = {
               "time_offset_us": 0},
     "output": {"view": "event", "crop": None, "event_window_us": [-15000, 15000], "occlusion_window": 7,
                "max_sync_us": 50000, "image_time_offset_us": 0, "every": 1,
-               "max_point_dt_us": 0},
+               "max_point_dt_us": 0, "rgb_plane_depth_m": None},
 }
 
 
@@ -120,6 +120,9 @@ def load_rig(path: str | os.PathLike) -> Rig:
     lo, hi = (int(v) for v in out["event_window_us"])
     if hi <= lo:
         raise EventDCError(f"output.event_window_us must be [start, end] with end > start, got {[lo, hi]}", path)
+    plane = out.get("rgb_plane_depth_m")
+    if plane is not None and not (isinstance(plane, (int, float)) and plane > 0):
+        raise EventDCError(f"output.rgb_plane_depth_m must be a positive number of metres or null, got {plane!r}", path)
     lid = cfg["lidar"]
     if int(lid["sparse_beam_step"]) < 1 or int(lid["beams"]) < 1:
         raise EventDCError("lidar.beams and lidar.sparse_beam_step must be >= 1", path)
