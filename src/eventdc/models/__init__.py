@@ -1,1 +1,5 @@
-"""Models. Until the learned models land, the non-learned baselines live in ``baselines``."""
+"""Models: EventDC and its variants, the baselines, and the registry that builds them by name."""
+from eventdc.models.registry import build_model, list_models, register_model
+from eventdc.models.baselines.classical import nearest_fill
+
+__all__ = ["build_model", "list_models", "register_model", "nearest_fill"]

@@ -1,0 +1,216 @@
+"""EventDC (Yan et al., NeurIPS 2025): three encoders, EMA per encoder stage, LDF per decoder stage.
+
+Every "(default)" of ``../shared/PAPER.md`` is a field of :class:`EventDCConfig`; the presets and the
+ablation switches are overrides of it (``build_model("eventdc", ldf=False)``), so that a checkpoint
+rebuilds its exact variant. See ``docs/model.md``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, fields
+
+import torch
+import torch.nn.functional as F
+from torch import Tensor, nn
+
+from eventdc.errors import EventDCError
+from eventdc.models.encoders import BasicBlock, Encoder, effb0_encoder, make_norm, resnet_encoder
+from eventdc.models.fusion import EMA, LDF
+from eventdc.models.registry import register_model
+
+BACKBONES = ("resnet", "effb0")
+EVENT_FUSIONS = ("modulate", "early")
+
+
+@dataclass
+class EventDCConfig:
+    backbone: str = "resnet"  # "resnet" (stem + basic-block stages) or "effb0"
+    channels: tuple[int, ...] = (64, 128, 256, 256, 256)
+    strides: tuple[int, ...] = (1, 2, 2, 2, 2)
+    blocks: int = 2  # basic blocks per encoder stage
+    norm: str = "batch"
+    event_channels: int = 5  # 5-bin voxel grid by default; 2 for polarity counts, 3 for event frames
+    depth_scale: float = 10.0  # metres per unit inside the network (inputs divided, output multiplied)
+    head_blocks: int = 1  # basic blocks in the head before its 3x3 conv to depth
+    # False: when stage 0 is strided, predict at its resolution and upsample the depth bilinearly
+    # (cheap, for real-time variants) instead of upsampling features to full resolution.
+    full_resolution_head: bool = True
+    # Ablation switches (PAPER.md variants i-ix) and the early-fusion control.
+    use_events: bool = True
+    event_fusion: str = "modulate"  # "early": events as extra RGB-encoder input channels, no EMA/LDF
+    deformable: bool = True  # False: plain 3x3 convs where EMA and LDF use DCNs
+    ema: bool = True
+    ldf: bool = True
+    encoder_learn_mask: bool = False  # the rebuttal: EMA learns offsets only
+    scale_init: float = 1.0  # initial alpha and beta
+    dcn_backend: str | None = None  # None: eventdc.ops default ("torch"); or "torchvision"
+
+    def validate(self) -> "EventDCConfig":
+        if self.backbone not in BACKBONES:
+            raise EventDCError(f"unknown backbone {self.backbone!r} (choose from {', '.join(BACKBONES)})")
+        if self.event_fusion not in EVENT_FUSIONS:
+            raise EventDCError(f"unknown event_fusion {self.event_fusion!r} (choose from {', '.join(EVENT_FUSIONS)})")
+        if self.backbone == "resnet" and (len(self.channels) != len(self.strides) or not self.channels):
+            raise EventDCError(f"channels {self.channels} and strides {self.strides} must have the same length")
+        if any(s not in (1, 2) for s in self.strides):
+            raise EventDCError(f"strides must be 1 or 2, got {self.strides}")
+        if self.event_fusion == "early" and (self.ema or self.ldf):
+            raise EventDCError("event_fusion='early' is the control without EMA/LDF: set ema=False, ldf=False")
+        return self
+
+    @property
+    def modulating(self) -> bool:
+        return self.use_events and self.event_fusion == "modulate"
+
+
+def _upsample(c_in: int, c_out: int, norm, factor: int) -> nn.Sequential:
+    conv = (nn.ConvTranspose2d(c_in, c_out, 3, 2, 1, output_padding=1, bias=False) if factor == 2 else
+            nn.Conv2d(c_in, c_out, 3, 1, 1, bias=False))
+    return nn.Sequential(conv, norm(c_out), nn.ReLU(inplace=True))
+
+
+class EventDC(nn.Module):
+    """Dict in (``rgb`` B×3×H×W, ``sparse`` B×1×H×W m, ``events`` B×Ce×H×W), dict out.
+
+    Output: ``pred`` (B×1×H×W, m); ``aligned_rgb`` / ``aligned_depth`` (Î_j, Ŝ_j per EMA stage) and
+    ``motion_masks`` (m_i per LDF stage, coarse to fine), when those blocks are on.
+    """
+
+    def __init__(self, config: EventDCConfig):
+        super().__init__()
+        self.config = cfg = config.validate()
+        norm = make_norm(cfg.norm)
+        early = cfg.use_events and cfg.event_fusion == "early"
+        rgb_in = 3 + (cfg.event_channels if early else 0)
+        if cfg.backbone == "effb0":
+            make = lambda c_in, stem_norm: effb0_encoder(c_in)  # noqa: E731
+        else:
+            make = lambda c_in, stem_norm: resnet_encoder(c_in, cfg.channels, cfg.strides, cfg.blocks,  # noqa: E731
+                                                          norm, stem_norm)
+        self.rgb_encoder: Encoder = make(rgb_in, True)
+        self.depth_encoder: Encoder = make(1, False)
+        self.event_encoder: Encoder | None = make(cfg.event_channels, True) if cfg.modulating else None
+        chans, strides = self.rgb_encoder.channels, self.rgb_encoder.strides
+        self.output_stride = strides[-1]
+        if cfg.ema:
+            self.ema = nn.ModuleList(EMA(c, norm, cfg.modulating, cfg.deformable, cfg.encoder_learn_mask,
+                                         cfg.scale_init, cfg.dcn_backend) for c in chans)
+        else:
+            self.fuse = nn.ModuleList(nn.Sequential(nn.Conv2d(c, c, 3, padding=1, bias=False), norm(c),
+                                                    nn.ReLU(inplace=True)) for c in chans)
+        # Decoder: stage j+1 -> j, then a final upsampling to full resolution when stage 0 is strided.
+        self.up = nn.ModuleList(_upsample(chans[j + 1], chans[j], norm, strides[j + 1] // strides[j])
+                                for j in range(len(chans) - 1))
+        if cfg.ldf:
+            self.ldf = nn.ModuleList(LDF(chans[j], chans[j] if cfg.modulating else None, cfg.deformable,
+                                         cfg.dcn_backend) for j in range(len(chans) - 1))
+        n_up = _log2(strides[0]) if cfg.full_resolution_head else 0
+        self.to_full = nn.ModuleList(_upsample(chans[0], chans[0], norm, 2) for _ in range(n_up))
+        self.head = nn.Sequential(*(BasicBlock(chans[0], chans[0], 1, norm) for _ in range(cfg.head_blocks)),
+                                  nn.Conv2d(chans[0], 1, 3, padding=1))
+
+    def _check(self, sample: dict) -> tuple[Tensor, Tensor, Tensor | None]:
+        for key in ("rgb", "sparse") + (("events",) if self.config.use_events else ()):
+            if key not in sample:
+                raise EventDCError(f"EventDC input has no {key!r} (got keys: {', '.join(sorted(sample))})")
+        rgb, sparse = sample["rgb"], sample["sparse"]
+        events = sample["events"] if self.config.use_events else None
+        b, _, h, w = rgb.shape
+        expected = {"rgb": (b, 3, h, w), "sparse": (b, 1, h, w)}
+        if events is not None:
+            expected["events"] = (b, self.config.event_channels, h, w)
+        for key, shape in expected.items():
+            if tuple(sample[key].shape) != shape:
+                raise EventDCError(f"EventDC input {key!r} has shape {tuple(sample[key].shape)}, expected {shape}")
+        multiple = self.output_stride
+        if h % multiple or w % multiple:
+            raise EventDCError(f"EventDC needs H and W to be multiples of {multiple}, got {h}x{w}; pad the input "
+                               f"(eventdc.infer pads and crops back automatically)")
+        return rgb, sparse, events
+
+    def forward(self, sample: dict) -> dict:
+        rgb, sparse, events = self._check(sample)
+        cfg = self.config
+        x_rgb = torch.cat((rgb, events), 1) if cfg.use_events and cfg.event_fusion == "early" else rgb
+        x_depth = sparse / cfg.depth_scale
+        x_event = events
+        skips, event_feats, aligned_rgb, aligned_depth = [], [], [], []
+        for j in range(len(self.rgb_encoder)):
+            x_rgb = self.rgb_encoder[j](x_rgb)  # B×C_j×H/s_j×W/s_j
+            x_depth = self.depth_encoder[j](x_depth)
+            if self.event_encoder is not None:
+                x_event = self.event_encoder[j](x_event)
+                event_feats.append(x_event)
+            if cfg.ema:
+                x_depth, a_rgb, a_depth = self.ema[j](x_rgb, x_depth, x_event if self.event_encoder else None)
+                aligned_rgb.append(a_rgb)
+                aligned_depth.append(a_depth)
+            else:
+                x_depth = self.fuse[j](x_rgb + x_depth)
+            skips.append(x_depth)  # F_j: next depth stage input and decoder skip
+        out = {}
+        d, masks = skips[-1], []
+        for j in reversed(range(len(self.up))):
+            d = self.up[j](d) + skips[j]
+            if cfg.ldf:
+                d, mask = self.ldf[j](d, event_feats[j] if event_feats else None)
+                masks.append(mask)
+        for up in self.to_full:
+            d = up(d)
+        pred = self.head(d) * cfg.depth_scale
+        if pred.shape[-2:] != rgb.shape[-2:]:
+            pred = F.interpolate(pred, size=rgb.shape[-2:], mode="bilinear", align_corners=False)
+        out["pred"] = pred if self.training else pred.clamp_min(0.0)
+        if cfg.ema:
+            out["aligned_rgb"], out["aligned_depth"] = aligned_rgb, aligned_depth
+        if cfg.ldf:
+            out["motion_masks"] = masks
+        return out
+
+
+def _log2(stride: int) -> int:
+    n = stride.bit_length() - 1
+    if 1 << n != stride:
+        raise EventDCError(f"first-stage stride {stride} is not a power of two")
+    return n
+
+
+def _build(base: dict, overrides: dict) -> EventDC:
+    known = {f.name for f in fields(EventDCConfig)}
+    unknown = sorted(set(overrides) - known)
+    if unknown:
+        raise EventDCError(f"unknown EventDC option(s) {unknown}; known: {sorted(known)}")
+    params = {**base, **overrides}
+    for key in ("channels", "strides"):
+        if key in params:
+            params[key] = tuple(int(v) for v in params[key])
+    return EventDC(EventDCConfig(**params))
+
+
+PRESETS: dict[str, tuple[str, dict]] = {
+    "eventdc": ("EventDC at paper size (ResNet encoders 64/128/256/256/256)", {}),
+    "eventdc-half": ("EventDC with half the channels", {"channels": (32, 64, 128, 128, 128)}),
+    "eventdc-quarter": ("EventDC with a quarter of the channels", {"channels": (16, 32, 64, 64, 64)}),
+    "eventdc-effb0": ("EventDC with EfficientNet-B0 encoders (no pretrained weights)", {"backbone": "effb0"}),
+    "eventdc-tiny": ("EventDC for real-time CPU inference (stride-2 stem, 1 block per stage)",
+                     {"channels": (16, 24, 32, 48, 64), "strides": (2, 2, 2, 2, 2), "blocks": 1,
+                      "head_blocks": 0, "full_resolution_head": False}),
+}
+
+
+def _register(name: str, description: str, base: dict) -> None:
+    def factory(**overrides) -> EventDC:
+        return _build(base, overrides)
+    factory.__doc__ = description
+    register_model(name, description)(factory)
+
+
+for _name, (_description, _base) in PRESETS.items():
+    _register(_name, _description, _base)
+
+
+def preset_config(name: str, **overrides) -> dict:
+    """The resolved config of a preset, as a plain dict (what checkpoints record)."""
+    if name not in PRESETS:
+        raise EventDCError(f"unknown EventDC preset {name!r} (choose from {', '.join(PRESETS)})")
+    return asdict(_build(PRESETS[name][1], overrides).config)
