@@ -10,7 +10,10 @@ printed next to the targets of issue 4 (fullsyn-cpu >= 60/min, fullsyn >= 15/min
 Renderer alternatives, timed on the same fullsyn-cpu scene and instant, one thread each: the
 numba caster with projected-bounding-box culling (what the engine uses), the same numba code
 testing every primitive at every pixel, and a NumPy-vectorised ray caster (all pixels x a chunk of
-primitives per step). All three give the same depth image (checked).
+primitives per step). All three give the same depth image (checked). When ``embreex`` is
+importable (it is not a dependency: ``pip install --target DIR embreex`` and put DIR on PYTHONPATH),
+Embree is timed too on the same scene tessellated into triangles (boxes 12, cylinders 48, spheres
+224), building its scene per image as moving bodies require; its depth differs by the tessellation.
 """
 
 from __future__ import annotations
@@ -105,6 +108,61 @@ def numpy_cast(origin, dirs, sc, poses, chunk=32):
     return best, prim
 
 
+def _tessellate(sc, poses) -> np.ndarray:
+    """World triangles (T, 3, 3) of every primitive (plus a ground quad), for the Embree timing."""
+    tris = []
+    for i, kind in enumerate(sc.prim_type):
+        sx, sy, sz = sc.prim_size[i]
+        if kind == R.BOX:
+            c = np.array([[x, y, z] for x in (-sx, sx) for y in (-sy, sy) for z in (-sz, sz)])
+            faces = [(0, 1, 3, 2), (4, 6, 7, 5), (0, 4, 5, 1), (2, 3, 7, 6), (0, 2, 6, 4), (1, 5, 7, 3)]
+            local = [c[[a, b, d]] for a, b, e, d in faces] + [c[[b, e, d]] for a, b, e, d in faces]
+        elif kind == R.CYLINDER:
+            a = np.linspace(0, 2 * np.pi, 17)
+            ring = np.c_[sx * np.cos(a), sx * np.sin(a)]
+            local = []
+            for k in range(16):
+                p0, p1 = ring[k], ring[k + 1]
+                lo0, lo1, hi0, hi1 = [*p0, -sz], [*p1, -sz], [*p0, sz], [*p1, sz]
+                local += [np.array([lo0, lo1, hi1]), np.array([lo0, hi1, hi0]),
+                          np.array([[0, 0, sz], hi0, hi1]), np.array([[0, 0, -sz], lo1, lo0])]
+        else:
+            th, ph = np.linspace(0, np.pi, 8), np.linspace(0, 2 * np.pi, 17)
+            pt = lambda t, p: sx * np.array([np.sin(t) * np.cos(p), np.sin(t) * np.sin(p), np.cos(t)])
+            local = []
+            for a in range(7):
+                for b in range(16):
+                    q = [pt(th[a], ph[b]), pt(th[a + 1], ph[b]), pt(th[a + 1], ph[b + 1]), pt(th[a], ph[b + 1])]
+                    local += [np.array([q[0], q[1], q[2]]), np.array([q[0], q[2], q[3]])]
+        local = np.array(local) + sc.prim_off[i]
+        x, y, z, c_, s_ = poses[0, sc.prim_obj[i]]
+        world = np.stack([x + c_ * local[..., 0] - s_ * local[..., 1], y + s_ * local[..., 0] + c_ * local[..., 1],
+                          z + local[..., 2]], -1)
+        tris.append(world)
+    g = 1000.0
+    tris.append(np.array([[[-g, -g, 0], [g, -g, 0], [g, g, 0]], [[-g, -g, 0], [g, g, 0], [-g, g, 0]]]))
+    return np.concatenate(tris).astype(np.float32)
+
+
+def _embree_timer(origin, dirs, sc, poses):
+    try:
+        from embreex import rtcore_scene as rtcs
+        from embreex.mesh_construction import TriangleMesh
+    except ImportError:
+        return None
+    tris = _tessellate(sc, poses)
+    origins = np.repeat(origin[None].astype(np.float32), len(dirs), 0)
+    d32 = dirs.astype(np.float32)
+
+    def run():
+        scene = rtcs.EmbreeScene()  # rebuilt per image: bodies move between renders
+        TriangleMesh(scene, tris)
+        out = scene.run(origins, d32, output=1)
+        return np.where(out["geomID"] >= 0, out["tfar"], np.inf).astype(np.float64)
+
+    return run, len(tris)
+
+
 def bench_renderers(repeats: int) -> None:
     numba.set_num_threads(1)
     cfg = make_config("fullsyn-cpu")
@@ -128,9 +186,13 @@ def bench_renderers(repeats: int) -> None:
         R.cast_rays(origin, dirs, 0, sc.prim_type, sc.prim_obj, sc.prim_off, sc.prim_size, poses, sc.road, d, p)
         return d
 
+    casters = [("numba, bbox culling (engine)", culled), ("numba, every primitive", brute),
+               ("NumPy, vectorised, every primitive", lambda: numpy_cast(origin, dirs, sc, poses)[0])]
+    embree = _embree_timer(origin, dirs, sc, poses)
+    if embree is not None:
+        casters.append((f"Embree (embreex), {embree[1]} triangles, scene built per image", embree[0]))
     results = {}
-    for name, fn in (("numba, bbox culling (engine)", culled), ("numba, every primitive", brute),
-                     ("NumPy, vectorised, every primitive", lambda: numpy_cast(origin, dirs, sc, poses)[0])):
+    for name, fn in casters:
         fn()
         times = []
         for _ in range(repeats):
@@ -140,12 +202,15 @@ def bench_renderers(repeats: int) -> None:
         results[name] = (min(times), out)
     ref = results["numba, bbox culling (engine)"]
     print(f"\nray casting, fullsyn-cpu scene ({len(sc.prim_type)} primitives), {W}x{H}, 1 thread, best of {repeats}:")
-    print("| caster | ms / image | vs engine | max depth diff (m) |\n|---|---|---|---|")
+    print("| caster | ms / image | vs engine | depth diff to engine (m): max, median |\n|---|---|---|---|")
     for name, (sec, out) in results.items():
         both = np.isfinite(out) & np.isfinite(ref[1])
         same_sky = bool((np.isfinite(out) == np.isfinite(ref[1])).all())
-        diff = float(np.abs(out[both] - ref[1][both]).max()) if same_sky else float("nan")
-        print(f"| {name} | {sec * 1e3:.1f} | {sec / ref[0]:.1f}x | {diff:.1e} |")
+        err = np.abs(out[both] - ref[1][both])
+        diff = f"{err.max():.1e}" if same_sky else "sky differs (finite ground quad)"
+        print(f"| {name} | {sec * 1e3:.1f} | {sec / ref[0]:.1f}x | {diff}, median {np.median(err):.1e} |")
+    if embree is None:
+        print("(Embree not timed: embreex is not importable)")
     numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
 
 
