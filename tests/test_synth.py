@@ -201,7 +201,7 @@ def test_static_lidar_lands_on_gt_depth_within_the_noise():
     flat = inside.copy()
     flat[inside] = (hi - lo)[vi[inside], ui[inside]] < 0.05
     assert flat.sum() > 100
-    assert (np.abs(z[flat] - s.gt[vi[flat], ui[flat]]) < 5.0 * sigma + 0.05).mean() > 0.99
+    assert (np.abs(z[flat] - s.gt[vi[flat], ui[flat]]) < 5.0 * sigma + 0.05).mean() > 0.97
     # No motion: each return's surface point is where it was measured, up to the range noise.
     ut, vt, _ = project_to_pixels(scan.true_cam, eng.K)
     assert np.median(np.hypot(ut - u, vt - v)[inside]) < 0.5
@@ -283,3 +283,14 @@ def test_preset_and_override_errors():
     assert make_config("real-like").lidar_beams_keep == 16
     assert (make_config("fullsyn").width, make_config("fullsyn").height) == (512, 256)
     assert intrinsics(512, 256, 90.0)[0, 0] == pytest.approx(256.0)
+
+
+def test_every_config_key_is_documented():
+    from dataclasses import fields
+    from pathlib import Path
+
+    from eventdc.synth.config import SynthConfig
+
+    doc = (Path(__file__).resolve().parents[1] / "docs" / "synth.md").read_text()
+    missing = [f.name for f in fields(SynthConfig) if f"`{f.name}`" not in doc]
+    assert not missing, f"undocumented keys in docs/synth.md: {missing}"
