@@ -1,0 +1,142 @@
+"""eventdc.ops.deform_conv2d against torchvision's kernel: outputs, every input gradient, ONNX."""
+
+from __future__ import annotations
+
+import random
+
+import numpy as np
+import pytest
+import torch
+import torch.nn.functional as F
+import torchvision.ops
+
+import eventdc.ops.deform_conv_tiled as tiled
+from eventdc.errors import EventDCError
+from eventdc.ops import DeformConv2d, deform_conv2d, get_default_backend, set_default_backend
+
+
+def _random_case(seed: int, groups: int | None = None, with_mask: bool = True):
+    rnd = random.Random(seed)
+    groups = groups or rnd.choice([1, 1, 2])
+    offset_groups = rnd.choice([1, 2])
+    c_in = groups * offset_groups * rnd.randint(1, 3)
+    c_out = groups * rnd.randint(1, 3)
+    kh, kw = rnd.randint(1, 3), rnd.randint(1, 3)
+    stride, padding, dilation = [(rnd.randint(1, 2), rnd.randint(1, 2)) for _ in range(3)]
+    padding = (padding[0] - 1 + rnd.randint(0, 1), padding[1] - 1 + rnd.randint(0, 1))
+    n, h, w = rnd.randint(1, 2), rnd.randint(6, 13), rnd.randint(6, 13)
+    ho = (h + 2 * padding[0] - dilation[0] * (kh - 1) - 1) // stride[0] + 1
+    wo = (w + 2 * padding[1] - dilation[1] * (kw - 1) - 1) // stride[1] + 1
+    gen = torch.Generator().manual_seed(seed)
+    x = torch.randn(n, c_in, h, w, generator=gen)
+    # Offsets of a few pixels, so that some samples fall outside the image.
+    offset = 3 * torch.randn(n, 2 * offset_groups * kh * kw, ho, wo, generator=gen)
+    mask = torch.rand(n, offset_groups * kh * kw, ho, wo, generator=gen) if with_mask else None
+    weight = torch.randn(c_out, c_in // groups, kh, kw, generator=gen)
+    bias = torch.randn(c_out, generator=gen)
+    return (x, offset, weight, bias, mask), dict(stride=stride, padding=padding, dilation=dilation)
+
+
+def _outputs_and_grads(fn, tensors, kwargs):
+    leaves = [None if t is None else t.clone().requires_grad_() for t in tensors]
+    x, offset, weight, bias, mask = leaves
+    out = fn(x, offset, weight, bias, mask=mask, **kwargs)
+    grad_out = torch.sin(torch.arange(out.numel(), dtype=out.dtype)).view_as(out)
+    grads = torch.autograd.grad(out, [t for t in leaves if t is not None], grad_out)
+    return [out.detach(), *grads]
+
+
+def _assert_close_relative(ours, ref, tol):
+    for name, a, b in zip(["out", "x", "offset", "weight", "bias", "mask"], ours, ref):
+        scale = b.abs().max().clamp_min(1e-12)
+        assert float((a - b).abs().max() / scale) <= tol, f"{name}: rel err {float((a - b).abs().max() / scale):.2e}"
+
+
+@pytest.mark.parametrize("seed", range(24))
+def test_matches_torchvision_forward_and_all_gradients(seed):
+    tensors, kwargs = _random_case(seed, with_mask=seed % 5 != 0)
+    ref = _outputs_and_grads(torchvision.ops.deform_conv2d, tensors, kwargs)
+    ours = _outputs_and_grads(deform_conv2d, tensors, kwargs)
+    _assert_close_relative(ours, ref, 1e-5)
+
+
+@pytest.mark.parametrize("tile_bytes", [64, 4096])
+def test_tiled_path_is_exact_across_tile_boundaries(monkeypatch, tile_bytes):
+    monkeypatch.setattr(tiled, "TILE_BYTES", tile_bytes)  # many tiles, some of a single row
+    for seed in (3, 7, 11):
+        tensors, kwargs = _random_case(seed, groups=1)
+        ref = _outputs_and_grads(torchvision.ops.deform_conv2d, tensors, kwargs)
+        _assert_close_relative(_outputs_and_grads(deform_conv2d, tensors, kwargs), ref, 1e-5)
+
+
+def test_samples_outside_the_image_read_zero():
+    x = torch.ones(1, 1, 5, 5)
+    weight = torch.ones(1, 1, 1, 1)
+    offset = torch.zeros(1, 2, 5, 5)
+    offset[0, 0] = 10.0  # every sample 10 rows below the image
+    assert float(deform_conv2d(x, offset, weight).abs().max()) == 0.0
+    offset[0, 0] = -0.5  # half a pixel up: the top row sees half of the zero border
+    out = deform_conv2d(x, offset, weight)
+    assert torch.allclose(out[0, 0, 0], torch.full((5,), 0.5)) and torch.allclose(out[0, 0, 1:], torch.ones(4, 5))
+
+
+def test_integer_offsets_shift_the_image():
+    x = torch.arange(30.0).view(1, 1, 5, 6)
+    offset = torch.zeros(1, 2, 5, 6)
+    offset[0, 1] = 1.0  # dx = +1: each output reads its right neighbour
+    out = deform_conv2d(x, offset, torch.ones(1, 1, 1, 1))
+    assert torch.equal(out[0, 0, :, :5], x[0, 0, :, 1:]) and float(out[0, 0, :, 5].abs().max()) == 0
+
+
+def test_backend_selection_and_errors():
+    tensors, kwargs = _random_case(1, groups=1)
+    x, offset, weight, bias, mask = tensors
+    assert get_default_backend() == "torch"
+    try:
+        set_default_backend("torchvision")
+        out_tv = deform_conv2d(x, offset, weight, bias, mask=mask, **kwargs)
+    finally:
+        set_default_backend("torch")
+    expected = torchvision.ops.deform_conv2d(x, offset, weight, bias, mask=mask, **kwargs)
+    assert torch.equal(out_tv, expected)
+    with pytest.raises(EventDCError, match="unknown deformable-conv backend"):
+        set_default_backend("cuda-ext")
+    with pytest.raises(EventDCError, match="offset shape"):
+        deform_conv2d(x, offset[:, :, :-1], weight, bias, mask=mask, **kwargs)
+    with pytest.raises(EventDCError, match="mask shape"):
+        deform_conv2d(x, offset, weight, bias, mask=mask[:, :1], **kwargs)
+
+
+def test_module_at_initialisation_is_the_plain_convolution():
+    torch.manual_seed(0)
+    for learn_mask in (True, False):
+        layer = DeformConv2d(8, 6, 3, stride=2, learn_mask=learn_mask)
+        x = torch.randn(2, 8, 11, 13)
+        expected = F.conv2d(x, layer.weight, layer.bias, stride=2, padding=1)
+        assert torch.allclose(layer(x), expected, atol=1e-5)
+        assert float(layer.offset_predictor.weight.abs().sum()) == 0
+
+
+def test_module_offsets_receive_gradients():
+    torch.manual_seed(0)
+    layer = DeformConv2d(4, 4, 3, guide_channels=2)
+    x, guide = torch.randn(1, 4, 9, 9), torch.randn(1, 2, 9, 9)
+    layer(x, guide).square().sum().backward()
+    assert float(layer.offset_predictor.weight.grad.abs().sum()) > 0
+
+
+def test_onnx_export_runs_in_onnxruntime(tmp_path):
+    onnxruntime = pytest.importorskip("onnxruntime")
+    torch.manual_seed(0)
+    layer = DeformConv2d(4, 5, 3, learn_mask=True).eval()
+    with torch.no_grad():  # non-zero offsets so that the export really samples off-grid
+        layer.offset_predictor.weight.normal_(0, 0.3)
+    x = torch.randn(1, 4, 12, 16)
+    path = tmp_path / "dcn.onnx"
+    torch.onnx.export(layer, (x,), str(path), input_names=["x"], output_names=["y"], opset_version=17,
+                      dynamo=False)
+    session = onnxruntime.InferenceSession(str(path), providers=["CPUExecutionProvider"])
+    (y_ort,) = session.run(None, {"x": x.numpy()})
+    with torch.no_grad():
+        y = layer(x).numpy()
+    assert np.abs(y_ort - y).max() < 1e-4

@@ -1,0 +1,78 @@
+"""EventDC's losses: closed-form values, batch-size independence, term selection."""
+
+from __future__ import annotations
+
+import pytest
+import torch
+
+from eventdc.errors import EventDCError
+from eventdc.losses import build_loss, motion_loss, reconstruction_loss, structure_loss
+
+
+def test_reconstruction_loss_closed_form_per_image_mean():
+    gt = torch.full((2, 1, 4, 4), 10.0)
+    pred = gt.clone()
+    pred[0] += 1.0  # error 1 -> 1 + 1 = 2
+    pred[1] += 2.0  # error 2 -> 4 + 2 = 6
+    valid = torch.zeros_like(gt, dtype=torch.bool)
+    valid[0, :, :1] = True  # 4 valid pixels in image 0
+    valid[1] = True  # 16 in image 1
+    # Per image, then over images: (2 + 6) / 2; pooled over pixels would give (4*2 + 16*6) / 20.
+    assert float(reconstruction_loss(pred, gt, valid)) == pytest.approx(4.0)
+
+
+def test_loss_does_not_depend_on_batch_size():
+    gen = torch.Generator().manual_seed(0)
+    gt = torch.rand(4, 1, 8, 8, generator=gen) * 20
+    gt[gt < 5] = 0  # holes, different per image
+    pred = torch.rand(4, 1, 8, 8, generator=gen) * 20
+    mask = torch.rand(4, 1, 4, 4, generator=gen)
+    feats = [torch.randn(4, 3, 8, 8, generator=gen) for _ in range(2)]
+    loss = build_loss()
+    out = {"pred": pred, "aligned_rgb": [feats[0]], "aligned_depth": [feats[1]], "motion_masks": [mask]}
+    whole, _ = loss(out, {"gt": gt})
+    halves = [loss({k: (v[s] if k == "pred" else [t[s] for t in v]) for k, v in out.items()}, {"gt": gt[s]})[0]
+              for s in (slice(0, 2), slice(2, 4))]
+    assert float(whole) == pytest.approx(float(sum(halves) / 2), rel=1e-6)
+
+
+def test_structure_loss_is_zero_for_aligned_structure_and_positive_otherwise():
+    gen = torch.Generator().manual_seed(1)
+    rgb = torch.randn(2, 4, 8, 8, generator=gen)
+    assert float(structure_loss([rgb], [3.0 * rgb])) == pytest.approx(0.0, abs=1e-6)  # scale-free
+    shifted = torch.roll(rgb, 1, dims=-1)
+    assert float(structure_loss([rgb], [shifted])) > 0.1
+    with pytest.raises(EventDCError, match="matching"):
+        structure_loss([rgb], [])
+
+
+def test_motion_loss_only_counts_pixels_above_the_mean_mask():
+    gt = torch.full((1, 1, 4, 8), 5.0)
+    mask = torch.zeros(1, 1, 2, 4)
+    mask[..., :2] = 1.0  # left half "moving" (upsampled to 4x8)
+    valid = torch.ones_like(gt, dtype=torch.bool)
+    pred_static_error = gt.clone()
+    pred_static_error[..., 4:] += 1.0
+    assert float(motion_loss(pred_static_error, gt, valid, mask)) == 0.0
+    pred_moving_error = gt.clone()
+    pred_moving_error[..., :4] += 1.0
+    assert float(motion_loss(pred_moving_error, gt, valid, mask)) == pytest.approx(2.0)
+
+
+def test_terms_follow_the_config_and_the_model_output():
+    gt = torch.full((1, 1, 4, 4), 2.0)
+    out = {"pred": gt + 1}
+    total, terms = build_loss()(out, {"gt": gt})
+    assert set(terms) == {"re"} and float(total) == pytest.approx(2.0)  # a baseline: no str/mot terms
+    feats = [torch.randn(1, 2, 4, 4)]
+    out = {"pred": gt + 1, "aligned_rgb": feats, "aligned_depth": [torch.roll(feats[0], 1, -1)],
+           "motion_masks": [torch.ones(1, 1, 4, 4)]}
+    total, terms = build_loss({"w_str": 0.5, "w_mot": 0})(out, {"gt": gt})
+    assert set(terms) == {"re", "str"}
+    assert float(total) == pytest.approx(float(terms["re"] + 0.5 * terms["str"]))
+    with pytest.raises(EventDCError, match="unknown loss key"):
+        build_loss({"w_l1": 1})
+    with pytest.raises(EventDCError, match="every loss term is off"):
+        build_loss({"w_re": 0})({"pred": gt}, {"gt": gt})
+    with pytest.raises(EventDCError, match="differ in shape"):
+        build_loss()({"pred": gt[..., :2]}, {"gt": gt})

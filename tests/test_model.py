@@ -1,0 +1,152 @@
+"""EventDC: shapes, initial state, gradients, ablation switches, determinism, registry."""
+
+from __future__ import annotations
+
+import pytest
+import torch
+import torch.nn.functional as F
+
+from eventdc.errors import EventDCError
+from eventdc.losses import build_loss
+from eventdc.models import build_model, list_models
+from eventdc.models.eventdc import PRESETS
+from eventdc.models.fusion import EMA
+
+
+def _sample(h: int, w: int, batch: int = 1, event_channels: int = 5, seed: int = 0) -> dict:
+    gen = torch.Generator().manual_seed(seed)
+    sparse = torch.rand(batch, 1, h, w, generator=gen) * 30
+    sparse[torch.rand(batch, 1, h, w, generator=gen) > 0.1] = 0
+    return {"rgb": torch.rand(batch, 3, h, w, generator=gen), "sparse": sparse,
+            "events": torch.randn(batch, event_channels, h, w, generator=gen),
+            "gt": torch.rand(batch, 1, h, w, generator=gen) * 30 + 1}
+
+
+def _params(model) -> int:
+    return sum(p.numel() for p in model.parameters())
+
+
+def test_every_preset_is_registered():
+    assert set(PRESETS) <= set(list_models())
+
+
+@pytest.mark.parametrize("size", [(32, 64), (64, 96), (96, 128)])
+def test_tiny_output_shape(size):
+    model = build_model("eventdc-tiny").eval()
+    with torch.no_grad():
+        out = model(_sample(*size))
+    assert out["pred"].shape == (1, 1, *size)
+    assert float(out["pred"].min()) >= 0  # depth is clamped at 0 in eval mode
+
+
+@pytest.mark.parametrize("name", ["eventdc", "eventdc-effb0", "eventdc-half"])
+def test_large_presets_forward_full_resolution(name):
+    model = build_model(name).eval()
+    with torch.no_grad():
+        out = model(_sample(64, 64, batch=2))
+    assert out["pred"].shape == (2, 1, 64, 64)
+    assert len(out["aligned_rgb"]) == len(out["aligned_depth"]) == 5
+    assert out["motion_masks"][-1].shape[0] == 2
+
+
+def test_bad_sizes_and_inputs_are_refused_clearly():
+    model = build_model("eventdc-tiny").eval()
+    with pytest.raises(EventDCError, match="multiples of 32"):
+        model(_sample(48, 64))
+    sample = _sample(32, 32)
+    sample["events"] = sample["events"][:, :2]
+    with pytest.raises(EventDCError, match="'events' has shape"):
+        model(sample)
+    with pytest.raises(EventDCError, match="no 'sparse'"):
+        model({"rgb": sample["rgb"], "events": sample["events"]})
+    with pytest.raises(EventDCError, match="unknown EventDC option"):
+        build_model("eventdc-tiny", use_event=False)
+    with pytest.raises(EventDCError, match="unknown model"):
+        build_model("eventdc-huge")
+
+
+def test_ema_dcn_at_initialisation_is_a_plain_conv():
+    torch.manual_seed(0)
+    ema = EMA(8, torch.nn.BatchNorm2d).eval()
+    rgb, depth, events = torch.randn(3, 2, 8, 12, 16).unbind(0)
+    _, aligned_rgb, aligned_depth = ema(rgb, depth, events)
+    for conv, x, aligned in ((ema.align_rgb.conv, rgb, aligned_rgb), (ema.align_depth.conv, depth, aligned_depth)):
+        assert torch.allclose(aligned, F.conv2d(x, conv.weight, conv.bias, padding=1), atol=1e-5)
+
+
+def test_gradients_reach_alpha_beta_and_offset_predictors():
+    torch.manual_seed(0)
+    model = build_model("eventdc-tiny")
+    loss_fn = build_loss()
+    sample = _sample(32, 64, batch=2)
+    optimizer = torch.optim.SGD(model.parameters(), lr=1e-2)
+    # At initialisation the predictors are zero, so alpha/beta see no gradient yet; one step later they do.
+    for _ in range(2):
+        optimizer.zero_grad()
+        loss, terms = loss_fn(model(sample), sample)
+        loss.backward()
+        optimizer.step()
+    assert set(terms) == {"re", "str", "mot"}
+    for stage in model.ema:
+        assert float(stage.alpha.grad.abs()) > 0 and float(stage.beta.grad.abs()) > 0
+        assert float(stage.align_rgb.conv.offset_predictor.weight.grad.abs().sum()) > 0
+        assert float(stage.align_depth.conv.offset_predictor.weight.grad.abs().sum()) > 0
+    for stage in model.ldf:
+        assert float(stage.filter.conv.offset_predictor.weight.grad.abs().sum()) > 0
+
+
+def test_ablation_switches_remove_their_components():
+    full = build_model("eventdc-quarter")
+    n_full = _params(full)
+    no_ldf = build_model("eventdc-quarter", ldf=False)
+    assert not hasattr(no_ldf, "ldf") and n_full - _params(no_ldf) == _params(full.ldf)
+    no_ema = build_model("eventdc-quarter", ema=False)
+    assert n_full - _params(no_ema) == _params(full.ema) - _params(no_ema.fuse)
+    plain = build_model("eventdc-quarter", deformable=False)
+    predictors = sum(_params(m.offset_predictor) for m in full.modules() if hasattr(m, "offset_predictor"))
+    assert not any("offset_predictor" in n for n, _ in plain.named_parameters())
+    assert n_full - _params(plain) == predictors
+    no_events = build_model("eventdc-quarter", use_events=False)
+    assert no_events.event_encoder is None and not any("alpha" in n for n, _ in no_events.named_parameters())
+    assert _params(no_events) < n_full - _params(full.event_encoder)
+    learn_mask = build_model("eventdc-quarter", encoder_learn_mask=True)
+    extra = sum(9 * (c * 9 + 1) * 2 for c in (16, 32, 64, 64, 64))  # K mask channels per EMA predictor
+    assert _params(learn_mask) - n_full == extra
+    # The model without events runs without an events input.
+    sample = _sample(32, 32)
+    del sample["events"]
+    assert no_events.eval()(sample)["pred"].shape == (1, 1, 32, 32)
+
+
+def test_early_fusion_control_concatenates_events_to_rgb():
+    model = build_model("eventdc-tiny", event_fusion="early", ema=False, ldf=False).eval()
+    assert model.event_encoder is None and not hasattr(model, "ema") and not hasattr(model, "ldf")
+    assert model.rgb_encoder[0][0][0].in_channels == 3 + 5
+    out = model(_sample(32, 64))
+    assert set(out) == {"pred"}
+    with pytest.raises(EventDCError, match="early"):
+        build_model("eventdc-tiny", event_fusion="early")
+
+
+def test_seeded_forward_is_deterministic():
+    outs = []
+    for _ in range(2):
+        torch.manual_seed(123)
+        model = build_model("eventdc-tiny").eval()
+        with torch.no_grad():
+            outs.append(model(_sample(64, 64, seed=5))["pred"])
+    assert torch.equal(outs[0], outs[1])
+
+
+def test_no_points_and_no_events_give_finite_depth():
+    model = build_model("eventdc-tiny").eval()
+    sample = _sample(32, 64)
+    sample["sparse"].zero_()
+    sample["events"].zero_()
+    with torch.no_grad():
+        assert torch.isfinite(model(sample)["pred"]).all()
+
+
+def test_spec_is_recorded_for_checkpoints():
+    model = build_model("eventdc-tiny", ldf=False)
+    assert model.eventdc_spec == {"name": "eventdc-tiny", "overrides": {"ldf": False}}
