@@ -82,21 +82,6 @@ def _value_noise2(x, y, seed):
     return x0 + fy * (x1 - x0)
 
 
-@numba.njit(cache=True)
-def _fbm2(x, y, freq, octaves, footprint, seed):
-    """2D version of :func:`_fbm` (surface coordinates), half the cost."""
-    total, amp, norm = 0.0, 1.0, 0.0
-    for k in range(octaves):
-        fade = min(1.0, max(0.0, 1.5 - 2.0 * footprint * freq))
-        if fade <= 0.0:
-            break
-        total += amp * fade * (_value_noise2(x * freq, y * freq, seed + 31 * k) - 0.5)
-        norm += amp
-        amp *= 0.5
-        freq *= 2.0
-    return total / norm if norm > 0 else 0.0
-
-
 @numba.njit(cache=True, inline="always")
 def _face_coords(px, py, pz, nx, ny, nz):
     """Two coordinates spanning the surface: the axes other than the normal's dominant one."""
@@ -109,14 +94,19 @@ def _face_coords(px, py, pz, nx, ny, nz):
 
 
 @numba.njit(cache=True)
-def _fbm(x, y, z, freq, octaves, footprint, seed):
-    """Zero-mean fractal noise in about [-0.5, 0.5]; octaves finer than ~2 footprints fade out."""
+def _fbm(x, y, z, freq, octaves, footprint, seed, planar):
+    """Zero-mean fractal noise in about [-0.5, 0.5] (2D in x, y when ``planar``: half the cost);
+    octaves finer than ~2 footprints fade out."""
     total, amp, norm = 0.0, 1.0, 0.0
     for k in range(octaves):
         fade = min(1.0, max(0.0, 1.5 - 2.0 * footprint * freq))
         if fade <= 0.0:
             break
-        total += amp * fade * (_value_noise(x * freq, y * freq, z * freq, seed + 31 * k) - 0.5)
+        if planar:
+            n = _value_noise2(x * freq, y * freq, seed + 31 * k)
+        else:
+            n = _value_noise(x * freq, y * freq, z * freq, seed + 31 * k)
+        total += amp * fade * (n - 0.5)
         norm += amp
         amp *= 0.5
         freq *= 2.0
@@ -245,6 +235,15 @@ def _nearest(k, ox, oy, oz, dx, dy, dz, prim_type, prim_obj, prim_off, prim_size
 
 
 # -- casters --------------------------------------------------------------------------------------
+@numba.njit(cache=True, inline="always")
+def _camera_ray(Kinv, R_wc, u, v):
+    """World direction of pixel (u, v) scaled to unit camera-frame z (so t is the z-depth)."""
+    cx = Kinv[0, 0] * u + Kinv[0, 1] * v + Kinv[0, 2]
+    cy = Kinv[1, 1] * v + Kinv[1, 2]
+    return (R_wc[0, 0] * cx + R_wc[0, 1] * cy + R_wc[0, 2], R_wc[1, 0] * cx + R_wc[1, 1] * cy + R_wc[1, 2],
+            R_wc[2, 0] * cx + R_wc[2, 1] * cy + R_wc[2, 2])
+
+
 @numba.njit(cache=True, parallel=True)
 def cast_camera(origin, R_wc, Kinv, height, width, bbox, prim_type, prim_obj, prim_off, prim_size, poses,
                 road, out_t, out_prim):
@@ -259,11 +258,7 @@ def cast_camera(origin, R_wc, Kinv, height, width, bbox, prim_type, prim_obj, pr
                 rows[m] = i
                 m += 1
         for u in range(width):
-            cx = Kinv[0, 0] * u + Kinv[0, 1] * v + Kinv[0, 2]
-            cy = Kinv[1, 1] * v + Kinv[1, 2]
-            dx = R_wc[0, 0] * cx + R_wc[0, 1] * cy + R_wc[0, 2]
-            dy = R_wc[1, 0] * cx + R_wc[1, 1] * cy + R_wc[1, 2]
-            dz = R_wc[2, 0] * cx + R_wc[2, 1] * cy + R_wc[2, 2]
+            dx, dy, dz = _camera_ray(Kinv, R_wc, u, v)
             c = 0
             for q in range(m):
                 i = rows[q]
@@ -344,7 +339,7 @@ def _albedo(mat, colour, seed, px, py, pz, nx, ny, nz, footprint, night):
     if mat == M_FACADE:
         # Face coordinate along the wall: x on faces facing +-y, y on faces facing +-x.
         h = px if abs(ny) > abs(nx) else py
-        n = _fbm2(h, pz, 2.0, 3, footprint, seed)
+        n = _fbm(h, pz, 0.0, 2.0, 3, footprint, seed, True)
         win_x = _stripe(h, 3.0, 1.5, footprint)
         win_z = _stripe(pz - 1.5, 3.2, 1.6, footprint)
         brick = 0.9 + 0.5 * n
@@ -356,20 +351,20 @@ def _albedo(mat, colour, seed, px, py, pz, nx, ny, nz, footprint, night):
             if lit:
                 er, eg, eb = 0.9 * w * night, 0.75 * w * night, 0.45 * w * night
     elif mat == M_FOLIAGE:
-        n = _fbm(px, py, pz, 3.0, 3, footprint, seed)
+        n = _fbm(px, py, pz, 3.0, 3, footprint, seed, False)
         k = 0.6 + 1.6 * n
         r, g, b = r * k, g * k, b * k
     elif mat == M_BARK:
-        n = _fbm(px * 4.0, py * 4.0, pz * 0.5, 4.0, 2, footprint, seed)
+        n = _fbm(px * 4.0, py * 4.0, pz * 0.5, 4.0, 2, footprint, seed, False)
         k = 0.7 + 1.0 * n
         r, g, b = r * k, g * k, b * k
     elif mat == M_GLASS:
         fu, fv = _face_coords(px, py, pz, nx, ny, nz)
-        n = _fbm2(fu, fv, 1.5, 2, footprint, seed)
+        n = _fbm(fu, fv, 0.0, 1.5, 2, footprint, seed, True)
         k = 1.0 + 1.5 * n
         r, g, b = r * k, g * k, b * k
     elif mat == M_CLOTH:
-        n = _fbm(px, py, pz, 8.0, 2, footprint, seed)
+        n = _fbm(px, py, pz, 8.0, 2, footprint, seed, False)
         k = 0.8 + 0.8 * n + 0.3 * _stripe(pz, 0.25, 0.08, footprint)
         r, g, b = r * k, g * k, b * k
     elif mat == M_FLAT:  # untextured (closed-form tests)
@@ -380,7 +375,7 @@ def _albedo(mat, colour, seed, px, py, pz, nx, ny, nz, footprint, night):
         er, eg, eb = 1.0 * night, 0.1 * night, 0.05 * night
     else:  # paint, metal, concrete, skin: a little noise so that surfaces give events when they move
         fu, fv = _face_coords(px, py, pz, nx, ny, nz)
-        n = _fbm2(fu, fv, 4.0, 2, footprint, seed)
+        n = _fbm(fu, fv, 0.0, 4.0, 2, footprint, seed, True)
         k = 1.0 + 0.35 * n
         r, g, b = r * k, g * k, b * k
     return r, g, b, er, eg, eb
@@ -391,7 +386,7 @@ def _ground_albedo(x, y, road, footprint):
     s, l, region = _ground_region(x, y, road)
     seed = np.int64(road[5])
     if region == 0:
-        n = _fbm2(x, y, 3.0, 3, footprint, seed)
+        n = _fbm(x, y, 0.0, 3.0, 3, footprint, seed, True)
         v = 0.11 + 0.08 * n
         half = road[1]
         centre = _stripe(l, 1e9, 0.15, footprint) * _stripe(s, 6.0, 3.0, footprint)
@@ -400,12 +395,12 @@ def _ground_albedo(x, y, road, footprint):
         v = v + paint * (0.65 - v)
         return v, v, v * 1.02
     if region == 1:
-        n = _fbm2(x, y, 4.0, 2, footprint, seed + 5)
+        n = _fbm(x, y, 0.0, 4.0, 2, footprint, seed + 5, True)
         v = 0.36 + 0.10 * n
         joints = max(_stripe(s, 1.2, 0.04, footprint), _stripe(l, 1.2, 0.04, footprint))
         v = v * (1.0 - 0.5 * joints)
         return v, v * 0.98, v * 0.94
-    n = _fbm2(x, y, 1.5, 3, footprint, seed + 9)
+    n = _fbm(x, y, 0.0, 1.5, 3, footprint, seed + 9, True)
     k = 1.0 + 1.2 * n
     return 0.12 * k, 0.17 * k, 0.07 * k
 
@@ -455,11 +450,7 @@ def shade_camera(origin, R_wc, Kinv, t_img, prim_img, prim_type, prim_obj, prim_
     fx_, fy_, fz_ = R_wc[0, 2], R_wc[1, 2], R_wc[2, 2]
     for v in numba.prange(height):
         for u in range(width):
-            cx = Kinv[0, 0] * u + Kinv[0, 1] * v + Kinv[0, 2]
-            cy = Kinv[1, 1] * v + Kinv[1, 2]
-            dx = R_wc[0, 0] * cx + R_wc[0, 1] * cy + R_wc[0, 2]
-            dy = R_wc[1, 0] * cx + R_wc[1, 1] * cy + R_wc[1, 2]
-            dz = R_wc[2, 0] * cx + R_wc[2, 1] * cy + R_wc[2, 2]
+            dx, dy, dz = _camera_ray(Kinv, R_wc, u, v)
             norm = math.sqrt(dx * dx + dy * dy + dz * dz)
             ex, ey, ez = dx / norm, dy / norm, dz / norm
             p = prim_img[v, u]
