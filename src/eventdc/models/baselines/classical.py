@@ -29,15 +29,32 @@ def nearest_fill(sparse_m: np.ndarray) -> np.ndarray:
     return lut[labels]
 
 
-class NearestFill(nn.Module):
-    """The nearest-LiDAR-point fill as a model (no parameters): ``pred`` from ``batch["sparse"]``."""
+class PerImageFill(nn.Module):
+    """A non-learned method as a model (no parameters): ``fill`` (H×W float32 m -> H×W) per image of
+    ``batch["sparse"]``, on the CPU in numpy; ``pred`` comes back on the input's device and dtype."""
 
     size_multiple = 1
 
+    def fill(self, sparse_m: np.ndarray) -> np.ndarray:
+        raise NotImplementedError
+
     def forward(self, batch: dict) -> dict:
+        if "sparse" not in batch:
+            raise EventDCError(f"{type(self).__name__} input has no 'sparse' (got keys: {', '.join(sorted(batch))})")
         sparse = batch["sparse"]
-        filled = [torch.from_numpy(nearest_fill(s.detach().cpu().numpy())) for s in sparse]
+        if sparse.dim() != 4 or sparse.shape[1] != 1:
+            raise EventDCError(f"{type(self).__name__} input 'sparse' has shape {tuple(sparse.shape)}, "
+                               f"expected B×1×H×W")
+        filled = [torch.from_numpy(np.ascontiguousarray(self.fill(s[0].detach().cpu().float().numpy())))
+                  for s in sparse]
         return {"pred": torch.stack(filled)[:, None].to(device=sparse.device, dtype=sparse.dtype)}
+
+
+class NearestFill(PerImageFill):
+    """The nearest-LiDAR-point fill as a model (no parameters): ``pred`` from ``batch["sparse"]``."""
+
+    def fill(self, sparse_m: np.ndarray) -> np.ndarray:
+        return nearest_fill(sparse_m)
 
 
 @register_model("nearest", "nearest-LiDAR-point fill (non-learned floor)")
