@@ -103,7 +103,7 @@ class SequenceEngine:
         depth = gt_view.depth
         gt = np.where(np.isfinite(depth) & (depth <= cfg.gt_max_depth_m), depth, 0.0).astype(np.float32)
         prim = gt_view.prim
-        body = np.where(prim >= 0, sc.prim_obj[np.maximum(prim, 0)], -1)
+        body = sc.body_of(prim)
         moving = (body >= 0) & sc.moving[np.maximum(body, 0)]
         instance = np.where(body >= 0, sc.instance_of_body[np.maximum(body, 0)], 0).astype(np.uint16)
 

@@ -113,6 +113,21 @@ class Scene:
             return pose_matrices(arc_positions(self.motion, t_s))
         return pose_matrices(arc_positions(self.motion[bodies], t_s))
 
+    def body_of(self, prim: np.ndarray) -> np.ndarray:
+        """Body index of primitive ids (-1 for the ground and the sky)."""
+        return np.where(prim >= 0, self.prim_obj[np.maximum(prim, 0)], -1)
+
+    def carry(self, points: np.ndarray, body: np.ndarray, t_from: np.ndarray, t_to: np.ndarray) -> np.ndarray:
+        """World points attached to ``body`` (-1: the ground) at ``t_from``, moved rigidly to ``t_to``."""
+        out = np.array(points, dtype=np.float64, copy=True)
+        moving = (body >= 0) & self.moving[np.maximum(body, 0)]
+        if moving.any():
+            then = self.body_poses(np.broadcast_to(t_from, len(points))[moving], body[moving])
+            now = self.body_poses(np.broadcast_to(t_to, len(points))[moving], body[moving])
+            rel = now @ np.linalg.inv(then)
+            out[moving] = np.einsum("nij,nj->ni", rel[:, :3, :3], out[moving]) + rel[:, :3, 3]
+        return out
+
     def ego_pose(self, t_s: np.ndarray) -> np.ndarray:
         """``(T, 4, 4)`` world-from-body transforms of the ego (ground level, x forward)."""
         t = np.atleast_1d(np.asarray(t_s, dtype=np.float64))

@@ -144,21 +144,12 @@ class Camera:
         cam = ray * z[:, None]
         world = transform_points(cam, self.pose(t_s))
         prim = view.prim[vs, us]
-        body = np.where(prim >= 0, sc.prim_obj[np.maximum(prim, 0)], -1)
-        moving = (body >= 0) & sc.moving[np.maximum(body, 0)]
-        local = world.copy()
-        if moving.any():
-            T0 = sc.body_poses(t_s)
-            inv = np.linalg.inv(T0[body[moving]])
-            local[moving] = np.einsum("nij,nj->ni", inv[:, :3, :3], world[moving]) + inv[:, :3, 3]
+        body = sc.body_of(prim)
         prev = None
         speed = 0.0
         ticks = np.linspace(t_s - half_window_s, t_s + half_window_s, 9)
         for tau in ticks:
-            pts = world.copy()
-            if moving.any():
-                Tb = sc.body_poses(tau)[body[moving]]
-                pts[moving] = np.einsum("nij,nj->ni", Tb[:, :3, :3], local[moving]) + Tb[:, :3, 3]
+            pts = sc.carry(world, body, t_s, tau)
             u, v, zz = project_to_pixels(transform_points(pts, invert_pose(self.pose(tau))), self.K)
             uv = np.where((zz > 0.05)[:, None], np.c_[u, v], np.nan)
             if prev is not None:
@@ -308,14 +299,8 @@ class Lidar:
             points_cam = transform_points(p_l, self.T_cl)
         # Where each hit surface point is at the image instant (ground truth of the misalignment).
         hit_w = T_wl[c_idx, :3, 3] + d_w * r_true[:, None]
-        body = np.where(prim >= 0, sc.prim_obj[np.maximum(prim, 0)], -1)
-        moving = (body >= 0) & sc.moving[np.maximum(body, 0)]
-        true_w = hit_w.copy()
-        if moving.any():
-            T_then = sc.body_poses(t_s[c_idx[moving]], body[moving])
-            T_now = sc.body_poses(np.full(int(moving.sum()), t_image_us * 1e-6), body[moving])
-            rel = T_now @ np.linalg.inv(T_then)
-            true_w[moving] = np.einsum("nij,nj->ni", rel[:, :3, :3], hit_w[moving]) + rel[:, :3, 3]
+        body = sc.body_of(prim)
+        true_w = sc.carry(hit_w, body, t_s[c_idx], t_image_us * 1e-6)
         return LidarScan(points_cam, self.beams[b_idx], t_cols[c_idx], transform_points(true_w, T_cw_img), prim)
 
     def sparse(self, scan: LidarScan) -> np.ndarray:
