@@ -294,3 +294,25 @@ def test_every_config_key_is_documented():
     doc = (Path(__file__).resolve().parents[1] / "docs" / "synth.md").read_text()
     missing = [f.name for f in fields(SynthConfig) if f"`{f.name}`" not in doc]
     assert not missing, f"undocumented keys in docs/synth.md: {missing}"
+
+
+def test_event_camera_baseline_shifts_the_view_by_disparity():
+    # A wall edge at 8 m seen by an event camera 0.4 m to the right: f * b / z px to the left.
+    z, b = 8.0, 0.4
+    scene = box_scene([(z + 0.5, 6.0, 0.0, (0.5, 6.0, 10.0), 0.6)])  # wall on the left half, edge at y=0
+    eng = SequenceEngine(small(event_baseline_m=b), 0, 0, 1, scene=scene)
+    assert eng.event_view is not None
+    np.testing.assert_allclose(eng.extrinsics["events_from_camera"][:3, 3], [-b, 0, 0])
+    rgb_edge = np.flatnonzero(np.isfinite(eng.camera.render(0.2).depth[5]) == False)[0]  # noqa: E712
+    ev_edge = np.flatnonzero(np.isfinite(eng.event_view.render(0.2).depth[5]) == False)[0]  # noqa: E712
+    assert rgb_edge - ev_edge == pytest.approx(eng.K[0, 0] * b / z, abs=1.0)
+
+
+def test_lidar_drops_more_returns_on_dark_surfaces():
+    counts = {}
+    for albedo in (0.5, 0.01):
+        scene = box_scene([(15.0, 0.0, 0.0, (0.5, 30.0, 15.0), albedo)])
+        eng = SequenceEngine(small(lidar_dropout=0.0), 0, 0, 1, scene=scene)
+        scan = eng.lidar.scan(frame_time_us(eng.cfg, 0), np.random.default_rng(0))
+        counts[albedo] = int((scan.prim == 0).sum())
+    assert counts[0.01] == pytest.approx((1 - 0.6 * 0.8) * counts[0.5], rel=0.05)  # albedo 0.01: +48 % dropout
