@@ -303,8 +303,8 @@ def test_event_camera_baseline_shifts_the_view_by_disparity():
     eng = SequenceEngine(small(event_baseline_m=b), 0, 0, 1, scene=scene)
     assert eng.event_view is not None
     np.testing.assert_allclose(eng.extrinsics["events_from_camera"][:3, 3], [-b, 0, 0])
-    rgb_edge = np.flatnonzero(np.isfinite(eng.camera.render(0.2).depth[5]) == False)[0]  # noqa: E712
-    ev_edge = np.flatnonzero(np.isfinite(eng.event_view.render(0.2).depth[5]) == False)[0]  # noqa: E712
+    rgb_edge = np.flatnonzero(np.isinf(eng.camera.render(0.2).depth[5]))[0]  # first sky pixel right of the wall
+    ev_edge = np.flatnonzero(np.isinf(eng.event_view.render(0.2).depth[5]))[0]
     assert rgb_edge - ev_edge == pytest.approx(eng.K[0, 0] * b / z, abs=1.0)
 
 
