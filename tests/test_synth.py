@@ -316,3 +316,14 @@ def test_lidar_drops_more_returns_on_dark_surfaces():
         scan = eng.lidar.scan(frame_time_us(eng.cfg, 0), np.random.default_rng(0))
         counts[albedo] = int((scan.prim == 0).sum())
     assert counts[0.01] == pytest.approx((1 - 0.6 * 0.8) * counts[0.5], rel=0.05)  # albedo 0.01: +48 % dropout
+
+
+def test_albedo_is_never_negative_for_any_material(rng):
+    # Strong texture noise once drove foliage albedo below 0 (and the event log to NaN); the first
+    # point is a deep minimum of the foliage noise for this seed (found by search, fbm = -0.43).
+    pts = np.vstack([[[49.037807562715784, 42.40097449568451, 16.006209731591852]], rng.uniform(-50, 50, (300, 3))])
+    for mat in range(R.M_FLAT + 1):
+        for night in (0.0, 1.0):
+            for p in pts:
+                out = R._albedo(mat, np.array([0.9, 0.9, 0.9]), 12345, p[0], p[1], p[2], 0.0, 0.0, 1.0, 0.0, night)
+                assert min(out) >= 0.0, (mat, out)

@@ -378,7 +378,7 @@ def _albedo(mat, colour, seed, px, py, pz, nx, ny, nz, footprint, night):
         n = _fbm(fu, fv, 0.0, 4.0, 2, footprint, seed, True)
         k = 1.0 + 0.35 * n
         r, g, b = r * k, g * k, b * k
-    return r, g, b, er, eg, eb
+    return max(r, 0.0), max(g, 0.0), max(b, 0.0), er, eg, eb  # strong noise must not go negative
 
 
 @numba.njit(cache=True)
