@@ -198,6 +198,7 @@ def generate_dataset(out: str | os.PathLike, preset: str = "fullsyn-cpu", overri
         name = sequence_name(s)
         if sequence_complete(root, name):
             skipped += frames_per_seq
+            shutil.rmtree(root / name / PARTS, ignore_errors=True)  # left by a kill after events.h5
             continue
         stamps = root / name / "timestamps.txt"
         done = set()
