@@ -54,14 +54,15 @@ class Encoder(nn.ModuleList):
 
 
 def resnet_encoder(in_channels: int, channels: tuple[int, ...], strides: tuple[int, ...], blocks: int,
-                   norm: Callable, stem_norm: bool = True) -> Encoder:
+                   norm: Callable, stem_norm: bool = True, stem_stride: int = 1) -> Encoder:
     """Stem conv, then one stage of ``blocks`` basic blocks per entry of ``channels``/``strides``.
 
     ``stem_norm=False`` drops the stem's normalisation (the depth encoder: sparse input has mostly
     zeros, and normalising it mixes the measured and the missing pixels' statistics).
+    ``stem_stride=2`` halves the resolution before the first stage (real-time variants).
     """
-    stem = conv_norm_act(in_channels, channels[0], norm if stem_norm else make_norm("none"))
-    stages, c_prev, cumulative, out_strides = [], channels[0], 1, []
+    stem = conv_norm_act(in_channels, channels[0], norm if stem_norm else make_norm("none"), stem_stride)
+    stages, c_prev, cumulative, out_strides = [], channels[0], stem_stride, []
     for i, (c, s) in enumerate(zip(channels, strides)):
         blocks_ = [BasicBlock(c_prev if j == 0 else c, c, s if j == 0 else 1, norm) for j in range(blocks)]
         stages.append(nn.Sequential(stem, *blocks_) if i == 0 else nn.Sequential(*blocks_))

@@ -28,6 +28,7 @@ class EventDCConfig:
     channels: tuple[int, ...] = (64, 128, 256, 256, 256)
     strides: tuple[int, ...] = (1, 2, 2, 2, 2)
     blocks: int = 2  # basic blocks per encoder stage
+    stem_stride: int = 1  # 2: the stem halves the resolution (real-time variants)
     norm: str = "batch"
     event_channels: int = 5  # 5-bin voxel grid by default; 2 for polarity counts, 3 for event frames
     depth_scale: float = 10.0  # metres per unit inside the network (inputs divided, output multiplied)
@@ -52,8 +53,8 @@ class EventDCConfig:
             raise EventDCError(f"unknown event_fusion {self.event_fusion!r} (choose from {', '.join(EVENT_FUSIONS)})")
         if self.backbone == "resnet" and (len(self.channels) != len(self.strides) or not self.channels):
             raise EventDCError(f"channels {self.channels} and strides {self.strides} must have the same length")
-        if any(s not in (1, 2) for s in self.strides):
-            raise EventDCError(f"strides must be 1 or 2, got {self.strides}")
+        if any(s not in (1, 2) for s in (*self.strides, self.stem_stride)):
+            raise EventDCError(f"strides must be 1 or 2, got {self.strides}, stem_stride {self.stem_stride}")
         if self.event_fusion == "early" and (self.ema or self.ldf):
             raise EventDCError("event_fusion='early' is the control without EMA/LDF: set ema=False, ldf=False")
         return self
@@ -86,7 +87,7 @@ class EventDC(nn.Module):
             make = lambda c_in, stem_norm: effb0_encoder(c_in)  # noqa: E731
         else:
             make = lambda c_in, stem_norm: resnet_encoder(c_in, cfg.channels, cfg.strides, cfg.blocks,  # noqa: E731
-                                                          norm, stem_norm)
+                                                          norm, stem_norm, cfg.stem_stride)
         self.rgb_encoder: Encoder = make(rgb_in, True)
         self.depth_encoder: Encoder = make(1, False)
         self.event_encoder: Encoder | None = make(cfg.event_channels, True) if cfg.modulating else None
@@ -192,8 +193,8 @@ PRESETS: dict[str, tuple[str, dict]] = {
     "eventdc-half": ("EventDC with half the channels", {"channels": (32, 64, 128, 128, 128)}),
     "eventdc-quarter": ("EventDC with a quarter of the channels", {"channels": (16, 32, 64, 64, 64)}),
     "eventdc-effb0": ("EventDC with EfficientNet-B0 encoders (no pretrained weights)", {"backbone": "effb0"}),
-    "eventdc-tiny": ("EventDC for real-time CPU inference (stride-2 stem, 1 block per stage)",
-                     {"channels": (16, 24, 32, 48, 64), "strides": (2, 2, 2, 2, 2), "blocks": 1,
+    "eventdc-tiny": ("EventDC for real-time CPU inference (features from 1/4 resolution, 4 stages)",
+                     {"channels": (24, 32, 48, 64), "strides": (2, 2, 2, 2), "stem_stride": 2, "blocks": 1,
                       "head_blocks": 0, "full_resolution_head": False}),
 }
 

@@ -21,7 +21,7 @@ import torch.nn.functional as F
 from torch import Tensor, nn
 
 from eventdc.errors import EventDCError
-from eventdc.ops.deform_conv_tiled import TiledDeformConv2d
+from eventdc.ops.deform_conv_tiled import TiledDeformConv2d, supports
 
 BACKENDS = ("torch", "torchvision")
 _default_backend = "torch"
@@ -104,7 +104,7 @@ def deform_conv2d(input: Tensor, offset: Tensor, weight: Tensor, bias: Tensor | 
     if ho <= 0 or wo <= 0:
         raise EventDCError(f"input {h}x{w} is too small for kernel {kh}x{kw} with this padding/dilation")
     groups, offset_groups = _check_shapes(input, offset, weight, mask, (ho, wo), taps)
-    if groups == 1 and input.device.type == "cpu" and not _tracing():
+    if groups == 1 and input.device.type == "cpu" and supports(input, offset_groups) and not _tracing():
         out = TiledDeformConv2d.apply(input, offset, mask, weight,
                                       stride, padding, dilation)
         return out if bias is None else out + bias.view(1, c_out, 1, 1)
