@@ -327,3 +327,23 @@ def test_albedo_is_never_negative_for_any_material(rng):
             for p in pts:
                 out = R._albedo(mat, np.array([0.9, 0.9, 0.9]), 12345, p[0], p[1], p[2], 0.0, 0.0, 1.0, 0.0, night)
                 assert min(out) >= 0.0, (mat, out)
+
+
+def test_the_ego_camera_never_enters_a_body():
+    # Leading vehicles never slower than the ego, crossing bodies clear of its lane when it passes,
+    # pedestrians beside a walking ego: a camera inside a box would see through its faces.
+    cfg = make_config("fullsyn-cpu")
+    for seed in range(40):  # 8 s sequences: before the fix, 9 of these 40 ran into a body
+        sc = make_scene(cfg, seed, 0, 8.0)
+        for t in np.linspace(0.0, 8.0, 21):
+            cam = sc.camera_pose(np.array([t]))[0][:3, 3]
+            pose = sc.poses(np.array([t]))[0][sc.prim_obj]
+            r = cam - pose[:, :3]
+            c, s = pose[:, 3], pose[:, 4]
+            local = np.c_[c * r[:, 0] + s * r[:, 1], -s * r[:, 0] + c * r[:, 1], r[:, 2]] - sc.prim_off
+            size = sc.prim_size + 0.2
+            in_box = (np.abs(local) < size).all(1)
+            in_cyl = (local[:, 0] ** 2 + local[:, 1] ** 2 < size[:, 0] ** 2) & (np.abs(local[:, 2]) < size[:, 2])
+            in_sph = (local ** 2).sum(1) < size[:, 0] ** 2
+            inside = np.where(sc.prim_type == R.BOX, in_box, np.where(sc.prim_type == R.CYLINDER, in_cyl, in_sph))
+            assert not inside.any(), (seed, t, [sc.labels[sc.prim_obj[i]] for i in np.flatnonzero(inside)])

@@ -10,6 +10,7 @@ rotational shake and a step bob made of sinusoids.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -313,17 +314,35 @@ def make_scene(cfg: SynthConfig, seed: int, sequence: int, duration_s: float) ->
         _vehicle(b, b.body("parked vehicle", x, y, yaw + (np.pi if rng.random() < 0.5 else 0.0)), rng)
     v_max = cfg.object_speed_max_mps
     s_mid_ego = speed * duration_s / 2
-    # Moving vehicles: oncoming, overtaking and leading, placed so they are in view mid-sequence.
+    driving = mode == "driving" and speed > 0.5
+
+    def crossing(label: str, s: float, l_at: float, t_at: float, w: float, clearance: float) -> int:
+        """A body crossing the road at station ``s`` with lateral velocity ``w``, at ``l_at`` at ``t_at``;
+        moved sideways if it would stand within ``clearance`` of the ego's lane when the ego passes."""
+        if driving:
+            t_ego = s / speed
+            gap = l_at + w * (t_ego - t_at) - ego_l
+            if abs(gap) < clearance:
+                l_at += math.copysign(clearance, gap) - gap
+        x, y, yaw = on_road(s, l_at - w * t_at)
+        return b.body(label, x, y, yaw + math.copysign(np.pi / 2, w), abs(w))
+
+    # Moving vehicles: oncoming and overtaking (other lanes, in view mid-sequence), and leading
+    # (the ego's lane, ahead, never slower than the ego, so never run into).
     for _ in range(rng.poisson(cfg.moving_vehicles_per_100m * span)):
         kind = rng.choice(["oncoming", "overtaking", "leading"])
+        lanes = [-0.5 * LANE_WIDTH, -1.5 * LANE_WIDTH]
         if kind == "oncoming":
             lat, v = LANE_WIDTH * rng.choice([0.5, 1.5]), -rng.uniform(0.3, 1.0) * v_max
+            s0 = s_mid_ego + rng.uniform(8, 70) - v * duration_s / 2
+        elif kind == "overtaking":
+            lat = max(lanes, key=lambda l_: abs(l_ - ego_l))
+            v = min(v_max, speed + rng.uniform(1, 8))
+            s0 = s_mid_ego + rng.uniform(-10, 10) - v * duration_s / 2
         else:
-            lanes = [-0.5 * LANE_WIDTH, -1.5 * LANE_WIDTH]
-            lat = lanes[rng.integers(2)] if kind == "leading" else min(lanes, key=lambda l_: -abs(l_ - ego_l))
-            v = min(v_max, speed + rng.uniform(1, 8)) if kind == "overtaking" else min(v_max, speed * rng.uniform(0.7, 1.1))
-        s_mid = s_mid_ego + (rng.uniform(-10, 10) if kind == "overtaking" else rng.uniform(8, 70))
-        s0 = s_mid - v * duration_s / 2
+            lat = ego_l if mode == "driving" else lanes[rng.integers(2)]
+            v = speed * rng.uniform(1.0, 1.15) if mode == "driving" else rng.uniform(0.3, 1.0) * v_max
+            s0 = rng.uniform(8, 70)
         x, y, yaw = on_road(s0, lat)
         heading = yaw + (np.pi if v < 0 else 0.0)
         _vehicle(b, b.body(f"{kind} vehicle", x, y, heading, abs(v), lane_yaw_rate(kappa, lat, v)), rng)
@@ -332,16 +351,14 @@ def make_scene(cfg: SynthConfig, seed: int, sequence: int, duration_s: float) ->
         v = rng.uniform(0.8, 1.8)
         if rng.random() < 0.4:
             s = crossing_s if crossing_s is not None and rng.random() < 0.6 else s_mid_ego + rng.uniform(10, 50)
-            s += rng.uniform(-3, 3)
             side = rng.choice([-1, 1])
-            x, y, yaw = on_road(s, side * ROAD_HALF_WIDTH * rng.uniform(0, 1.2))
-            heading = yaw - side * np.pi / 2  # towards the other side
-            t_mid = rng.uniform(0.2, 0.8) * duration_s
-            body = b.body("crossing pedestrian", x - np.cos(heading) * v * t_mid, y - np.sin(heading) * v * t_mid,
-                          heading, v)
+            body = crossing("crossing pedestrian", s + rng.uniform(-3, 3), side * ROAD_HALF_WIDTH * rng.uniform(0, 1.2),
+                            rng.uniform(0.2, 0.8) * duration_s, -side * v, 1.4)
         else:
             side, direction = rng.choice([-1, 1]), rng.choice([-1, 1])
             lat = side * (ROAD_HALF_WIDTH + rng.uniform(0.8, SIDEWALK_WIDTH - 0.4))
+            if mode == "handheld" and abs(lat - ego_l) < 0.8:  # not through the walking ego
+                lat = ego_l + math.copysign(0.8, lat - ego_l)
             x, y, yaw = on_road(rng.uniform(s_lo, s_hi), lat)
             body = b.body("walking pedestrian", x, y, yaw + (np.pi if direction < 0 else 0.0), v,
                           lane_yaw_rate(kappa, lat, direction * v))
@@ -349,22 +366,16 @@ def make_scene(cfg: SynthConfig, seed: int, sequence: int, duration_s: float) ->
     for _ in range(rng.poisson(cfg.cyclists_per_100m * span)):
         v = rng.uniform(3.0, min(9.0, max(3.0, v_max)))
         if crossing_s is not None and rng.random() < 0.3:
-            x, y, yaw = on_road(crossing_s + rng.uniform(-2, 2), -ROAD_HALF_WIDTH * 1.3)
-            body = b.body("crossing cyclist", x, y, yaw + np.pi / 2, v)
+            body = crossing("crossing cyclist", crossing_s + rng.uniform(-2, 2), -ROAD_HALF_WIDTH * 1.3, 0.0, v, 2.0)
         else:
-            lat = -(ROAD_HALF_WIDTH - 1.2) * rng.choice([1, -1])
-            x, y, yaw = on_road(s_mid_ego + rng.uniform(-5, 40) - (v * duration_s / 2 if lat < 0 else -v * duration_s / 2), lat)
+            lat = (2 * LANE_WIDTH - 0.4) * rng.choice([1, -1])  # the outer lane's edge
             direction = 1 if lat < 0 else -1
+            x, y, yaw = on_road(s_mid_ego + rng.uniform(-5, 40) - direction * v * duration_s / 2, lat)
             body = b.body("cyclist", x, y, yaw + (np.pi if direction < 0 else 0.0), v, lane_yaw_rate(kappa, lat, direction * v))
         _cyclist(b, body, rng)
     if crossing_s is not None and rng.random() < 0.7:  # a vehicle through the intersection
-        v = rng.uniform(0.3, 1.0) * v_max
-        side = rng.choice([-1, 1])
-        x, y, yaw = on_road(crossing_s + side * 1.6, 0.0)
-        t_cross = rng.uniform(0.2, 0.8) * duration_s
-        d = v * t_cross
-        heading = yaw + side * np.pi / 2
-        body = b.body("crossing vehicle", x - np.cos(heading) * d, y - np.sin(heading) * d, heading, v)
+        v, side = rng.uniform(0.3, 1.0) * v_max, rng.choice([-1, 1])
+        body = crossing("crossing vehicle", crossing_s + side * 1.6, 0.0, rng.uniform(0.2, 0.8) * duration_s, side * v, 3.5)
         _vehicle(b, body, rng)
 
     road = np.array([kappa, ROAD_HALF_WIDTH, SIDEWALK_WIDTH, LANE_WIDTH, KERB_HEIGHT, float(rng.integers(1 << 20))])
