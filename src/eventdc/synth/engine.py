@@ -70,6 +70,30 @@ class SequenceEngine:
         cfg, sc = self.cfg, self.scene
         t = frame_time_us(cfg, frame)
         gt_view = self.camera.render(t * 1e-6)
+        linear, events, info = self._expose(t, frame, gt_view)
+        if cfg.radial_blur_strength > 0:
+            from eventdc.synth.blur import radial_blur
+
+            linear = radial_blur(linear, cfg.radial_blur_strength, cfg.radial_blur_steps)
+        rgb = rgb_sensor(linear, sc.lighting, exposure_us(cfg, sc.lighting), cfg, _rng(self.seed, self.sequence, frame, 1))
+
+        depth = gt_view.depth
+        gt = np.where(np.isfinite(depth) & (depth <= cfg.gt_max_depth_m), depth, 0.0).astype(np.float32)
+        body = sc.body_of(gt_view.prim)
+        moving = (body >= 0) & sc.moving[np.maximum(body, 0)]
+        instance = np.where(body >= 0, sc.instance_of_body[np.maximum(body, 0)], 0).astype(np.uint16)
+
+        scan = self.lidar.scan(t, _rng(self.seed, self.sequence, frame, 2))
+        sparse = self.lidar.sparse(scan)
+        stats = {"events": len(events), "sparse_density": float(np.count_nonzero(sparse)) / sparse.size,
+                 "dynamic_fraction": float(moving.mean()), **info, "lighting": sc.lighting, "ego_mode": sc.ego_mode,
+                 **lidar_misalignment(scan, gt, self.K)}
+        return Sample(rgb, sparse, gt, (moving * 255).astype(np.uint8), instance, events, t, stats)
+
+    def _expose(self, t: int, frame: int, gt_view) -> tuple[np.ndarray, EventStream, dict]:
+        """Linear RGB integrated over the exposure and the events of the window, from one series of
+        renders no more than ``render_max_px`` apart."""
+        cfg, sc = self.cfg, self.scene
         exposure = exposure_us(cfg, sc.lighting)
         half_span = max(exposure / 2, cfg.event_window_us)
         speed = self.camera.image_speed(t * 1e-6, half_span * 1e-6, gt_view)
@@ -92,28 +116,8 @@ class SequenceEngine:
                 linear += weights[k] * view.radiance
             if in_events:
                 ev_cam.feed(view.radiance if self.event_view is None else self.event_view.render(tk * 1e-6).radiance, tk)
-        events = ev_cam.events(lo, hi)
-        linear = linear.astype(np.float32)
-        if cfg.radial_blur_strength > 0:
-            from eventdc.synth.blur import radial_blur
-
-            linear = radial_blur(linear, cfg.radial_blur_strength, cfg.radial_blur_steps)
-        rgb = rgb_sensor(linear, sc.lighting, exposure, cfg, _rng(self.seed, self.sequence, frame, 1))
-
-        depth = gt_view.depth
-        gt = np.where(np.isfinite(depth) & (depth <= cfg.gt_max_depth_m), depth, 0.0).astype(np.float32)
-        prim = gt_view.prim
-        body = sc.body_of(prim)
-        moving = (body >= 0) & sc.moving[np.maximum(body, 0)]
-        instance = np.where(body >= 0, sc.instance_of_body[np.maximum(body, 0)], 0).astype(np.uint16)
-
-        scan = self.lidar.scan(t, _rng(self.seed, self.sequence, frame, 2))
-        sparse = self.lidar.sparse(scan)
-        stats = {"events": len(events), "sparse_density": float(np.count_nonzero(sparse)) / sparse.size,
-                 "dynamic_fraction": float(moving.mean()), "renders": int(len(times)), "capped": bool(capped),
-                 "speed_px_s": float(speed), "lighting": sc.lighting, "ego_mode": sc.ego_mode,
-                 **lidar_misalignment(scan, gt, self.K)}
-        return Sample(rgb, sparse, gt, (moving * 255).astype(np.uint8), instance, events, t, stats)
+        info = {"renders": int(len(times)), "capped": bool(capped), "speed_px_s": float(speed)}
+        return linear.astype(np.float32), ev_cam.events(lo, hi), info
 
     def _event_seed(self, frame: int) -> int:
         return int(_rng(self.seed, self.sequence, frame, 3).integers(1 << 62))
