@@ -5,6 +5,7 @@ import json
 import pytest
 
 import trainkit
+from trainkit import one_thread  # noqa: F401  (autouse)
 from eventdc.bench import count_macs, parse_size, run_all, synthetic_batch
 from eventdc.cli import main
 from eventdc.errors import EventDCError
@@ -30,7 +31,7 @@ def test_macs_and_params_are_exact_for_a_known_net(tmp_path, capsys):
 
 
 def test_isolated_run_reports_peak_memory():
-    (row,) = run_all(["nearest"], [(64, 32)], ["torch"], isolate=True, progress=False, runs=2, warmup=1,
+    (row,) = run_all(["nearest"], [(64, 32)], ["torch"], isolate=True, progress=False, runs=2, warmup=1, threads=1,
                      imports=("trainkit",))
     assert row["peak_mem_mib"] is not None and row["peak_mem_mib"] >= 0
 

@@ -8,6 +8,7 @@ import pytest
 import torch
 
 import trainkit
+from trainkit import one_thread  # noqa: F401  (autouse)
 from eventdc.cli import main
 from eventdc.datasets import EventDCDataset
 from eventdc.metrics import MetricAccumulator
@@ -20,7 +21,7 @@ def base(tmp_path_factory):
 
 
 def test_eval_equals_metrics_on_saved_predictions(base, tmp_path, capsys):
-    ckpt = trainkit.tiny_checkpoint(base)
+    ckpt = trainkit.tiny_checkpoint(base, trainkit.TINY)
     data = base / "trainkit_toy"
     out = tmp_path / "pred"
     assert main(["eval", "--data", str(data), "--split", "test", "--checkpoint", str(ckpt),

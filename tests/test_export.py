@@ -8,6 +8,7 @@ import pytest
 import torch
 
 import trainkit
+from trainkit import one_thread  # noqa: F401  (autouse)
 from eventdc.checkpoint import load_checkpoint, model_from_checkpoint
 from eventdc.cli import main
 from eventdc.datasets import EventDCDataset
@@ -20,8 +21,8 @@ def base(tmp_path_factory):
     return tmp_path_factory.getbasetemp()
 
 
-def test_onnx_export_matches_torch_on_a_real_sample(base, tmp_path, capsys):
-    ckpt = trainkit.tiny_checkpoint(base)
+def test_onnx_export_of_eventdc_tiny_matches_torch_on_a_real_sample(base, tmp_path, capsys):
+    ckpt = trainkit.tiny_checkpoint(base, trainkit.TINY)
     data = base / "trainkit_toy"
     out = tmp_path / "model.onnx"
     assert main(["export", "--checkpoint", str(ckpt), "--format", "onnx", "--out", str(out),
@@ -31,7 +32,7 @@ def test_onnx_export_matches_torch_on_a_real_sample(base, tmp_path, capsys):
     proto = onnx.load(str(out))
     assert proto.opset_import[0].version >= 17
     meta = {p.key: json.loads(p.value) for p in proto.metadata_props}
-    assert meta["eventdc_model_spec"]["name"] == trainkit.TEST_MODEL
+    assert meta["eventdc_model_spec"]["name"] == trainkit.TINY
     state = load_checkpoint(ckpt)
     model = model_from_checkpoint(state)
     session = ort_session(out)

@@ -5,10 +5,12 @@ import pytest
 import torch
 
 import trainkit
+from trainkit import one_thread  # noqa: F401  (autouse)
 from eventdc.checkpoint import load_checkpoint, model_from_checkpoint
 from eventdc.cli import main
 from eventdc.datasets import EventDCDataset
 from eventdc.errors import EventDCError
+from eventdc.evaluate import quantize_depth
 from eventdc.infer import as_batch, check_inputs, pad_inputs, predict
 from eventdc.io import read_depth, read_rgb, write_depth, write_rgb
 
@@ -21,7 +23,7 @@ def odd(tmp_path_factory):
 
 @pytest.fixture(scope="module")
 def ckpt(tmp_path_factory):
-    return trainkit.tiny_checkpoint(tmp_path_factory.getbasetemp())
+    return trainkit.tiny_checkpoint(tmp_path_factory.getbasetemp(), trainkit.TINY)
 
 
 def test_pad_inputs_pads_bottom_right_and_predict_crops_back():
@@ -49,8 +51,8 @@ def test_infer_on_a_non_multiple_of_32_sample_returns_its_size(odd, ckpt, tmp_pa
         colour = read_rgb(out / "color" / f"{ref.key}.png")
         assert depth.shape == colour.shape[:2] == (40, 72)
         sample = as_batch(dataset[i])
-        expected = predict(model, sample)[0, 0].numpy()
-        np.testing.assert_allclose(depth, expected, atol=0.5 / 256 + 1e-6)  # the PNG's 1/256 m grid
+        expected = quantize_depth(predict(model, sample)[0, 0].numpy())  # the PNG's 1/256 m grid
+        np.testing.assert_allclose(depth, expected, atol=1 / 256 + 1e-6)  # one step for a rounding tie
 
 
 def test_file_inputs_equal_the_dataset_sample(odd, ckpt, tmp_path):

@@ -11,6 +11,7 @@ import pytest
 import torch
 
 import trainkit
+from trainkit import one_thread  # noqa: F401  (autouse)
 from eventdc.checkpoint import load_checkpoint, model_from_checkpoint
 from eventdc.cli import main
 from eventdc.config import load_config
@@ -104,6 +105,19 @@ def test_kill_and_resume_give_the_same_weights_bit_for_bit(toy, tmp_path):
     moments = lambda s: [v["exp_avg"] for v in s["optimizer"]["state"].values()]
     assert all(torch.equal(x, y) for x, y in zip(moments(straight), moments(resumed)))
     assert resumed["history"] == straight["history"] and resumed["best"] == straight["best"]
+
+
+def test_eventdc_tiny_resumes_bit_for_bit(toy, tmp_path):
+    """The real model: BatchNorm, deformable convs (the tiled CPU kernel's backward), all loss terms."""
+    extra = {"model.name": trainkit.TINY, "data.crop": "[64,64]", "train.steps": 4, "train.val_every": 100,
+             "train.image_every": 100, "optim.lr": 1e-3}
+    straight = Trainer(trainkit.tiny_config(toy, tmp_path / "a", **extra), progress=False).run()
+    cfg = trainkit.tiny_config(toy, tmp_path / "b", **extra)
+    Trainer(cfg, progress=False, stop_after=3).run()
+    resumed = Trainer(cfg, resume=tmp_path / "b" / "checkpoints" / "last.pt", progress=False).run()
+    assert set(straight["model"]) == set(resumed["model"])
+    for name, value in straight["model"].items():
+        assert torch.equal(value, resumed["model"][name]), name
 
 
 def test_clear_errors(toy, tmp_path):

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import pytest
 import torch
 import torch.nn.functional as F
 from torch import nn
@@ -16,13 +17,8 @@ from eventdc.errors import EventDCError
 from eventdc.models.registry import _MODELS, register_model
 
 TEST_MODEL = "trainkit-net"
+TINY = "eventdc-tiny"
 
-try:  # TEMPORARY until the lead's eventdc.models.eventdc lands: the registry imports it
-    import eventdc.models.eventdc  # noqa: F401
-except ImportError:
-    import eventdc.models.registry as _registry
-
-    _registry._import_builtin_models = lambda: __import__("eventdc.models.baselines")
 
 
 class TrainkitNet(nn.Module):
@@ -47,6 +43,16 @@ if TEST_MODEL not in _MODELS:
     register_model(TEST_MODEL, "test-only two-layer conv net")(lambda **kw: TrainkitNet(**kw))
 
 
+@pytest.fixture(autouse=True, scope="module")
+def one_thread():
+    """Tests check behaviour, not speed: one torch thread avoids OpenMP oversubscription (on a shared
+    2-core machine, two spinning threads per process made eventdc-tiny ~20x slower)."""
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(threads)
+
+
 def toy_dataset(root: Path, frames: int = 4, width: int = 64, height: int = 64) -> Path:
     """A small toy dataset (the moving box) written once per path."""
     from eventdc.synth.toy import ToySceneConfig, write_toy_dataset
@@ -64,7 +70,7 @@ def tiny_config(data: Path, out: Path, **sections) -> dict:
     overrides = [f"imports=[trainkit]", f"model.name={TEST_MODEL}", f"data.root={data}", f"out_dir={out}",
                  "data.crop=[32,32]", "train.steps=6", "train.batch_size=2", "train.log_every=1",
                  "train.ckpt_every=2", "train.val_every=3", "train.image_every=3", "val.max_samples=2",
-                 "optim.lr=0.01", "schedule.initial_lr=0.001", "schedule.final_lr=0.001"]
+                 "optim.lr=0.01", "schedule.initial_lr=0.001", "schedule.final_lr=0.001", "threads=1"]
     overrides += [f"{k}={v}" for k, v in sections.items()]
     return load_config(None, overrides)
 
@@ -78,6 +84,8 @@ def tiny_checkpoint(base: Path, model: str = TEST_MODEL, **overrides) -> Path:
     last = out / "checkpoints" / "last.pt"
     if not last.is_file():
         settings = {"model.name": model, "train.steps": 2, "train.val_every": 100, "train.image_every": 100}
+        if model != TEST_MODEL:  # EventDC's encoders stride by 32: train on the whole 64x64 frames
+            settings.update({"data.crop": "[64,64]", "optim.lr": 1e-3})
         cfg = tiny_config(data, out, **{**settings, **overrides})
         Trainer(cfg, progress=False).run()
     return last

@@ -53,11 +53,15 @@ def export_onnx(model: nn.Module, batch: dict, path: str | Path, opset: int = 17
     with atomic_path(path) as tmp, warnings.catch_warnings():
         warnings.simplefilter("ignore")  # the TorchScript exporter's deprecation and tracer notes
         try:
-            torch.onnx.export(_Positional(model.eval(), names), args, str(tmp), dynamo=False,
+            # The wrapper must be in eval mode too: the exporter restores the wrapper's mode
+            # afterwards, recursively, which would leave the model training (BatchNorm updating).
+            torch.onnx.export(_Positional(model, names).eval(), args, str(tmp), dynamo=False,
                               opset_version=opset, input_names=list(names), output_names=["pred"],
                               dynamic_axes=axes, do_constant_folding=True)
         except Exception as exc:
             raise EventDCError(f"ONNX export failed: {str(exc).splitlines()[0][:300]}", path) from None
+        finally:
+            model.eval()
         proto = onnx.load(str(tmp))
         onnx.checker.check_model(proto)
         if metadata:
