@@ -4,7 +4,6 @@ from pathlib import Path
 
 import pytest
 
-import trainkit  # noqa: F401  (the registry stand-in until every preset exists)
 from eventdc.config import load_config
 from eventdc.models import list_models
 
@@ -24,8 +23,7 @@ def test_a_config_for_every_preset_and_dataset():
 def test_config_resolves(path):
     cfg = load_config(path)
     assert cfg["model"]["name"] == path.parent.name
-    if path.parent.name in list_models() or path.parent.name in PRESETS and _presets_exist():
-        assert cfg["model"]["name"] in list_models()
+    assert cfg["model"]["name"] in list_models()
     assert cfg["optim"]["lr"] == 1e-3 and cfg["schedule"] == {"warmup_fraction": 0.1, "initial_lr": 2e-5,
                                                               "final_lr": 2e-4}
     if path.stem.endswith("-gpu"):
@@ -34,10 +32,3 @@ def test_config_resolves(path):
         assert cfg["device"] == "cpu" and cfg["train"]["batch_size"] == 2
     assert cfg["out_dir"] == f"runs/{path.parent.name}/{path.stem}"
 
-
-def _presets_exist() -> bool:
-    try:
-        import eventdc.models.eventdc  # noqa: F401
-    except ImportError:
-        return False
-    return True
