@@ -121,12 +121,11 @@ class TiledDeformConv2d(torch.autograd.Function):
         need_mask = need_mask and mask is not None
         need_dw = need_offset or need_mask
         table = plan.table(x)
-        # Row p of ``quad`` holds the 4 corners whose top-left is p, so one gather (or one scatter)
-        # of 4·C-long rows serves a whole bilinear sample: PyTorch's row scatter costs per value
-        # much more than its gather, and 4x longer rows cut that cost.
-        quad = _quad_rows(table, plan) if need_dw else None
         weight_kc = weight.permute(0, 2, 3, 1).reshape(plan.c_out, plan.k * plan.c)
         grad_rows = grad_out.permute(0, 2, 3, 1).reshape(plan.n, plan.l, plan.c_out)
+        # Row p of ``grad_quad`` collects the gradients of the 4 corners whose top-left is p, so one
+        # scatter of 4·C-long rows serves a whole sample: PyTorch's row scatter costs per value
+        # much more than its gather, and 4x longer rows cut that cost.
         grad_quad = x.new_zeros(plan.n, table.shape[1], 4, plan.cg) if need_x else None
         grad_weight_kc = torch.zeros_like(weight_kc) if need_weight else None
         grad_y = x.new_zeros(plan.n, plan.y.shape[1]) if need_offset else None
@@ -146,15 +145,23 @@ class TiledDeformConv2d(torch.autograd.Function):
                         torch.mul(grad_cols, weights[:, j:j + 1], out=spread[:, j])
                     grad_quad[b].index_add_(0, top_left, spread)
                 if need_dw:
-                    corners = quad[b].index_select(0, top_left).view(-1, 4, plan.cg)
-                    d00, d01, d10, d11 = (corners * grad_cols.unsqueeze(1)).sum(-1).unbind(1)  # d loss / d weight
+                    # d(sample)/dy, d(sample)/dx and the unmasked sample are bilinear combinations of
+                    # the same 4 corners: one embedding_bag gives all three, then a dot with grad_cols.
+                    sets = []
+                    if need_offset:
+                        sets += [torch.stack((-hx, -fx, hx, fx), 1), torch.stack((-hy, hy, -fy, fy), 1)]
                     if need_mask:
-                        grad_mask[b, rows] = hy * (d00 * hx + d01 * fx) + fy * (d10 * hx + d11 * fx)
+                        sets.append(torch.stack((hy * hx, hy * fx, fy * hx, fy * fx), 1))
+                    samples = F.embedding_bag(index.repeat(len(sets), 1), table[b], mode="sum",
+                                              per_sample_weights=torch.cat(sets))
+                    dots = (samples.view(len(sets), -1, plan.cg) * grad_cols).sum(-1)
                     if need_offset:
                         m = 1.0 if plan.mask is None else plan.mask[b, rows]
                         in_y, in_x = plan.inside(b, rows)
-                        grad_y[b, rows] = m * ((d10 - d00) * hx + (d11 - d01) * fx) * in_y
-                        grad_x_pos[b, rows] = m * ((d01 - d00) * hy + (d11 - d10) * fy) * in_x
+                        grad_y[b, rows] = m * dots[0] * in_y
+                        grad_x_pos[b, rows] = m * dots[1] * in_x
+                    if need_mask:
+                        grad_mask[b, rows] = dots[-1]
         grad_x = grad_offset = grad_weight = None
         if need_x:
             grad_table = _unquad_rows(grad_quad.view(plan.n, -1, 4 * plan.cg), plan)
@@ -175,15 +182,8 @@ def _corner_shifts(plan: _Plan) -> list[int]:
     return [0, 1, plan.wp, plan.wp + 1]
 
 
-def _quad_rows(table: Tensor, plan: _Plan) -> Tensor:
-    """(N, P, C/G) -> (N, P, 4·C/G): row p = rows p, p+1, p+Wp, p+Wp+1 (zeros past the end)."""
-    padded = F.pad(table, (0, 0, 0, plan.wp + 1))
-    rows = table.shape[1]
-    return torch.cat([padded[:, s:s + rows] for s in _corner_shifts(plan)], -1)
-
-
 def _unquad_rows(grad_quad: Tensor, plan: _Plan) -> Tensor:
-    """Adjoint of ``_quad_rows``: add each corner's gradient back at its own row."""
+    """(N, P, 4·C/G) -> (N, P, C/G): add each corner's gradient (rows p, p+1, p+Wp, p+Wp+1) at its row."""
     rows, cg = grad_quad.shape[1], plan.cg
     out = F.pad(grad_quad[..., :cg], (0, 0, 0, plan.wp + 1))
     for j, s in enumerate(_corner_shifts(plan)[1:], start=1):
