@@ -4,8 +4,8 @@ See docs/baselines.md for what each implements, the parameter budgets, and where
 its paper.
 """
 # Importing a module registers its models.
-from eventdc.models.baselines import (cspn, dyspn, fusionnet, interpolation, ipbasic, nlspn,  # noqa: F401
-                                      s2d)
+from eventdc.models.baselines import (cspn, dyspn, fusionnet, interpolation, ipbasic, lpnet, nlspn,  # noqa: F401
+                                      ognidc, rignet, s2d)
 from eventdc.models.baselines.classical import nearest_fill
 
 __all__ = ["nearest_fill"]

@@ -76,5 +76,5 @@ class CSPN(nn.Module):
         return {"pred": pred, "init": init}
 
 
-register_sizes("cspn", CSPN, {}, {"width": 0.125, "blocks": (1, 1, 1, 1)},
+register_sizes("cspn", CSPN, {}, {"width": 0.25, "blocks": (2, 2, 2, 2)},
                "CSPN (Cheng et al.): S2D + convolutional spatial propagation, 24 steps")

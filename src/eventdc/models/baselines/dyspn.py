@@ -85,5 +85,5 @@ class DySPN(nn.Module):
         return {"pred": pred, "init": init * self.depth_scale}
 
 
-register_sizes("dyspn", DySPN, {}, {"width": 0.125, "blocks": (1, 1, 1, 1)},
+register_sizes("dyspn", DySPN, {}, {"width": 0.25, "blocks": (2, 2, 2, 2)},
                "DySPN (Lin et al.): dynamic ring-wise attention per propagation step, 7x7, 6 steps")

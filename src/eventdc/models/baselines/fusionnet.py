@@ -127,5 +127,5 @@ class FusionNet(nn.Module):
                 "global_confidence": weights[:, :1], "local_confidence": weights[:, 1:]}
 
 
-register_sizes("fusionnet", FusionNet, {}, {"width": 0.625},
+register_sizes("fusionnet", FusionNet, {}, {"width": 0.64},
                "FusionNet (Van Gansbeke et al.): global ERFNet + local hourglasses, confidence fusion")

@@ -107,5 +107,5 @@ class NLSPN(nn.Module):
         return {"pred": pred, "init": init * self.depth_scale, "confidence": confidence}
 
 
-register_sizes("nlspn", NLSPN, {}, {"width": 0.125, "blocks": (1, 1, 1, 1)},
+register_sizes("nlspn", NLSPN, {}, {"width": 0.25, "blocks": (2, 2, 2, 2)},
                "NLSPN (Park et al.): non-local spatial propagation, learned offsets, 18 steps")

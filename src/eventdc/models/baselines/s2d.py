@@ -33,5 +33,5 @@ class S2D(nn.Module):
         return {"pred": pred if self.training else pred.clamp_min(0.0)}
 
 
-register_sizes("s2d", S2D, {}, {"width": 0.125, "blocks": (1, 1, 1, 1)},
+register_sizes("s2d", S2D, {}, {"width": 0.25, "blocks": (2, 2, 2, 2)},
                "S2D (Ma & Karaman): ResNet-34 RGB-D encoder-decoder")
