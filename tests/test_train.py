@@ -132,6 +132,10 @@ def test_clear_errors(toy, tmp_path):
     longer = trainkit.tiny_config(toy, tmp_path / "run", **{"train.steps": 3, "optim.lr": 0.5})
     with pytest.raises(EventDCError, match="cannot resume with a different config.*optim.lr"):
         Trainer(longer, resume=last, progress=False)
+    counts = trainkit.tiny_config(toy, tmp_path / "z", **{"model.name": trainkit.TINY,
+                                                           "data.representation": "{name: counts}"})
+    with pytest.raises(EventDCError, match="takes 5 event channels but the data gives 2"):
+        Trainer(counts, progress=False).run()
     with pytest.raises(EventDCError, match="dataset folder not found"):
         Trainer(trainkit.tiny_config(tmp_path / "nope", tmp_path / "x"), progress=False).run()
     empty = tmp_path / "empty"

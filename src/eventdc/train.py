@@ -336,6 +336,11 @@ class Trainer:
 
         self.train_set, self.val_set = build_datasets(cfg)
         self.event_channels = int((self.val_set or self.train_set)[0]["events"].shape[0])
+        expected = getattr(getattr(model, "config", None), "event_channels", None)
+        if expected is not None and expected != self.event_channels:
+            raise EventDCError(f"model {cfg['model']['name']!r} takes {expected} event channels but the data "
+                               f"gives {self.event_channels} ({cfg['data']['representation']}); set "
+                               f"model.overrides.event_channels or data.representation")
         self.sampler = ResumableSampler(self.train_set, self.dist.world, self.dist.rank, cfg["seed"])
         self.loader = make_loader(EpochIndexed(self.train_set), self.local_batch, int(cfg["data"]["num_workers"]),
                                   self.sampler, drop_last=True, pin_memory=self.device.type == "cuda",
@@ -386,7 +391,8 @@ class Trainer:
                  "batch_in_epoch": self.step % self.steps_per_epoch, "best": self.best,
                  "history": self.history, "train_samples": len(self.train_set),
                  "event_window_us": list(layout.meta["event_window_us"]) if layout else None,
-                 "event_channels": self.event_channels, "world_size": self.dist.world, "ddp_rank_max_diff": getattr(self, "rank_max_diff", None),
+                 "event_channels": self.event_channels, "world_size": self.dist.world,
+                 "ddp_rank_max_diff": getattr(self, "rank_max_diff", None),
                  "time": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())}
         if training_state:
             state.update(optimizer=self.optimizer.state_dict(), scheduler=self.scheduler.state_dict(),
