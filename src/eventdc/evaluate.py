@@ -48,7 +48,7 @@ def evaluate(model: nn.Module, dataset, *, device: torch.device | str = "cpu", b
     from eventdc.datasets.layout import frame_name
     from eventdc.infer import check_inputs, predict
     from eventdc.io import write_depth, write_mask
-    from eventdc.train import make_loader
+    from eventdc.train import make_loader, to_device
 
     if len(dataset) == 0:
         raise EventDCError("the split has no samples", getattr(getattr(dataset, "layout", None), "root", None))
@@ -59,8 +59,7 @@ def evaluate(model: nn.Module, dataset, *, device: torch.device | str = "cpu", b
     model.eval()
     for batch in tqdm(loader, desc="eval", unit=" batches", disable=not progress, leave=False):
         check_inputs(batch, event_channels)
-        inputs = {k: (v.to(device) if torch.is_tensor(v) else v) for k, v in batch.items()}
-        pred = predict(model, inputs).cpu().numpy()
+        pred = predict(model, to_device(batch, torch.device(device))).cpu().numpy()
         meta = batch["meta"]
         for b in range(len(pred)):
             seq, idx = meta["sequence"][b], int(meta["index"][b])

@@ -143,7 +143,7 @@ def _cmd_infer(args) -> int:
 
     from eventdc.checkpoint import load_checkpoint, model_from_checkpoint
     from eventdc.events.representations import make_representation
-    from eventdc.train import resolve_device
+    from eventdc.train import resolve_device, to_device
 
     state = load_checkpoint(args.checkpoint)
     model = model_from_checkpoint(state, use_ema=not args.no_ema)
@@ -165,8 +165,7 @@ def _cmd_infer(args) -> int:
     count = 0
     for key, batch in tqdm(items, desc="infer", unit=" samples"):
         check_inputs(batch, representation.channels, args.sample or args.rgb)
-        batch = {k: (v.to(device) if torch.is_tensor(v) else v) for k, v in batch.items()}
-        depth = predict(model, batch)[0, 0].cpu().numpy()
+        depth = predict(model, to_device(batch, device))[0, 0].cpu().numpy()
         write_prediction(out, key, depth)
         count += 1
     print(f"wrote {count} depth maps to {out / 'depth'} (uint16 PNG, m x 256) and {out / 'color'} (colourised)")
