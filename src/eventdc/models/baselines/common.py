@@ -61,7 +61,7 @@ class RGBDUNet(nn.Module):
     ``channels`` = (stem, layer1, layer2, layer3, layer4); the encoder ends with one more strided conv
     ("conv6") of ``channels[-1]`` channels, so the output stride is 16 and H, W must be multiples of 16.
     ``forward`` returns the decoder features from coarse to fine; the last one is at full resolution
-    with ``out_channels`` channels. ``encoder_features`` holds the encoder's, fine to coarse.
+    with ``out_channels`` channels; ``encode_decode`` also returns the encoder's, fine to coarse.
     """
 
     size_multiple = 16
@@ -95,19 +95,22 @@ class RGBDUNet(nn.Module):
         self.encoder_channels = (c0 + channels[1], channels[2], channels[3], channels[4], c_prev)
 
     def forward(self, rgb: Tensor, depth: Tensor) -> list[Tensor]:
+        return self.encode_decode(rgb, depth)[1]
+
+    def encode_decode(self, rgb: Tensor, depth: Tensor) -> tuple[list[Tensor], list[Tensor]]:
+        """(encoder features at strides 1..16, decoder features at strides 8..1)."""
         x = torch.cat((self.rgb_stem(rgb), self.depth_stem(depth)), 1)
         feats = [x]
         for layer in self.layers:
             feats.append(layer(feats[-1]))
         # feats: stem (s1), layer1 (s1), layer2 (s2), layer3 (s4), layer4 (s8)
         enc = [torch.cat(feats[:2], 1), feats[2], feats[3], feats[4]]
-        x = self.conv6(feats[4])
-        self.encoder_features = enc + [x]
+        x = bottleneck = self.conv6(feats[4])
         out = []
         for up, skip in zip(self.ups, reversed(enc)):
             x = torch.cat((up(x), skip), 1)
             out.append(x)
-        return out
+        return enc + [bottleneck], out
 
 
 def register_sizes(name: str, factory: Callable[..., nn.Module], paper: dict, cpu: dict,

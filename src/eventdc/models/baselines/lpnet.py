@@ -69,8 +69,7 @@ class LPNet(nn.Module):
 
     def forward(self, sample: dict) -> dict:
         rgb, sparse = check_rgbd(sample, "LPNet", self.size_multiple)
-        decoder = self.backbone(rgb, sparse / self.depth_scale)
-        coarse = self.backbone.encoder_features
+        coarse, decoder = self.backbone.encode_decode(rgb, sparse / self.depth_scale)
         size = coarse[-1].shape[-2:]
         mfp = sum(path(F.adaptive_avg_pool2d(f, size)) for path, f in zip(self.mfp_paths, coarse))
         d = self.global_head(torch.relu(mfp))
