@@ -14,7 +14,7 @@ import h5py
 
 from eventdc.errors import EventDCError
 from eventdc.events.formats.aedat4 import MAGIC as AEDAT4_MAGIC, iter_aedat4
-from eventdc.events.formats.dsec import DsecEventFile, DsecWriter, iter_dsec, write_dsec_h5
+from eventdc.events.formats.dsec import DsecEventFile, DsecWriter, h5_errors, iter_dsec, write_dsec_h5
 from eventdc.events.formats.mvsec import is_mvsec, iter_mvsec
 from eventdc.events.formats.prophesee import iter_dat, iter_raw
 from eventdc.events.formats.rosbag import is_rosbag, iter_rosbag
@@ -39,10 +39,11 @@ def detect_format(path: str | os.PathLike) -> str:
         return "aedat4"
     if head.startswith(b"\x89HDF"):
         try:
-            with h5py.File(path, "r") as h5:
-                return "mvsec" if is_mvsec(h5) else "dsec"
+            h5 = h5py.File(path, "r")
         except OSError:
             raise EventDCError("not a readable HDF5 file", path) from None
+        with h5, h5_errors(path):
+            return "mvsec" if is_mvsec(h5) else "dsec"
     if head.startswith(b"PK"):
         return "npz"
     suffix = path.suffix.lower()
@@ -52,6 +53,8 @@ def detect_format(path: str | os.PathLike) -> str:
         return "dat"
     if suffix in (".txt", ".csv"):
         return "text"
+    if suffix == ".npz":
+        raise EventDCError("has an .npz suffix but no zip signature (truncated or not npz)", path)
     if suffix in (".h5", ".hdf5"):
         raise EventDCError("has an HDF5 suffix but no HDF5 signature (truncated or not HDF5)", path)
     if suffix == ".aedat4":

@@ -94,8 +94,10 @@ def read_aedat4_header(path: str | os.PathLike) -> dict:
         if len(head) < len(MAGIC) + 4:
             raise EventDCError("truncated AEDAT4 header", path)
         size = struct.unpack("<i", head[len(MAGIC):])[0]
+        if size <= 0 or size > path.stat().st_size:  # corrupt: do not read (or allocate) past the file
+            raise EventDCError(f"truncated or corrupt AEDAT4 header (size field {size})", path)
         raw = f.read(size)
-    if size <= 0 or len(raw) != size:
+    if len(raw) != size:
         raise EventDCError(f"truncated AEDAT4 header ({len(raw)} of {size} bytes)", path)
     fb = _Flatbuffer(raw, path)
     root = fb.root()
@@ -114,9 +116,13 @@ def read_aedat4_header(path: str | os.PathLike) -> dict:
         sizes = {}
         for sub in node.findall("node"):
             sizes.update({a.get("key"): a.text for a in sub.findall("attr")})
-        streams[int(node.get("name"))] = {
-            "type": attrs["typeIdentifier"], "name": attrs.get("originalOutputName"),
-            "width": int(sizes.get("sizeX", 0) or 0), "height": int(sizes.get("sizeY", 0) or 0)}
+        try:
+            streams[int(node.get("name"))] = {
+                "type": attrs["typeIdentifier"], "name": attrs.get("originalOutputName"),
+                "width": int(sizes.get("sizeX", 0) or 0), "height": int(sizes.get("sizeY", 0) or 0)}
+        except (TypeError, ValueError):
+            raise EventDCError(f"corrupt AEDAT4 stream description (stream {node.get('name')!r}: "
+                               "id, sizeX and sizeY must be integers)", path) from None
     return {"compression": compression, "data_table": data_table, "streams": streams,
             "data_offset": len(MAGIC) + 4 + size}
 
@@ -135,7 +141,8 @@ def iter_aedat4(path: str | os.PathLike, chunk_events: int = 1 << 22,
         raise EventDCError(f"no event stream with id {stream_id} (have {sorted(event_streams)})", path)
     width, height = event_streams[stream_id]["width"], event_streams[stream_id]["height"]
     decompress = _decompressor(header["compression"], path)
-    end = header["data_table"] if header["data_table"] > 0 else path.stat().st_size
+    file_size = path.stat().st_size
+    end = header["data_table"] if header["data_table"] > 0 else file_size
     pending: list[np.ndarray] = []
     pending_n = 0
     yielded = False
@@ -155,9 +162,11 @@ def iter_aedat4(path: str | os.PathLike, chunk_events: int = 1 << 22,
             if len(head) < 8:
                 raise EventDCError(f"truncated packet header at byte {pos}", path)
             sid, size = struct.unpack("<ii", head)
+            left = file_size - pos - 8
+            if not 0 <= size <= left:  # checked before reading: a corrupt size must not allocate gigabytes
+                raise EventDCError(f"truncated or corrupt packet at byte {pos} (size {size}, {left} bytes left)",
+                                   path)
             payload = f.read(size)
-            if size < 0 or len(payload) != size:
-                raise EventDCError(f"truncated packet at byte {pos} ({len(payload)} of {size} bytes)", path)
             pos += 8 + size
             if sid != stream_id:
                 continue

@@ -8,6 +8,7 @@ Datasets ``events/{x,y,t,p}`` (uint16, uint16, uint32 us relative to ``t_offset`
 
 from __future__ import annotations
 
+import contextlib
 import os
 from pathlib import Path
 from typing import Iterator
@@ -23,6 +24,19 @@ from eventdc.io import atomic_path
 DSEC_SIZE = (640, 480)
 _COLUMNS = {"x": np.uint16, "y": np.uint16, "t": np.uint32, "p": np.uint8}
 _CHUNK = 1 << 16
+
+
+@contextlib.contextmanager
+def h5_errors(path: str | os.PathLike, what: str = "corrupt HDF5 file") -> Iterator[None]:
+    """Turn h5py's reports of a corrupt file (OSError, RuntimeError, KeyError, ValueError or
+    TypeError, from any access) into one EventDCError naming ``path``."""
+    try:
+        yield
+    except EventDCError:
+        raise
+    except (OSError, RuntimeError, KeyError, ValueError, TypeError) as exc:
+        raise EventDCError(f"{what} ({str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__})",
+                           path) from None
 
 
 def _compression() -> dict:
@@ -124,16 +138,27 @@ class DsecEventFile:
             self._h5 = h5py.File(self.path, "r")
         except OSError as exc:
             raise EventDCError(f"not a readable HDF5 file ({str(exc).split('(')[0].strip()})", self.path) from None
+        try:
+            with h5_errors(self.path):
+                self._check_layout(width, height)
+        except EventDCError:
+            self._h5.close()
+            raise
+
+    def _check_layout(self, width: int | None, height: int | None) -> None:
         missing = [f"events/{c}" for c in _COLUMNS if f"events/{c}" not in self._h5]
         if missing:
-            self._h5.close()
             raise EventDCError(f"not a DSEC event file: missing {', '.join(missing)}", self.path)
         ev = self._h5["events"]
         self.num_events = len(ev["t"])
-        if any(len(ev[c]) != self.num_events for c in _COLUMNS):
-            raise EventDCError("events/x, y, t, p differ in length", self.path)
+        if any(ev[c].ndim != 1 or len(ev[c]) != self.num_events for c in _COLUMNS):
+            raise EventDCError("events/x, y, t, p differ in length (or are not 1-D)", self.path)
         self.t_offset = int(self._h5["t_offset"][()]) if "t_offset" in self._h5 else 0
-        self.ms_to_idx = self._h5["ms_to_idx"][:] if "ms_to_idx" in self._h5 else None
+        self.ms_to_idx = self._h5["ms_to_idx"][:].astype(np.int64) if "ms_to_idx" in self._h5 else None
+        if self.ms_to_idx is not None and len(self.ms_to_idx) and (
+                np.any(np.diff(self.ms_to_idx) < 0) or self.ms_to_idx[0] < 0 or self.ms_to_idx[-1] > self.num_events):
+            raise EventDCError(f"ms_to_idx is corrupt (it must rise from 0 to at most {self.num_events} events)",
+                               self.path)
         self.width = int(width or self._h5.attrs.get("width", DSEC_SIZE[0]))
         self.height = int(height or self._h5.attrs.get("height", DSEC_SIZE[1]))
 
@@ -150,12 +175,9 @@ class DsecEventFile:
         return self.num_events
 
     def _read(self, i: int, j: int) -> EventStream:
-        ev = self._h5["events"]
-        try:
+        with h5_errors(self.path, f"cannot read events {i}..{j} (corrupt, or hdf5plugin missing)"):
+            ev = self._h5["events"]
             x, y, t, p = (ev[c][i:j] for c in ("x", "y", "t", "p"))
-        except OSError as exc:
-            raise EventDCError(f"cannot decompress events {i}..{j} ({exc}); is hdf5plugin installed?",
-                               self.path) from None
         t = t.astype(np.int64) + self.t_offset
         check_events(x, y, t, self.width, self.height, str(self.path))
         return EventStream(x, y, t, np.where(p > 0, 1, -1), self.width, self.height)
@@ -163,8 +185,9 @@ class DsecEventFile:
     def time_range(self) -> tuple[int, int]:
         if self.num_events == 0:
             return 0, 0
-        t = self._h5["events/t"]
-        return int(t[0]) + self.t_offset, int(t[self.num_events - 1]) + self.t_offset
+        with h5_errors(self.path):
+            t = self._h5["events/t"]
+            return int(t[0]) + self.t_offset, int(t[self.num_events - 1]) + self.t_offset
 
     def index_range(self, t_start_us: int, t_end_us: int) -> tuple[int, int]:
         """[i, j) of events with t_start <= t < t_end (absolute us), reading only the needed ms."""
@@ -176,7 +199,8 @@ class DsecEventFile:
             lo = int(self.ms_to_idx[min(max(ms0, 0), last)]) if ms0 <= last else self.num_events
             hi = int(self.ms_to_idx[ms1]) if 0 <= ms1 <= last else (self.num_events if ms1 > last else 0)
             hi = max(hi, lo)
-        t = self._h5["events/t"][lo:hi].astype(np.int64)
+        with h5_errors(self.path):
+            t = self._h5["events/t"][lo:hi].astype(np.int64)
         i = lo + int(np.searchsorted(t, rel0, side="left"))
         j = lo + int(np.searchsorted(t, rel1, side="left"))
         return i, max(i, j)

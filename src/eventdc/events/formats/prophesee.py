@@ -255,10 +255,10 @@ def iter_dat(path: str | os.PathLike, chunk_events: int = 1 << 22,
     width, height = width or header.width, height or header.height
     records = np.memmap(path, dtype=np.dtype([("t", "<u4"), ("d", "<u4")]), mode="r", offset=data_offset,
                         shape=(nbytes // 8,))
-    if width is None:  # N-CARS-style files carry no geometry: take the extent of the data
+    if width is None or height is None:  # N-CARS-style files carry no geometry: take the data's extent
         d = records["d"]
-        width = int((d & ((1 << xbits) - 1)).max()) + 1 if len(d) else 1
-        height = int(((d >> xbits) & ((1 << ybits) - 1)).max()) + 1 if len(d) else 1
+        width = width or (int((d & ((1 << xbits) - 1)).max()) + 1 if len(d) else 1)
+        height = height or (int(((d >> xbits) & ((1 << ybits) - 1)).max()) + 1 if len(d) else 1)
     t_wraps = 0
     last = 0
     for start in range(0, len(records), chunk_events):
