@@ -45,12 +45,16 @@ if TEST_MODEL not in _MODELS:
 
 @pytest.fixture(autouse=True, scope="module")
 def one_thread():
-    """Tests check behaviour, not speed: one torch thread avoids OpenMP oversubscription (on a shared
-    2-core machine, two spinning threads per process made eventdc-tiny ~20x slower)."""
-    threads = torch.get_num_threads()
+    """Tests check behaviour, not speed: one torch and one numba thread avoid OpenMP oversubscription
+    (on a shared 2-core machine, two spinning threads per process made eventdc-tiny ~20x slower)."""
+    import numba
+
+    threads = torch.get_num_threads(), numba.get_num_threads()
     torch.set_num_threads(1)
+    numba.set_num_threads(1)
     yield
-    torch.set_num_threads(threads)
+    torch.set_num_threads(threads[0])
+    numba.set_num_threads(threads[1])
 
 
 def toy_dataset(root: Path, frames: int = 4, width: int = 64, height: int = 64) -> Path:

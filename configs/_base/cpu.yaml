@@ -3,7 +3,7 @@
 # checkpoints so a kill loses little, and validation on a subset.
 device: cpu
 seed: 0
-threads: 0             # torch's default (one per core)
+threads: 0             # torch and numba defaults (one per core); 1 on a busy shared machine
 loss: {w_re: 1.0, w_str: 1.0, w_mot: 0.1}
 optim: {lr: 1.0e-3, weight_decay: 0.01, betas: [0.9, 0.999], eps: 1.0e-8, grad_clip: 1.0}
 schedule: {warmup_fraction: 0.1, initial_lr: 2.0e-5, final_lr: 2.0e-4}

@@ -29,7 +29,7 @@ DEFAULTS: dict[str, Any] = {
     "seed": 0,
     "out_dir": "runs/run",
     "device": "auto",  # auto | cpu | cuda | cuda:N
-    "threads": 0,  # torch intra-op threads; 0 = torch's default
+    "threads": 0,  # torch and numba (event representation) threads; 0 = their defaults
     "imports": [],  # modules to import first, e.g. your own package that registers models/datasets
     "deterministic": True,  # torch.use_deterministic_algorithms (warn-only on ops that lack one)
     "model": {"name": "eventdc-tiny", "overrides": {}},

@@ -183,6 +183,19 @@ class EpochIndexed(torch.utils.data.Dataset):
         return self.dataset[index]
 
 
+def set_threads(n: int) -> None:
+    """Threads for torch and for numba (the event representations); ``n`` <= 0 leaves both as they are."""
+    import numba
+
+    if n > 0:
+        torch.set_num_threads(n)
+        numba.set_num_threads(min(n, numba.config.NUMBA_NUM_THREADS))
+
+
+def _worker_init(_: int) -> None:
+    set_threads(1)  # torch already runs one thread per loader worker; numba would use every core
+
+
 def make_loader(dataset, batch_size: int, num_workers: int = 0, sampler=None, drop_last: bool = False,
                 pin_memory: bool = False, seed: int = 0) -> DataLoader:
     """A DataLoader whose workers (if any) are spawned, persistent processes.
@@ -193,7 +206,8 @@ def make_loader(dataset, batch_size: int, num_workers: int = 0, sampler=None, dr
     return DataLoader(dataset, batch_size=batch_size, sampler=sampler, shuffle=False, drop_last=drop_last,
                       num_workers=num_workers, pin_memory=pin_memory,
                       # Its own generator: creating an iterator must not draw from the global RNG.
-                      generator=torch.Generator().manual_seed(seed), **workers)
+                      generator=torch.Generator().manual_seed(seed),
+                      worker_init_fn=_worker_init if num_workers > 0 else None, **workers)
 
 
 def make_dataset(data: dict, split: str, augment=None, seed: int = 0):
@@ -305,8 +319,7 @@ class Trainer:
         if cfg["deterministic"]:
             os.environ.setdefault("CUBLAS_WORKSPACE_CONFIG", ":4096:8")
             torch.use_deterministic_algorithms(True, warn_only=True)
-        if cfg["threads"]:
-            torch.set_num_threads(int(cfg["threads"]))
+        set_threads(int(cfg["threads"]))
         self.dist, self.device = setup_distributed(cfg["device"])
         batch = int(cfg["train"]["batch_size"])
         if batch % self.dist.world:
@@ -498,14 +511,17 @@ class Trainer:
 
         self._git = git_hash()
         # Process-wide torch settings this run changes, put back afterwards (library use, tests).
+        import numba
+
         saved = (torch.are_deterministic_algorithms_enabled(), torch.is_deterministic_algorithms_warn_only_enabled(),
-                 torch.get_num_threads())
+                 torch.get_num_threads(), numba.get_num_threads())
         try:
             self._setup()
             return self._loop()
         finally:
             torch.use_deterministic_algorithms(saved[0], warn_only=saved[1])
             torch.set_num_threads(saved[2])
+            numba.set_num_threads(saved[3])
 
     def _loop(self) -> dict:
         from tqdm import tqdm
