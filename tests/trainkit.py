@@ -46,7 +46,7 @@ if TEST_MODEL not in _MODELS:
 @pytest.fixture(autouse=True, scope="module")
 def one_thread():
     """Tests check behaviour, not speed: one torch and one numba thread avoid OpenMP oversubscription
-    (on a shared 2-core machine, two spinning threads per process made eventdc-tiny ~20x slower)."""
+    (on a shared 2-core machine, two spinning threads per process made eventdc-tiny many times slower)."""
     import numba
 
     threads = torch.get_num_threads(), numba.get_num_threads()
