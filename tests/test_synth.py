@@ -347,3 +347,21 @@ def test_the_ego_camera_never_enters_a_body():
             in_sph = (local ** 2).sum(1) < size[:, 0] ** 2
             inside = np.where(sc.prim_type == R.BOX, in_box, np.where(sc.prim_type == R.CYLINDER, in_cyl, in_sph))
             assert not inside.any(), (seed, t, [sc.labels[sc.prim_obj[i]] for i in np.flatnonzero(inside)])
+
+
+@pytest.mark.parametrize("deskew", [False, True])
+def test_deskew_removes_the_ego_motion_part_of_the_misalignment(deskew):
+    cfg = small(lidar_deskew=deskew, lidar_range_sigma_m=0.0, lidar_latency_us=20000, ego_mode="handheld")
+    scene = make_scene(cfg, 9, 0, 1.0)
+    scene.motion[:, 4] = 0.0  # static world, shaking and walking ego
+    scene.moving[:] = False
+    eng = SequenceEngine(cfg, 9, 0, 1, scene=scene)
+    scan = eng.lidar.scan(frame_time_us(cfg, 0), np.random.default_rng(0))
+    u, v, z = project_to_pixels(scan.points_cam, eng.K)
+    ut, vt, _ = project_to_pixels(scan.true_cam, eng.K)
+    inside = (z > 0) & (u > 0) & (u < W - 1) & (v > 0) & (v < H - 1)
+    shift = np.hypot(u - ut, v - vt)[inside]
+    if deskew:
+        assert shift.max() < 1e-6
+    else:
+        assert np.median(shift) > 0.2
