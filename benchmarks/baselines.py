@@ -4,10 +4,12 @@ Run (the timing run takes the shared benchmark lock):
 
     flock /tmp/eventdc/bench.lock .venv/bin/python benchmarks/baselines.py --write-docs
 
-Rows come from ``eventdc.bench.measure`` (the ``eventdc bench latency`` machinery): parameters, MACs
-from ``torch.utils.flop_counter`` (convolutions and matrix products only: the propagation steps of
-the SPNs, the DIL and the numpy/OpenCV methods are not counted), and the median forward latency of
-batch 1 at ``--size``, all in this one process, so the "× eventdc-tiny" ratios compare like with like.
+Parameters; MACs by ``eventdc.bench.count_macs`` (``torch.utils.flop_counter``: convolutions and
+matrix products only, so the propagation steps of the SPNs, the DIL and the numpy/OpenCV methods are
+not counted); the median forward latency of batch 1 at ``--size`` on ``eventdc.bench.synthetic_batch``
+inputs. Unlike ``eventdc bench latency``, which times one model after the other, the models are timed
+*interleaved*: each of ``--rounds`` rounds runs every model once, so load from other processes on a
+shared machine falls on all models alike and the "× eventdc-tiny" ratios stay comparable.
 ``--write-docs`` replaces the generated table in docs/baselines.md (atomically).
 """
 
@@ -16,13 +18,14 @@ from __future__ import annotations
 import argparse
 import os
 import platform
+import statistics
 import sys
 import time
 from pathlib import Path
 
 import torch
 
-from eventdc.bench import format_table, parse_size, run_all
+from eventdc.bench import count_macs, parse_size, synthetic_batch
 from eventdc.errors import EventDCError
 from eventdc.io import write_text
 
@@ -45,6 +48,31 @@ def table(rows: list[dict], reference: str = "eventdc-tiny") -> str:
     return "\n".join(lines)
 
 
+def interleaved_rows(names: list[str], width: int, height: int, rounds: int) -> list[dict]:
+    """Params, MACs and median latency (ms) per model, timed round-robin after one warm-up pass each."""
+    from tqdm import tqdm
+
+    from eventdc.models import build_model
+
+    torch.manual_seed(0)
+    inputs = synthetic_batch(width, height)
+    models = {n: build_model(n).eval() for n in names}
+    rows = {n: {"model": n, "params": sum(p.numel() for p in m.parameters()), "macs": count_macs(m, inputs)}
+            for n, m in models.items()}
+    times: dict[str, list[float]] = {n: [] for n in names}
+    with torch.no_grad():
+        for m in models.values():  # warm-up outside the flop counter (kernel selection, caches)
+            m(inputs)
+        for _ in tqdm(range(rounds), desc="rounds"):
+            for n, m in models.items():
+                tic = time.perf_counter()
+                m(inputs)
+                times[n].append((time.perf_counter() - tic) * 1000.0)
+    for n in names:
+        rows[n]["latency_ms"] = statistics.median(times[n])
+    return [rows[n] for n in names]
+
+
 def replace_generated(text: str, block: str) -> str:
     if BEGIN not in text or END not in text:
         raise EventDCError(f"markers {BEGIN} / {END} not found", DOC)
@@ -55,35 +83,30 @@ def replace_generated(text: str, block: str) -> str:
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--size", default="320x256", help="WIDTHxHEIGHT")
-    ap.add_argument("--runs-paper", type=int, default=3, help="timed runs for paper-size models")
-    ap.add_argument("--runs-cpu", type=int, default=10, help="timed runs for CPU-size and non-learned models")
+    ap.add_argument("--rounds", type=int, default=5, help="timed passes per model (interleaved)")
+    ap.add_argument("--threads", type=int, default=0, help="torch threads (0 = torch's default)")
     ap.add_argument("--models", nargs="*", help="only these methods (default: all)")
     ap.add_argument("--write-docs", action="store_true", help=f"update the table in {DOC.name}")
     args = ap.parse_args(argv)
+    if args.threads:
+        torch.set_num_threads(args.threads)
     width, height = parse_size(args.size)
     methods = args.models or METHODS
-    cpu_names = [f"{m}-cpu" for m in methods] + NON_LEARNED + ["eventdc-tiny"]
-    paper_names = methods + ["eventdc"]
-    rows = {}
-    for names, runs in ((cpu_names, args.runs_cpu), (paper_names, args.runs_paper)):
-        for r in run_all(names, [(width, height)], ["torch"], isolate=False, runs=runs, warmup=1):
-            rows[r["model"]] = r
-    order = [n for m in methods for n in (m, f"{m}-cpu")] + NON_LEARNED + REFERENCE
-    ordered = [rows[n] for n in order]
+    names = [n for m in methods for n in (m, f"{m}-cpu")] + NON_LEARNED + REFERENCE
+    rows = interleaved_rows(names, width, height, args.rounds)
+    shown_args = argv if argv is not None else sys.argv[1:]
     block = "\n".join([
-        f"Command: `flock /tmp/eventdc/bench.lock .venv/bin/python benchmarks/baselines.py"
-        f"{''.join(' ' + a for a in (argv if argv is not None else sys.argv[1:]))}`",
-        f"Machine: 2-core x86_64 CPU, no GPU ({platform.processor() or platform.machine()}, "
-        f"{os.cpu_count()} cores, {torch.get_num_threads()} torch threads, torch {torch.__version__}). "
-        f"Date: {time.strftime('%Y-%m-%d')}. Input {width}×{height}, batch 1; median of "
-        f"{args.runs_cpu} (CPU size, non-learned) or {args.runs_paper} (paper size) forward passes after "
-        f"one warm-up. The machine is shared, so latencies may be rerun later.",
+        "Command: `flock /tmp/eventdc/bench.lock .venv/bin/python benchmarks/baselines.py"
+        + "".join(" " + a for a in shown_args) + "`",
+        f"Machine: 2-core x86_64 CPU, no GPU ({platform.machine()}, {os.cpu_count()} cores, "
+        f"{torch.get_num_threads()} torch threads, torch {torch.__version__}), shared with other jobs. "
+        f"Date: {time.strftime('%Y-%m-%d')}. Input {width}×{height}, batch 1, median of {args.rounds} "
+        f"interleaved forward passes per model after one warm-up; absolute latencies depend on the load "
+        f"and may be rerun later, the ratios are the comparable figure.",
         "",
-        table(ordered),
+        table(rows),
     ])
     print(block)
-    print()
-    print(format_table(ordered))
     if args.write_docs:
         write_text(DOC, replace_generated(DOC.read_text(), block))
         print(f"wrote {DOC}")
