@@ -18,6 +18,9 @@ import yaml
 from eventdc.errors import EventDCError
 
 DEPTH_SCALE = 256.0  # KITTI: stored value = metres * 256
+# mkstemp makes private (0600) files; finished files get the mode open() would give them.
+_UMASK = os.umask(0o022)
+os.umask(_UMASK)
 
 
 @contextlib.contextmanager
@@ -33,6 +36,7 @@ def atomic_path(path: str | os.PathLike) -> Iterator[Path]:
     tmp_path = Path(tmp)
     try:
         yield tmp_path
+        os.chmod(tmp_path, 0o666 & ~_UMASK)
         os.replace(tmp_path, path)
     finally:
         if tmp_path.exists():
