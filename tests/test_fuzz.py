@@ -26,7 +26,6 @@ from eventdc.events.formats.aedat4 import MAGIC as AEDAT4_MAGIC
 from eventdc.io import read_depth, write_depth
 
 WIDTH, HEIGHT = 24, 16
-pytestmark = pytest.mark.filterwarnings("ignore:loadtxt. input contained no data")
 
 
 # -- tiny valid files of every format ----------------------------------------------------------------
@@ -199,6 +198,7 @@ def decodes_or_fails_cleanly(path: Path, chunk_events: int = 1 << 22) -> EventSt
         assert str(path) in str(exc), f"error does not name the file: {exc}"
         assert "\n" not in str(exc).strip(), f"error is not one line: {exc!r}"
         return None
+    assert chunks, "no chunk at all (an empty file is one empty chunk)"
     for chunk in chunks:
         assert_valid(chunk)
     sizes = {(c.width, c.height) for c in chunks}

@@ -202,10 +202,12 @@ class _RawDecoder:
         state = np.array([0, 0, 0, 0, 0, -1], np.int64)
         with open(self.path, "rb") as f:
             f.seek(self.header.data_offset)
+            first = True
             while True:
                 words = np.fromfile(f, dtype=self.word_dtype, count=chunk_words)
-                if len(words) == 0:
+                if len(words) == 0 and not first:  # a header without events is one empty chunk
                     break
+                first = False
                 if self.header.evt_format == "2.0":
                     x, y, t, p, time_high = _evt2_decode(words.astype(np.int64), time_high)
                 else:
@@ -261,7 +263,7 @@ def iter_dat(path: str | os.PathLike, chunk_events: int = 1 << 22,
         height = height or (int(((d >> xbits) & ((1 << ybits) - 1)).max()) + 1 if len(d) else 1)
     t_wraps = 0
     last = 0
-    for start in range(0, len(records), chunk_events):
+    for start in range(0, max(len(records), 1), chunk_events):  # no records: one empty chunk
         rec = np.asarray(records[start:start + chunk_events])
         t = rec["t"].astype(np.int64)
         # 32-bit microsecond counters wrap after 71 minutes.

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import itertools
 import os
+import warnings
 from pathlib import Path
 from typing import Callable, Iterator
 
@@ -54,7 +55,9 @@ def check_float_rows(rows: np.ndarray, columns: str, path: Path, time_column: in
 
 def _parse_lines(lines: list[str], path: Path, first_line: int) -> np.ndarray:
     try:
-        rows = np.loadtxt(lines, dtype=np.float64, ndmin=2, comments="#")
+        with warnings.catch_warnings():  # a chunk of comments only (an empty recording) is no problem
+            warnings.filterwarnings("ignore", "loadtxt: input contained no data")
+            rows = np.loadtxt(lines, dtype=np.float64, ndmin=2, comments="#")
     except ValueError as exc:
         raise EventDCError(f"bad event line near line {first_line} ({exc}); expected 't x y p'", path) from None
     if rows.size and rows.shape[1] != 4:
