@@ -411,3 +411,46 @@ def test_structure_loss_is_finite_on_the_smallest_accepted_input():
     batch = _empty_batch(32)
     _, terms = build_loss({"w_re": 1, "w_str": 1, "w_mot": 0.1})(model(batch), batch)
     assert torch.isfinite(terms["re"]) and torch.isfinite(terms["str"]), terms
+
+
+# -- a dataset sample whose files disagree in size ---------------------------------------------------
+@pytest.fixture
+def toy_copy(tmp_path_factory, tmp_path):
+    import shutil
+
+    import trainkit
+
+    base = trainkit.toy_dataset(tmp_path_factory.getbasetemp() / "trainkit_toy")
+    shutil.copytree(base, tmp_path / "toy")
+    root = tmp_path / "toy"
+    seq = next(p for p in sorted(root.iterdir()) if (p / "events.h5").is_file())
+    return root, seq
+
+
+@pytest.mark.xfail(strict=True, reason=(
+    "datasets/layout.py read_sample checks sparse and gt against rgb but not the motion mask: a "
+    "10x10 motion PNG in a 64x64 sample is returned as is, and collate later fails with a raw torch "
+    "'stack expects each tensor to be equal size' naming no file"))
+def test_dataset_refuses_a_motion_mask_of_another_size(toy_copy):
+    from eventdc.datasets import build_dataset
+
+    root, seq = toy_copy
+    mask = seq / "motion" / "000000.png"
+    cv2.imwrite(str(mask), np.zeros((10, 10), np.uint8))
+    with pytest.raises(EventDCError, match="motion") as info:
+        build_dataset("eventdc", root=str(root), split="train")[0]
+    assert str(mask) in str(info.value)
+
+
+@pytest.mark.xfail(strict=True, reason=(
+    "datasets/layout.py read_sample does not compare the events file's sensor size (events.h5 "
+    "width/height) with the images': events from a 128-wide sensor are accepted for 64-wide images"))
+def test_dataset_refuses_events_from_a_sensor_of_another_size(toy_copy):
+    from eventdc.datasets import build_dataset
+
+    root, seq = toy_copy
+    with h5py.File(seq / "events.h5", "r+") as f:
+        f.attrs["width"] = 128
+    with pytest.raises(EventDCError, match="128") as info:
+        build_dataset("eventdc", root=str(root), split="train")[0]
+    assert "events.h5" in str(info.value)
