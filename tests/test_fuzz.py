@@ -4,7 +4,7 @@ traceback, never a crash.
 
 Seeds are tiny valid files of every format: written here byte for byte (EVT 2.0, EVT 3.0, DAT,
 AEDAT4 with and without LZ4), with the project's writers (DSEC h5, text, npz, depth PNG), with h5py
-(MVSEC), and cut from the real recordings in ../shared/data (skipped when absent). The default run
+(MVSEC) and rosbags (a ROS1 bag of dvs_msgs/EventArray), and cut from the real recordings in ../shared/data (skipped when absent). The default run
 tries a bounded number of mutations per seed (profile "eventdc" in conftest.py); the @slow variants
 and ``EVENTDC_FUZZ=thorough`` try many more.
 """
@@ -130,6 +130,27 @@ def mvsec_file(path: Path, ev: EventStream) -> None:
         f["davis/left/events"] = rows
 
 
+def rosbag1_file(path: Path, ev: EventStream, per_message: int = 10) -> None:
+    """A ROS1 bag with ``dvs_msgs/EventArray`` messages on /dvs/events (the rpg_dvs_ros layout)."""
+    from rosbags.rosbag1 import Writer
+    from rosbags.typesys.stores.ros1_noetic import builtin_interfaces__msg__Time as Time
+
+    from eventdc.events.formats.rosbag import dvs_typestore
+
+    store = dvs_typestore(ros2=False)
+    Event, EventArray = store.types["dvs_msgs/msg/Event"], store.types["dvs_msgs/msg/EventArray"]
+    Header = store.types["std_msgs/msg/Header"]
+    with Writer(path) as writer:
+        conn = writer.add_connection("/dvs/events", "dvs_msgs/msg/EventArray", typestore=store)
+        for k in range(0, len(ev), per_message):
+            evs = [Event(x=int(x), y=int(y), ts=Time(sec=int(t) // 10**6, nanosec=int(t) % 10**6 * 1000),
+                         polarity=bool(p > 0)) for x, y, t, p in zip(*(c[k:k + per_message] for c in ev.columns()))]
+            stamp = evs[0].ts
+            msg = EventArray(header=Header(seq=k, stamp=stamp, frame_id="dvs"), height=ev.height, width=ev.width,
+                             events=evs)
+            writer.write(conn, stamp.sec * 10**9 + stamp.nanosec, store.serialize_ros1(msg, msg.__msgtype__))
+
+
 def real_prefix(name: str, data_bytes: int) -> bytes:
     """The '%' header of a real Prophesee recording and its first ``data_bytes`` of event data."""
     data = shared_file("real_events", name).read_bytes()
@@ -166,6 +187,7 @@ def seed_file(kind: str, folder: Path) -> Path:
         "mvsec": ("s.hdf5", lambda p: mvsec_file(p, ev)),
         "text": ("s.txt", lambda p: write_events(p, ev)),
         "npz": ("s.npz", lambda p: write_events(p, ev)),
+        "rosbag": ("s.bag", lambda p: rosbag1_file(p, ev)),
         "real-evt2": ("r.raw", lambda p: p.write_bytes(real_prefix("prophesee_gen3_evt2.raw", 4 * 256))),
         "real-evt3": ("r.raw", lambda p: p.write_bytes(real_prefix("prophesee_gen4_evt3.raw", 2 * 512))),
         "real-dat": ("r.dat", lambda p: p.write_bytes(real_prefix("ncars_sample.dat", 2 + 8 * 128))),
@@ -177,7 +199,7 @@ def seed_file(kind: str, folder: Path) -> Path:
     return path
 
 
-SYNTHETIC = ["evt2", "evt3", "dat", "aedat4", "aedat4-lz4", "dsec", "mvsec", "text", "npz"]
+SYNTHETIC = ["evt2", "evt3", "dat", "aedat4", "aedat4-lz4", "dsec", "mvsec", "text", "npz", "rosbag"]
 REAL = ["real-evt2", "real-evt3", "real-dat", "real-aedat4"]
 
 

@@ -14,7 +14,8 @@ import h5py
 
 from eventdc.errors import EventDCError
 from eventdc.events.formats.aedat4 import MAGIC as AEDAT4_MAGIC, iter_aedat4
-from eventdc.events.formats.dsec import DsecEventFile, DsecWriter, h5_errors, iter_dsec, write_dsec_h5
+from eventdc.events.formats._corrupt import h5_errors
+from eventdc.events.formats.dsec import DsecEventFile, DsecWriter, iter_dsec, write_dsec_h5
 from eventdc.events.formats.mvsec import is_mvsec, iter_mvsec
 from eventdc.events.formats.prophesee import iter_dat, iter_raw
 from eventdc.events.formats.rosbag import is_rosbag, iter_rosbag

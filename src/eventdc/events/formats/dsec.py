@@ -8,7 +8,6 @@ Datasets ``events/{x,y,t,p}`` (uint16, uint16, uint32 us relative to ``t_offset`
 
 from __future__ import annotations
 
-import contextlib
 import os
 from pathlib import Path
 from typing import Iterator
@@ -18,25 +17,13 @@ import hdf5plugin
 import numpy as np
 
 from eventdc.errors import EventDCError
+from eventdc.events.formats._corrupt import h5_errors
 from eventdc.events.stream import EventStream, check_events
 from eventdc.io import atomic_path
 
 DSEC_SIZE = (640, 480)
 _COLUMNS = {"x": np.uint16, "y": np.uint16, "t": np.uint32, "p": np.uint8}
 _CHUNK = 1 << 16
-
-
-@contextlib.contextmanager
-def h5_errors(path: str | os.PathLike, what: str = "corrupt HDF5 file") -> Iterator[None]:
-    """Turn h5py's reports of a corrupt file (OSError, RuntimeError, KeyError, ValueError or
-    TypeError, from any access) into one EventDCError naming ``path``."""
-    try:
-        yield
-    except EventDCError:
-        raise
-    except (OSError, RuntimeError, KeyError, ValueError, TypeError) as exc:
-        raise EventDCError(f"{what} ({str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__})",
-                           path) from None
 
 
 def _compression() -> dict:
@@ -150,6 +137,8 @@ class DsecEventFile:
         if missing:
             raise EventDCError(f"not a DSEC event file: missing {', '.join(missing)}", self.path)
         ev = self._h5["events"]
+        if not all(isinstance(ev[c], h5py.Dataset) for c in _COLUMNS):
+            raise EventDCError("not a DSEC event file: events/x, y, t, p must be datasets", self.path)
         self.num_events = len(ev["t"])
         if any(ev[c].ndim != 1 or len(ev[c]) != self.num_events for c in _COLUMNS):
             raise EventDCError("events/x, y, t, p differ in length (or are not 1-D)", self.path)

@@ -10,7 +10,7 @@ import h5py
 import numpy as np
 
 from eventdc.errors import EventDCError
-from eventdc.events.formats.dsec import h5_errors
+from eventdc.events.formats._corrupt import h5_errors
 from eventdc.events.formats.text import check_float_rows
 from eventdc.events.stream import EventStream, check_events
 
@@ -33,8 +33,8 @@ def iter_mvsec(path: str | os.PathLike, chunk_events: int = 1 << 22, camera: str
         if key not in h5:
             raise EventDCError(f"no {key} dataset (is this an MVSEC data file?)", path)
         ds = h5[key]
-        if ds.ndim != 2 or ds.shape[1] != 4 or ds.dtype.kind not in "iuf":
-            raise EventDCError(f"{key} must be N x 4 numbers (x, y, t, p), got {ds.dtype} {ds.shape}", path)
+        if not isinstance(ds, h5py.Dataset) or ds.ndim != 2 or ds.shape[1] != 4 or ds.dtype.kind not in "iuf":
+            raise EventDCError(f"{key} must be N x 4 numbers (x, y, t, p), got {getattr(ds, 'dtype', type(ds).__name__)} {getattr(ds, 'shape', '')}", path)
         for i in range(0, max(len(ds), 1), chunk_events):
             rows = ds[i:i + chunk_events].astype(np.float64)
             check_float_rows(rows, "xytp", path, 2, lambda k: f"{key} row {i + k}")

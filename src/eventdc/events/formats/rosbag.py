@@ -13,6 +13,7 @@ from typing import Iterator
 import numpy as np
 
 from eventdc.errors import EventDCError
+from eventdc.events.formats._corrupt import describe
 from eventdc.events.stream import EventStream, check_events
 
 EVENT_MSG = """uint16 x
@@ -61,7 +62,7 @@ def iter_rosbag(path: str | os.PathLike, topic: str | None = None, chunk_events:
         reader = AnyReader([path], default_typestore=store)
         reader.open()
     except Exception as exc:  # rosbags raises its own reader errors
-        raise EventDCError(f"not a readable ROS bag ({exc})", path) from None
+        raise EventDCError(f"not a readable ROS bag ({describe(exc)})", path) from None
     try:
         event_conns = [c for c in reader.connections if c.msgtype in EVENT_ARRAY_TYPES]
         if topic is not None:
@@ -76,9 +77,13 @@ def iter_rosbag(path: str | os.PathLike, topic: str | None = None, chunk_events:
         source = f"{path}:{event_conns[0].topic}"
         pending: list[tuple[np.ndarray, ...]] = []
         n_pending = total = 0
-        for conn, _, raw in reader.messages(connections=event_conns):
-            msg = reader.deserialize(raw, conn.msgtype)
+        size = None
+        for msg in _messages(reader, event_conns, path):
             w, h = width or int(msg.width), height or int(msg.height)
+            if size is not None and (w, h) != size:
+                raise EventDCError(f"the sensor size changes from {size[0]}x{size[1]} to {w}x{h} within "
+                                   f"{event_conns[0].topic}", path)
+            size = (w, h)
             evs = msg.events
             x = np.fromiter((e.x for e in evs), np.int64, len(evs))
             y = np.fromiter((e.y for e in evs), np.int64, len(evs))
@@ -96,6 +101,21 @@ def iter_rosbag(path: str | os.PathLike, topic: str | None = None, chunk_events:
             yield _join(pending, w, h, source)
     finally:
         reader.close()
+
+
+def _messages(reader, connections, path: Path) -> Iterator:
+    """The deserialised messages; a corrupt bag's errors (rosbags' own types, struct errors, even
+    failed assertions) become one EventDCError."""
+    messages = reader.messages(connections=connections)
+    while True:
+        try:
+            conn, _, raw = next(messages)
+            msg = reader.deserialize(raw, conn.msgtype)
+        except StopIteration:
+            return
+        except Exception as exc:
+            raise EventDCError(f"corrupt ROS bag message ({describe(exc)})", path) from None
+        yield msg
 
 
 def _join(parts, width: int, height: int, source: str) -> EventStream:
