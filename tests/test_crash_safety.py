@@ -79,14 +79,16 @@ def eventdc(args: list[str], hook_dir: Path, kill_at: str | None = None, cwd: Pa
     return run
 
 
-def kill_when(args: list[str], hook_dir: Path, ready, delay_s: float = 0.0, timeout_s: float = 120.0) -> None:
+def kill_when(args: list[str], hook_dir: Path, ready, log: Path, delay_s: float = 0.0,
+              timeout_s: float = 120.0) -> None:
     """Start ``python -m eventdc ARGS``, SIGKILL it ``delay_s`` after ``ready()`` is first true."""
-    proc = subprocess.Popen([sys.executable, "-m", "eventdc", *args], env=_env(hook_dir, None),
-                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    with open(log, "w") as err:  # a file, not a pipe: a full pipe would block the child
+        proc = subprocess.Popen([sys.executable, "-m", "eventdc", *args], env=_env(hook_dir, None),
+                                stdout=subprocess.DEVNULL, stderr=err)
     try:
         deadline = time.monotonic() + timeout_s
         while not ready():
-            assert proc.poll() is None, f"exited ({proc.returncode}) before it could be killed: {proc.stderr.read()[-2000:]}"
+            assert proc.poll() is None, f"exited ({proc.returncode}) before the kill: {log.read_text()[-2000:]}"
             assert time.monotonic() < deadline, "never got ready"
             time.sleep(0.005)
         time.sleep(delay_s)
@@ -96,7 +98,7 @@ def kill_when(args: list[str], hook_dir: Path, ready, delay_s: float = 0.0, time
     finally:
         if proc.poll() is None:
             proc.kill()
-        proc.stderr.close()
+            proc.wait()
 
 
 def visible_files(root: Path) -> list[Path]:
@@ -169,7 +171,7 @@ def test_train_killed_from_outside_resumes_to_the_same_weights(toy, hook_dir, tm
     out = tmp_path / "run"
     cfg = train_config(toy, out, **long)
     kill_when(["train", "--no-progress", "--config", str(cfg)], hook_dir,
-              ready=lambda: (out / "checkpoints" / "last.pt").is_file(), delay_s=0.05)
+              ready=lambda: (out / "checkpoints" / "last.pt").is_file(), log=tmp_path / "train.log", delay_s=0.05)
     assert_checkpoints_complete(out, 30)
     assert main(["train", "--no-progress", "--resume", "--config", str(cfg)]) == 0
     assert_same_training(out, ref)
@@ -177,7 +179,7 @@ def test_train_killed_from_outside_resumes_to_the_same_weights(toy, hook_dir, tm
 
 @pytest.fixture(scope="module")
 def killed_train_run(toy, hook_dir, tmp_path_factory) -> Path:
-    """The run of ``straight``'s config, killed three times mid-write, resumed each time, finished."""
+    """The run of ``straight``'s config, killed twice mid-write, resumed each time, finished."""
     out = tmp_path_factory.mktemp("killed_train") / "run"
     args = ["train", "--no-progress", "--resume", "--config", str(train_config(toy, out))]
     # 1: while writing last.pt at step 3 (last.pt stays at step 2); 2: writing best.pt at the step-4
@@ -247,7 +249,7 @@ def test_synth_killed_from_outside_resumes_to_the_same_bytes(synth_reference, ho
 
     out = tmp_path / "killed"
     kill_when(["synth", "--out", str(out), *SYNTH_ARGS], hook_dir,
-              ready=lambda: (out / "seq_00000" / "rgb" / "000000.png").is_file())
+              ready=lambda: (out / "seq_00000" / "rgb" / "000000.png").is_file(), log=tmp_path / "synth.log")
     assert_partial_dataset_is_sound(out, synth_reference)
     counts = generate_dataset(out, "fullsyn-cpu", SYNTH_OVERRIDES, 2, 2, 0, progress=False)
     assert counts["finished"] == 1 and counts["written"] >= 1
