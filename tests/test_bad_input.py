@@ -344,20 +344,13 @@ def test_depth_png_encodes_invalid_values_as_empty_and_clips(tmp_path):
 
 
 # -- models: zero LiDAR points, zero events ----------------------------------------------------------
-NO_POINTS_RAISES = pytest.mark.xfail(strict=True, raises=EventDCError, reason=(
-    "raises EventDCError('sparse depth has no valid point ...') on a frame without LiDAR points "
-    "(models/baselines/classical.py, interpolation.py) instead of predicting 0 = no depth as ipbasic "
-    "does, so one empty sweep aborts a whole evaluation"))
-
-
 def _registered_models() -> list:
     """Every registered model at the size tests can afford (the -cpu variant where one exists)."""
     from eventdc.models import list_models
 
     names = list(list_models())
     big = {"eventdc", "eventdc-half", "eventdc-effb0"}  # eventdc-tiny and -quarter stand for them
-    return [pytest.param(n, marks=NO_POINTS_RAISES) if n in ("nearest", "linear") else n
-            for n in names if f"{n}-cpu" not in names and n not in big]
+    return [n for n in names if f"{n}-cpu" not in names and n not in big]
 
 
 @pytest.fixture(scope="module", autouse=True)

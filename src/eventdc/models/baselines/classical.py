@@ -31,7 +31,9 @@ def nearest_fill(sparse_m: np.ndarray) -> np.ndarray:
 
 class PerImageFill(nn.Module):
     """A non-learned method as a model (no parameters): ``fill`` (H×W float32 m -> H×W) per image of
-    ``batch["sparse"]``, on the CPU in numpy; ``pred`` comes back on the input's device and dtype."""
+    ``batch["sparse"]``, on the CPU in numpy; ``pred`` comes back on the input's device and dtype.
+    An image without any LiDAR point gets 0 (no depth) everywhere, so one empty sweep does not abort
+    an evaluation; it then scores as missing depth."""
 
     size_multiple = 1
 
@@ -45,8 +47,10 @@ class PerImageFill(nn.Module):
         if sparse.dim() != 4 or sparse.shape[1] != 1:
             raise EventDCError(f"{type(self).__name__} input 'sparse' has shape {tuple(sparse.shape)}, "
                                f"expected B×1×H×W")
-        filled = [torch.from_numpy(np.ascontiguousarray(self.fill(s[0].detach().cpu().float().numpy())))
-                  for s in sparse]
+        filled = []
+        for s in sparse:
+            s = s[0].detach().cpu().float().numpy()
+            filled.append(torch.from_numpy(np.ascontiguousarray(self.fill(s) if (s > 0).any() else np.zeros_like(s))))
         return {"pred": torch.stack(filled)[:, None].to(device=sparse.device, dtype=sparse.dtype)}
 
 
