@@ -48,9 +48,10 @@ class PerImageFill(nn.Module):
             raise EventDCError(f"{type(self).__name__} input 'sparse' has shape {tuple(sparse.shape)}, "
                                f"expected B×1×H×W")
         filled = []
-        for s in sparse:
-            s = s[0].detach().cpu().float().numpy()
-            filled.append(torch.from_numpy(np.ascontiguousarray(self.fill(s) if (s > 0).any() else np.zeros_like(s))))
+        for image in sparse:
+            s = image[0].detach().cpu().float().numpy()
+            out = self.fill(s) if (s > 0).any() else np.zeros_like(s)
+            filled.append(torch.from_numpy(np.ascontiguousarray(out, dtype=np.float32)))
         return {"pred": torch.stack(filled)[:, None].to(device=sparse.device, dtype=sparse.dtype)}
 
 
