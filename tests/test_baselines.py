@@ -386,3 +386,23 @@ def test_learned_baseline_exports_to_onnx_and_matches_torch(name, tmp_path):
     session = ort_session(tmp_path / "m.onnx", threads=1)
     got = session.run(None, ort_feeds(session, batch))[0]
     np.testing.assert_allclose(got, want, rtol=1e-3, atol=1e-3)
+
+
+def test_benchmark_script_replaces_only_its_table():
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[1] / "benchmarks" / "baselines.py"
+    spec = importlib.util.spec_from_file_location("baselines_bench", path)
+    bench = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(bench)
+    rows = [{"model": "eventdc-tiny", "params": 1e6, "macs": 2e9, "latency_ms": 10.0},
+            {"model": "s2d-cpu", "params": 2e6, "macs": 4e9, "latency_ms": 25.0}]
+    text = bench.table(rows)
+    assert "| s2d-cpu | 2.00 | 4.00 | 25.0 | 2.50 |" in text
+    doc = f"intro\n{bench.BEGIN}\nold table\n{bench.END}\noutro\n"
+    assert bench.replace_generated(doc, "new") == f"intro\n{bench.BEGIN}\nnew\n{bench.END}\noutro\n"
+    with pytest.raises(EventDCError, match="markers"):
+        bench.replace_generated("no markers", "new")
+    with pytest.raises(EventDCError, match="reference model"):
+        bench.table(rows[1:])
