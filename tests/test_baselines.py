@@ -177,6 +177,17 @@ def test_nlspn_integer_offsets_sample_the_shifted_neighbour():
     torch.testing.assert_close(sampled[0, 4], x[0, 0])
 
 
+def test_nlspn_backends_agree():
+    torch.manual_seed(12)
+    model = build_model("nlspn-cpu").eval()
+    with torch.no_grad():
+        model.guide_head.bias[:16].uniform_(-2, 2)  # non-trivial offsets
+        batch = _batch(batch=1)
+        ours = model(batch)["pred"]
+        model.dcn_backend = "torchvision"
+        torch.testing.assert_close(model(batch)["pred"], ours, rtol=1e-4, atol=1e-4)
+
+
 def test_nlspn_preserves_the_sparse_points():
     torch.manual_seed(3)
     batch = _batch()

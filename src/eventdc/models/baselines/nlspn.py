@@ -37,10 +37,10 @@ def centre_weights(affinity: Tensor) -> Tensor:
     return torch.cat((affinity[:, :_CENTRE], centre, affinity[:, _CENTRE:]), 1)
 
 
-def sample_at(x: Tensor, offsets: Tensor) -> Tensor:
+def sample_at(x: Tensor, offsets: Tensor, backend: str | None = None) -> Tensor:
     """``x`` (B×1×H×W) bilinearly sampled at the 9 deformed taps of every pixel: B×9×H×W."""
     taps = torch.eye(9, dtype=x.dtype, device=x.device).view(9, 1, 3, 3)
-    return deform_conv2d(x, offsets, taps, padding=1)
+    return deform_conv2d(x, offsets, taps, padding=1, backend=backend)
 
 
 def normalise_affinity(raw: Tensor, gamma: Tensor, neighbour_confidence: Tensor | None) -> Tensor:
@@ -52,13 +52,13 @@ def normalise_affinity(raw: Tensor, gamma: Tensor, neighbour_confidence: Tensor 
 
 
 def nlspn_propagate(initial: Tensor, offsets: Tensor, weights: Tensor, iterations: int,
-                    sparse: Tensor | None = None) -> Tensor:
+                    sparse: Tensor | None = None, backend: str | None = None) -> Tensor:
     """``iterations`` steps of h ← Σ_k w_k h(p + p_k + Δp_k); ``sparse`` re-injected after each step."""
     ones = initial.new_ones(1, 1, 3, 3)
     mask = None if sparse is None else sparse_mask(sparse)
     h = initial
     for _ in range(iterations):
-        h = deform_conv2d(h, offsets, ones, padding=1, mask=weights)
+        h = deform_conv2d(h, offsets, ones, padding=1, mask=weights, backend=backend)
         if mask is not None:
             h = (1 - mask) * h + mask * sparse
     return h
@@ -71,10 +71,11 @@ class NLSPN(nn.Module):
 
     def __init__(self, width: float = 1.0, blocks: Sequence[int] = (3, 4, 6, 3), norm: str = "batch",
                  iterations: int = 18, preserve_input: bool = True, use_confidence: bool = True,
-                 depth_scale: float = 10.0):
+                 depth_scale: float = 10.0, dcn_backend: str | None = None):
         super().__init__()
         self.depth_scale, self.iterations = float(depth_scale), int(iterations)
         self.preserve_input, self.use_confidence = bool(preserve_input), bool(use_confidence)
+        self.dcn_backend = dcn_backend  # None: eventdc.ops' default kernel; or "torch" / "torchvision"
         self.backbone = RGBDUNet(scaled((64, 64, 128, 256, 512), width), tuple(blocks), norm)
         c = self.backbone.out_channels
         self.depth_head = nn.Conv2d(c, 1, 3, padding=1)
@@ -97,10 +98,11 @@ class NLSPN(nn.Module):
         offsets = centre_offsets(neighbour_offsets)
         neighbour_conf = None
         if self.use_confidence:
-            sampled = sample_at(confidence, offsets)
+            sampled = sample_at(confidence, offsets, self.dcn_backend)
             neighbour_conf = torch.cat((sampled[:, :_CENTRE], sampled[:, _CENTRE + 1:]), 1)
         aff = normalise_affinity(raw_aff, self.gamma, neighbour_conf)
-        h = nlspn_propagate(init, offsets, centre_weights(aff), self.iterations, s if self.preserve_input else None)
+        h = nlspn_propagate(init, offsets, centre_weights(aff), self.iterations, s if self.preserve_input else None,
+                            self.dcn_backend)
         pred = h * self.depth_scale
         if not self.training:
             pred = pred.clamp_min(0.0)
