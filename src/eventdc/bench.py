@@ -7,9 +7,10 @@
 - Latency is the median over ``--runs`` forward passes after ``--warmup`` untimed ones, batch 1 by
   default, on inputs of the requested size (random RGB, 5 % sparse depth, sparse events). On CUDA it
   is measured with CUDA events and synchronisation.
-- Peak memory: on CUDA ``torch.cuda.max_memory_allocated``; on CPU the growth of the process's peak
-  resident set over the timed passes, which is only meaningful in a fresh process, so each
-  measurement runs in its own process (``--no-isolate`` runs in-process and reports no CPU memory).
+- Peak memory: on CUDA ``torch.cuda.max_memory_allocated`` above the model's own memory; on CPU the
+  peak resident set reached during the warm-up and timed passes minus the resident set just before
+  them. A peak is only meaningful in a fresh process, so each row runs in its own process (an ONNX
+  file is exported in yet another one); ``--no-isolate`` runs in-process and reports no CPU memory.
 """
 
 from __future__ import annotations
@@ -66,6 +67,14 @@ def _peak_rss_mib() -> float:
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0  # Linux reports KiB
 
 
+def _rss_mib() -> float:
+    with open("/proc/self/status") as f:
+        for line in f:
+            if line.startswith("VmRSS:"):
+                return int(line.split()[1]) / 1024.0
+    return float("nan")
+
+
 def _time_cuda(fn, runs: int, warmup: int) -> float:
     for _ in range(warmup):
         fn()
@@ -81,54 +90,73 @@ def _time_cuda(fn, runs: int, warmup: int) -> float:
     return statistics.median(times)
 
 
+def export_for_bench(model_name: str, width: int, height: int, path: str | Path, batch: int = 1,
+                     event_channels: int = 5, imports: tuple[str, ...] = ()) -> None:
+    """The ONNX file ``measure(backend="onnx")`` times (exported apart, so tracing is not measured)."""
+    from eventdc.checkpoint import import_modules
+    from eventdc.export import export_onnx
+    from eventdc.models import build_model
+
+    import_modules(list(imports))
+    torch.manual_seed(0)
+    export_onnx(build_model(model_name).eval(), synthetic_batch(width, height, event_channels, batch), path)
+
+
 def measure(model_name: str, width: int, height: int, *, backend: str = "torch", runs: int = 20,
             warmup: int = 5, device: str = "cpu", threads: int = 0, batch: int = 1, event_channels: int = 5,
-            imports: tuple[str, ...] = (), isolated: bool = False) -> dict:
-    """One row of the table: params, MACs, median latency (ms) and peak memory (MiB, or None)."""
+            imports: tuple[str, ...] = (), isolated: bool = False, onnx_path: str | Path | None = None) -> dict:
+    """One row of the table: params, MACs, median latency (ms) and peak memory (MiB, or None).
+
+    The timed passes come first, so that the peak resident set they reach is not masked by the
+    extra forward that counts MACs. ``onnx_path`` (backend onnx): a file from ``export_for_bench``.
+    """
     from eventdc.checkpoint import import_modules
-    from eventdc.export import export_onnx, median_latency_ms, ort_feeds, ort_session
+    from eventdc.export import median_latency_ms, ort_feeds, ort_session
     from eventdc.models import build_model
 
     import_modules(list(imports))
     if threads:
         torch.set_num_threads(threads)
-    torch.manual_seed(0)
-    model = build_model(model_name).eval()
+    if backend not in ("torch", "onnx"):
+        raise EventDCError(f"unknown backend {backend!r} (torch, onnx)")
     inputs = synthetic_batch(width, height, event_channels, batch)
     row = {"model": model_name, "size": f"{width}x{height}", "backend": backend, "device": device,
-           "batch": batch, "threads": torch.get_num_threads(),
-           "params": sum(p.numel() for p in model.parameters()), "macs": count_macs(model, inputs)}
+           "batch": batch, "threads": torch.get_num_threads()}
     if backend == "onnx":
         import tempfile
 
         with tempfile.TemporaryDirectory() as tmp:
-            path = Path(tmp) / "model.onnx"
-            export_onnx(model, inputs, path)
-            session = ort_session(path, threads)
+            if onnx_path is None:
+                onnx_path = Path(tmp) / "model.onnx"
+                export_for_bench(model_name, width, height, onnx_path, batch, event_channels, imports)
+            rss0 = _rss_mib()
+            session = ort_session(onnx_path, threads)
             feeds = ort_feeds(session, inputs)
-            rss0 = _peak_rss_mib()
             row["latency_ms"] = median_latency_ms(lambda: session.run(None, feeds), runs, warmup)
             row["peak_mem_mib"] = _peak_rss_mib() - rss0 if isolated else None
-        return row
-    if backend != "torch":
-        raise EventDCError(f"unknown backend {backend!r} (torch, onnx)")
-    dev = torch.device(device)
-    model.to(dev)
-    inputs = {k: v.to(dev) for k, v in inputs.items()}
+            del session
+    torch.manual_seed(0)
+    model = build_model(model_name).eval()
+    if backend == "torch":
+        dev = torch.device(device)
+        model.to(dev)
+        dev_inputs = {k: v.to(dev) for k, v in inputs.items()}
 
-    def forward():
-        with torch.no_grad():
-            model(inputs)
+        def forward():
+            with torch.no_grad():
+                model(dev_inputs)
 
-    if dev.type == "cuda":
-        torch.cuda.reset_peak_memory_stats(dev)
-        base = torch.cuda.memory_allocated(dev)
-        row["latency_ms"] = _time_cuda(forward, runs, warmup)
-        row["peak_mem_mib"] = (torch.cuda.max_memory_allocated(dev) - base) / 2**20
-    else:
-        rss0 = _peak_rss_mib()
-        row["latency_ms"] = median_latency_ms(forward, runs, warmup)
-        row["peak_mem_mib"] = _peak_rss_mib() - rss0 if isolated else None
+        if dev.type == "cuda":
+            torch.cuda.reset_peak_memory_stats(dev)
+            base = torch.cuda.memory_allocated(dev)
+            row["latency_ms"] = _time_cuda(forward, runs, warmup)
+            row["peak_mem_mib"] = (torch.cuda.max_memory_allocated(dev) - base) / 2**20
+        else:
+            rss0 = _rss_mib()
+            row["latency_ms"] = median_latency_ms(forward, runs, warmup)
+            row["peak_mem_mib"] = _peak_rss_mib() - rss0 if isolated else None
+    row["params"] = sum(p.numel() for p in model.parameters())
+    row["macs"] = count_macs(model.cpu(), inputs)
     return row
 
 
@@ -141,13 +169,20 @@ def run_all(models: list[str], sizes: list[tuple[int, int]], backends: list[str]
     rows = []
     if isolate:
         import multiprocessing
+        import tempfile
         from concurrent.futures import ProcessPoolExecutor
 
         ctx = multiprocessing.get_context("spawn")
-        with ProcessPoolExecutor(1, mp_context=ctx, max_tasks_per_child=1) as pool:
-            futures = [pool.submit(measure, m, w, h, backend=b, isolated=True, **options) for m, w, h, b in jobs]
-            for f in tqdm(futures, desc="bench", disable=not progress):
-                rows.append(f.result())
+        export_opts = {k: options[k] for k in ("batch", "event_channels", "imports") if k in options}
+        with tempfile.TemporaryDirectory() as tmp, \
+                ProcessPoolExecutor(1, mp_context=ctx, max_tasks_per_child=1) as pool:
+            for m, w, h, b in tqdm(jobs, desc="bench", disable=not progress):
+                path = None
+                if b == "onnx":  # exported in its own process too, so its peak memory is not counted
+                    path = Path(tmp) / f"{m}_{w}x{h}.onnx"
+                    pool.submit(export_for_bench, m, w, h, path, **export_opts).result()
+                rows.append(pool.submit(measure, m, w, h, backend=b, isolated=True, onnx_path=path,
+                                        **options).result())
     else:
         for m, w, h, b in tqdm(jobs, desc="bench", disable=not progress):
             rows.append(measure(m, w, h, backend=b, **options))
