@@ -158,13 +158,14 @@ def _cmd_infer(args) -> int:
         if missing:
             raise EventDCError("give --sample DIR, or all of --rgb, --sparse and --events "
                                f"(missing: {', '.join('--' + m for m in missing)})")
-        window = tuple(args.window_us) if args.window_us else tuple(state.get("event_window_us", (-15000, 15000)))
+        # The training data's window; PAPER.md's +-15 ms when the checkpoint does not record one.
+        window = tuple(args.window_us or state.get("event_window_us") or (-15000, 15000))
         items = iter([("prediction", sample_from_files(args.rgb, args.sparse, args.events, representation,
                                                        args.calib, args.timestamp_us, window))])
     out = Path(args.out)
     count = 0
     for key, batch in tqdm(items, desc="infer", unit=" samples"):
-        check_inputs(batch, representation.channels, args.sample or args.rgb)
+        check_inputs(batch, event_channels_of(state), args.sample or args.rgb)
         depth = predict(model, to_device(batch, device))[0, 0].cpu().numpy()
         write_prediction(out, key, depth)
         count += 1
