@@ -72,6 +72,11 @@ def iter_text(path: str | os.PathLike, chunk_events: int = 1 << 20, width: int |
     path = Path(path)
     hw, hh = _text_size_header(path)
     width, height = width or hw, height or hh
+    if path.stat().st_size == 0:
+        if width is None or height is None:
+            raise EventDCError("empty file: no events, and no size (pass width and height)", path)
+        yield EventStream.empty(width, height)
+        return
     if width is None or height is None:  # no size anywhere: one pass to find the extent
         xmax = ymax = 0
         for rows in _text_chunks(path, chunk_events):
