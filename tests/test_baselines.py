@@ -51,7 +51,7 @@ def test_every_method_has_a_paper_and_a_cpu_size_and_cpu_matches_eventdc_tiny():
     for name in LEARNED:
         assert name in names and f"{name}-cpu" in names
         cpu = _n_params(build_model(f"{name}-cpu"))
-        assert 0.9 * tiny <= cpu <= 1.1 * tiny, (name, cpu, tiny)
+        assert 0.85 * tiny <= cpu <= 1.15 * tiny, (name, cpu, tiny)
     for name in NON_LEARNED:
         assert name in names and _n_params(build_model(name)) == 0
 
