@@ -20,13 +20,16 @@ def rng():
 
 
 # Hypothesis (fuzz tests): a bounded default run; EVENTDC_FUZZ=thorough (or `make test-slow`, whose
-# @slow fuzz tests load this profile themselves) tries many more examples.
-from hypothesis import HealthCheck, settings as _hyp_settings  # noqa: E402
-
-_hyp_settings.register_profile("eventdc", max_examples=40, deadline=None, derandomize=True, database=None,
-                               suppress_health_check=[HealthCheck.function_scoped_fixture,
-                                                      HealthCheck.too_slow])
-_hyp_settings.register_profile("eventdc-thorough", max_examples=1000, deadline=None, database=None,
-                               suppress_health_check=[HealthCheck.function_scoped_fixture,
-                                                      HealthCheck.too_slow])
-_hyp_settings.load_profile("eventdc-thorough" if os.environ.get("EVENTDC_FUZZ") == "thorough" else "eventdc")
+# @slow fuzz tests ask for more examples themselves) tries many more. Without hypothesis (a venv made
+# before it joined the test extras) only the fuzz modules fail to import, not the whole suite.
+try:
+    from hypothesis import HealthCheck, settings as _hyp_settings
+except ImportError:  # pragma: no cover
+    _hyp_settings = None
+if _hyp_settings is not None:
+    _quiet = [HealthCheck.function_scoped_fixture, HealthCheck.too_slow]
+    _hyp_settings.register_profile("eventdc", max_examples=40, deadline=None, derandomize=True, database=None,
+                                   suppress_health_check=_quiet)
+    _hyp_settings.register_profile("eventdc-thorough", max_examples=1000, deadline=None, database=None,
+                                   suppress_health_check=_quiet)
+    _hyp_settings.load_profile("eventdc-thorough" if os.environ.get("EVENTDC_FUZZ") == "thorough" else "eventdc")
