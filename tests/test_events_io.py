@@ -98,7 +98,7 @@ def test_mvsec_reader(tmp_path):
 @pytest.mark.parametrize("ros2", [False, True])
 def test_rosbag_event_array_roundtrip(tmp_path, ros2):
     from rosbags.typesys.stores.ros1_noetic import builtin_interfaces__msg__Time as Time
-    from eventdc.events.formats.rosbag import dvs_typestore
+    from eventdc.events.formats.rosbag import _decode_raw, dvs_typestore
 
     store = dvs_typestore(ros2)
     Event, EventArray = store.types["dvs_msgs/msg/Event"], store.types["dvs_msgs/msg/EventArray"]
@@ -113,13 +113,17 @@ def test_rosbag_event_array_roundtrip(tmp_path, ros2):
         writer = Writer(path)
     with writer:
         conn = writer.add_connection("/dvs/events", "dvs_msgs/msg/EventArray", typestore=store)
-        for k in range(3):
+        # Frame ids and event counts of several lengths: CDR alignment differs between them.
+        for k, (frame_id, count) in enumerate([("dvs", 4), ("event_camera", 1), ("x", 5), ("", 2)]):
             evs = [Event(x=k + i, y=2 * i, ts=Time(sec=5, nanosec=1000 * (100 * k + i)), polarity=bool(i % 2))
-                   for i in range(4)]
+                   for i in range(count)]
             expected += [(e.x, e.y, 5_000_000 + e.ts.nanosec // 1000, 1 if e.polarity else -1) for e in evs]
-            head = Header(**({"seq": k} if not ros2 else {}), stamp=Time(sec=5, nanosec=0), frame_id="dvs")
+            head = Header(**({"seq": k} if not ros2 else {}), stamp=Time(sec=5, nanosec=0), frame_id=frame_id)
             msg = EventArray(header=head, height=180, width=240, events=evs)
             raw = store.serialize_cdr(msg, msg.__msgtype__) if ros2 else store.serialize_ros1(msg, msg.__msgtype__)
+            # The vectorised decoder (not the per-event fallback) must handle every layout.
+            size, x, y, t, p = _decode_raw(bytes(raw), ros2)
+            assert size == (240, 180) and x.tolist() == [e.x for e in evs] and p.tolist() == [int(e.polarity) for e in evs]
             writer.write(conn, 5_000_000_000 + k, raw)
     ev = read_events(path)
     assert (ev.width, ev.height) == (240, 180)

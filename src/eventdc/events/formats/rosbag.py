@@ -78,17 +78,12 @@ def iter_rosbag(path: str | os.PathLike, topic: str | None = None, chunk_events:
         pending: list[tuple[np.ndarray, ...]] = []
         n_pending = total = 0
         size = None
-        for msg in _messages(reader, event_conns, path):
-            w, h = width or int(msg.width), height or int(msg.height)
+        for (msg_w, msg_h), x, y, t, p in _event_arrays(reader, event_conns, path):
+            w, h = width or msg_w, height or msg_h
             if size is not None and (w, h) != size:
                 raise EventDCError(f"the sensor size changes from {size[0]}x{size[1]} to {w}x{h} within "
                                    f"{event_conns[0].topic}", path)
             size = (w, h)
-            evs = msg.events
-            x = np.fromiter((e.x for e in evs), np.int64, len(evs))
-            y = np.fromiter((e.y for e in evs), np.int64, len(evs))
-            t = np.fromiter((_stamp_us(e.ts) for e in evs), np.int64, len(evs))
-            p = np.fromiter((e.polarity for e in evs), np.int8, len(evs))
             pending.append((x, y, t, p))
             n_pending += len(t)
             total += len(t)
@@ -101,6 +96,86 @@ def iter_rosbag(path: str | os.PathLike, topic: str | None = None, chunk_events:
             yield _join(pending, w, h, source)
     finally:
         reader.close()
+
+
+# dvs_msgs/Event as serialised: ROS1 packs fields; ROS2 CDR aligns each field to its size, measured
+# from the start of the payload, so the first event (at a 4-aligned offset) is laid out differently
+# from the next ones (at 2 mod 4), which then repeat every 16 bytes.
+_ROS1_EVENT = np.dtype([("x", "<u2"), ("y", "<u2"), ("sec", "<u4"), ("nsec", "<u4"), ("p", "u1")])
+_CDR_FIRST = np.dtype({"names": ["x", "y", "sec", "nsec", "p"], "formats": ["<u2", "<u2", "<i4", "<u4", "u1"],
+                       "offsets": [0, 2, 4, 8, 12], "itemsize": 14})
+_CDR_NEXT = np.dtype({"names": ["x", "y", "sec", "nsec", "p"], "formats": ["<u2", "<u2", "<i4", "<u4", "u1"],
+                      "offsets": [0, 2, 6, 10, 14], "itemsize": 16})
+
+
+def _decode_raw(raw: bytes, ros2: bool) -> tuple[tuple[int, int], np.ndarray, ...] | None:
+    """Vectorised decode of a serialised EventArray; None when the bytes are not the expected layout
+    (then the generic deserialiser decides)."""
+    buf = memoryview(raw)
+    try:
+        if ros2:
+            if bytes(buf[:2]) != b"\x00\x01":  # little-endian CDR only
+                return None
+            base = 4
+            pos = base + 8  # header.stamp
+            (name_len,) = np.frombuffer(buf, "<u4", 1, pos)
+            pos += 4 + int(name_len)
+            pos = base + ((pos - base + 3) & ~3)
+        else:
+            base = 0
+            pos = 12  # header.seq, header.stamp
+            (name_len,) = np.frombuffer(buf, "<u4", 1, pos)
+            pos += 4 + int(name_len)
+        height, width, n = (int(v) for v in np.frombuffer(buf, "<u4", 3, pos))
+        pos += 12
+        if not ros2:
+            if len(raw) - pos != n * _ROS1_EVENT.itemsize:
+                return None
+            ev = np.frombuffer(buf, _ROS1_EVENT, n, pos)
+            cols = [ev[k] for k in ("x", "y", "sec", "nsec", "p")]
+        else:
+            if n == 0:
+                cols = [np.zeros(0, np.int64)] * 5
+            else:
+                if len(raw) - pos < 13 + 16 * (n - 1):
+                    return None
+                # The last event's trailing padding may be absent: read through a padded copy.
+                events = bytes(buf[pos:]) + b"\x00" * 16
+                first = np.frombuffer(events, _CDR_FIRST, 1)
+                rest = np.frombuffer(events, _CDR_NEXT, n - 1, _CDR_FIRST.itemsize)
+                cols = [np.concatenate((first[k], rest[k])) for k in ("x", "y", "sec", "nsec", "p")]
+    except ValueError:  # buffer shorter than a field
+        return None
+    x, y, sec, nsec, p = cols
+    t = sec.astype(np.int64) * 1_000_000 + nsec.astype(np.int64) // 1000
+    return (width, height), x.astype(np.int64), y.astype(np.int64), t, p.astype(np.int8)
+
+
+def _event_arrays(reader, connections, path: Path) -> Iterator:
+    """(size, x, y, t, p) per EventArray message: the vectorised decoder, else rosbags' deserialiser."""
+    ros2 = path.is_dir()
+    messages = reader.messages(connections=connections)
+    while True:
+        try:
+            conn, _, raw = next(messages)
+        except StopIteration:
+            return
+        except Exception as exc:
+            raise EventDCError(f"corrupt ROS bag message ({describe(exc)})", path) from None
+        decoded = _decode_raw(raw, ros2)
+        if decoded is not None:
+            yield decoded
+            continue
+        try:
+            msg = reader.deserialize(raw, conn.msgtype)
+        except Exception as exc:
+            raise EventDCError(f"corrupt ROS bag message ({describe(exc)})", path) from None
+        evs = msg.events
+        yield ((int(msg.width), int(msg.height)),
+               np.fromiter((e.x for e in evs), np.int64, len(evs)),
+               np.fromiter((e.y for e in evs), np.int64, len(evs)),
+               np.fromiter((_stamp_us(e.ts) for e in evs), np.int64, len(evs)),
+               np.fromiter((e.polarity for e in evs), np.int8, len(evs)))
 
 
 def _messages(reader, connections, path: Path) -> Iterator:
