@@ -52,8 +52,15 @@ def _assert_close_relative(ours, ref, tol):
         assert float((a - b).abs().max() / scale) <= tol, f"{name}: rel err {float((a - b).abs().max() / scale):.2e}"
 
 
-@pytest.mark.parametrize("seed", range(24))
-def test_matches_torchvision_forward_and_all_gradients(seed):
+@pytest.fixture(params=["tiled", "grid_sample"])
+def cpu_path(request, monkeypatch):
+    """Run a test through each pure-PyTorch path (the tiled one only serves groups == 1)."""
+    monkeypatch.setattr(tiled, "MIN_CHANNELS", 1 if request.param == "tiled" else 1 << 30)
+    return request.param
+
+
+@pytest.mark.parametrize("seed", range(16))
+def test_matches_torchvision_forward_and_all_gradients(seed, cpu_path):
     tensors, kwargs = _random_case(seed, with_mask=seed % 5 != 0)
     ref = _outputs_and_grads(torchvision.ops.deform_conv2d, tensors, kwargs)
     ours = _outputs_and_grads(deform_conv2d, tensors, kwargs)
@@ -62,6 +69,7 @@ def test_matches_torchvision_forward_and_all_gradients(seed):
 
 @pytest.mark.parametrize("tile_bytes", [64, 4096])
 def test_tiled_path_is_exact_across_tile_boundaries(monkeypatch, tile_bytes):
+    monkeypatch.setattr(tiled, "MIN_CHANNELS", 1)
     monkeypatch.setattr(tiled, "TILE_BYTES", tile_bytes)  # many tiles, some of a single row
     for seed in (3, 7, 11):
         tensors, kwargs = _random_case(seed, groups=1)
@@ -69,7 +77,13 @@ def test_tiled_path_is_exact_across_tile_boundaries(monkeypatch, tile_bytes):
         _assert_close_relative(_outputs_and_grads(deform_conv2d, tensors, kwargs), ref, 1e-5)
 
 
-def test_samples_outside_the_image_read_zero():
+def test_path_choice():
+    x = torch.zeros(1, 16, 8, 8)
+    assert tiled.supports(x, 1) and not tiled.supports(x, 2)  # 8 channels per offset group
+    assert not tiled.supports(x[:, :1], 1) and not tiled.supports(x.half(), 1)
+
+
+def test_samples_outside_the_image_read_zero(cpu_path):
     x = torch.ones(1, 1, 5, 5)
     weight = torch.ones(1, 1, 1, 1)
     offset = torch.zeros(1, 2, 5, 5)
@@ -80,7 +94,7 @@ def test_samples_outside_the_image_read_zero():
     assert torch.allclose(out[0, 0, 0], torch.full((5,), 0.5)) and torch.allclose(out[0, 0, 1:], torch.ones(4, 5))
 
 
-def test_integer_offsets_shift_the_image():
+def test_integer_offsets_shift_the_image(cpu_path):
     x = torch.arange(30.0).view(1, 1, 5, 6)
     offset = torch.zeros(1, 2, 5, 6)
     offset[0, 1] = 1.0  # dx = +1: each output reads its right neighbour

@@ -1,9 +1,10 @@
 """Deformable convolution (DCNv1/v2) in pure PyTorch, with torchvision's signature and semantics.
 
 Two pure-PyTorch paths compute the same function:
-- on CPU (groups == 1), a tiled im2col through ``embedding_bag`` with a hand-written backward
-  (``deform_conv_tiled.py``), several times faster than torchvision's CPU kernel;
-- everywhere else (GPU, conv groups > 1, and while tracing for ONNX or ``torch.compile``), one
+- on CPU (groups == 1, >= 16 channels per offset group), a tiled im2col through ``embedding_bag``
+  with a hand-written backward (``deform_conv_tiled.py``), several times faster than torchvision's;
+- everywhere else (GPU, conv groups > 1, few channels, and while tracing for ONNX or
+  ``torch.compile``), one
   ``grid_sample`` for all taps into an im2col buffer and one matmul, differentiated by autograd.
   ``grid_sample`` exports to ONNX (opset >= 16), so exported models run in ONNX Runtime.
 Both use torchvision's bilinear rule: corners outside the image contribute zero.

@@ -26,9 +26,16 @@ from torch import Tensor
 TILE_BYTES = 1 << 21
 
 
+# Below this many channels per offset group the per-sample index arithmetic outweighs the gather,
+# and one grid_sample over all taps is faster (measured at 320x256: 1 channel 15 vs 105 ms, 16: 126 vs 69).
+MIN_CHANNELS = 16
+
+
 def supports(x: Tensor, offset_groups: int) -> bool:
-    """Row indices are formed in the input's float type, exact below 2**24 (float32)."""
-    return x.dtype in (torch.float32, torch.float64) and offset_groups * (x.shape[2] + 3) * (x.shape[3] + 3) < 1 << 24
+    """Whether the tiled path applies (and is the faster one) for this input."""
+    rows = offset_groups * (x.shape[2] + 3) * (x.shape[3] + 3)  # row indices are formed in float: exact < 2**24
+    return (x.dtype in (torch.float32, torch.float64) and rows < 1 << 24
+            and x.shape[1] // offset_groups >= MIN_CHANNELS)
 
 
 class _Plan:
