@@ -394,10 +394,6 @@ def test_models_give_finite_depth_without_points_or_events(name):
         assert all(torch.isfinite(p.grad).all() for p in model.parameters() if p.grad is not None)
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "losses.structure_loss averages the x/y gradients of every stage; a stage 1 pixel high or wide "
-    "(eventdc-tiny's stride-32 stage on a 32-pixel input, which the model accepts) has empty gradient "
-    "tensors, whose mean is NaN, so L_str and the total loss are NaN; such stages must be skipped"))
 def test_structure_loss_is_finite_on_the_smallest_accepted_input():
     from eventdc.losses import build_loss
     from eventdc.models import build_model
@@ -423,10 +419,6 @@ def toy_copy(tmp_path_factory, tmp_path):
     return root, seq
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "datasets/layout.py read_sample checks sparse and gt against rgb but not the motion mask: a "
-    "10x10 motion PNG in a 64x64 sample is returned as is, and collate later fails with a raw torch "
-    "'stack expects each tensor to be equal size' naming no file"))
 def test_dataset_refuses_a_motion_mask_of_another_size(toy_copy):
     from eventdc.datasets import build_dataset
 
@@ -438,9 +430,6 @@ def test_dataset_refuses_a_motion_mask_of_another_size(toy_copy):
     assert str(mask) in str(info.value)
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "datasets/layout.py read_sample does not compare the events file's sensor size (events.h5 "
-    "width/height) with the images': events from a 128-wide sensor are accepted for 64-wide images"))
 def test_dataset_refuses_events_from_a_sensor_of_another_size(toy_copy):
     from eventdc.datasets import build_dataset
 

@@ -44,6 +44,11 @@ def test_structure_loss_is_zero_for_aligned_structure_and_positive_otherwise():
     assert float(structure_loss([rgb], [shifted])) > 0.1
     with pytest.raises(EventDCError, match="matching"):
         structure_loss([rgb], [])
+    # A stage one pixel wide (eventdc-tiny's deepest on a 32-pixel input) uses its y gradients only.
+    thin_rgb, thin_depth = rgb[..., :1], shifted[..., :1]
+    value = float(structure_loss([thin_rgb], [thin_depth]))
+    assert value == pytest.approx(float(structure_loss([thin_rgb.transpose(-1, -2)], [thin_depth.transpose(-1, -2)])))
+    assert float(structure_loss([rgb[..., :1, :1]], [shifted[..., :1, :1]])) == 0.0
 
 
 def test_motion_loss_only_counts_pixels_above_the_mean_mask():

@@ -57,11 +57,14 @@ def structure_loss(aligned_rgb: list[Tensor], aligned_depth: list[Tensor]) -> Te
     if len(aligned_rgb) != len(aligned_depth) or not aligned_rgb:
         raise EventDCError(f"structure loss needs matching non-empty stage lists, got "
                            f"{len(aligned_rgb)} RGB and {len(aligned_depth)} depth features")
-    total = 0.0
+    total = aligned_rgb[0].sum() * 0.0
     for rgb_feat, depth_feat in zip(aligned_rgb, aligned_depth):
-        grx, gry = _gradients(_structure_map(rgb_feat))
-        gdx, gdy = _gradients(_structure_map(depth_feat))
-        total = total + 0.5 * ((grx - gdx).abs().mean((1, 2, 3)) + (gry - gdy).abs().mean((1, 2, 3))).mean()
+        rgb_grads = _gradients(_structure_map(rgb_feat))
+        depth_grads = _gradients(_structure_map(depth_feat))
+        # A stage 1 pixel high or wide has no gradient along that axis: average the axes it has.
+        diffs = [(gr - gd).abs().mean() for gr, gd in zip(rgb_grads, depth_grads) if gr.numel()]
+        if diffs:
+            total = total + sum(diffs) / len(diffs)
     return total / len(aligned_rgb)
 
 

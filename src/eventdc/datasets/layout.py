@@ -228,11 +228,17 @@ class EventDCLayout:
                 raise EventDCError(f"{label} is {img.shape[1]}x{img.shape[0]} but rgb is "
                                    f"{rgb.shape[1]}x{rgb.shape[0]}", d / label / name)
         motion = read_mask(d / "motion" / name) if (d / "motion" / name).is_file() else None
+        if motion is not None and motion.shape != rgb.shape[:2]:
+            raise EventDCError(f"motion mask is {motion.shape[1]}x{motion.shape[0]} but rgb is "
+                               f"{rgb.shape[1]}x{rgb.shape[0]}", d / "motion" / name)
         lo, hi = self.meta["event_window_us"]
         own = events is None  # (not `events or ...`: a file with no events has len 0 and is falsy)
         if own:
             events = self.events_file(ref.sequence)
         try:
+            if (events.width, events.height) != (rgb.shape[1], rgb.shape[0]):
+                raise EventDCError(f"events are from a {events.width}x{events.height} sensor but the images are "
+                                   f"{rgb.shape[1]}x{rgb.shape[0]}", events.path)
             window = events.slice_time(t_us + int(lo), t_us + int(hi))
         finally:
             if own:
