@@ -197,9 +197,6 @@ def test_train_killed_mid_write_again_and_again_resumes_to_the_same_outputs(kill
     assert_same_training(killed_train_run, straight)
 
 
-@pytest.mark.xfail(strict=True, reason="eventdc.train opens SummaryWriter(purge_step=self.step): on resume "
-                   "from step k it hides the step-k scalars logged before the kill, and step k is not "
-                   "logged again (the resumed run starts at k+1); purge_step must be self.step + 1")
 def test_tensorboard_logs_each_step_once_after_kills(killed_train_run, straight):
     """The resumed run's TensorBoard curves hold each step once, like the uninterrupted run's."""
     from tensorboard.backend.event_processing.event_accumulator import EventAccumulator

@@ -105,6 +105,10 @@ def test_kill_and_resume_give_the_same_weights_bit_for_bit(toy, tmp_path):
     moments = lambda s: [v["exp_avg"] for v in s["optimizer"]["state"].values()]
     assert all(torch.equal(x, y) for x, y in zip(moments(straight), moments(resumed)))
     assert resumed["history"] == straight["history"] and resumed["best"] == straight["best"]
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    steps = lambda run: [e.step for e in EventAccumulator(str(tmp_path / run / "tb")).Reload().Scalars("train/loss")]
+    assert steps("b") == steps("a") == list(range(1, 8))  # each step once, none lost or doubled
 
 
 def test_eventdc_tiny_resumes_bit_for_bit(toy, tmp_path):

@@ -536,7 +536,8 @@ class Trainer:
             from torch.utils.tensorboard import SummaryWriter
 
             write_yaml(self.out / "config.yaml", cfg)
-            writer = SummaryWriter(str(self.out / "tb"), purge_step=self.step or None)
+            # Drop what a killed run logged after its checkpoint at self.step (steps > self.step).
+            writer = SummaryWriter(str(self.out / "tb"), purge_step=self.step + 1 if self.step else None)
         bar = tqdm(total=total, initial=self.step, desc="train", unit=" steps", disable=not (main and self.progress),
                    dynamic_ncols=True)
         self.model.train()
@@ -568,6 +569,8 @@ class Trainer:
                     if done and self.dist.enabled:
                         self._check_ranks_agree()  # before the final checkpoint, which records it
                     if self.step % int(t["ckpt_every"]) == 0 or done:
+                        if writer is not None:
+                            writer.flush()  # logs up to this step survive a kill, as the checkpoint does
                         self._checkpoint()
                     if main and (self.step % int(t["image_every"]) == 0 or done):
                         self._panel(writer)
