@@ -537,6 +537,7 @@ class Trainer:
 
             write_yaml(self.out / "config.yaml", cfg)
             # Drop what a killed run logged after its checkpoint at self.step (steps > self.step).
+            _wait_for_a_later_event_file_second(self.out / "tb")
             writer = SummaryWriter(str(self.out / "tb"), purge_step=self.step + 1 if self.step else None)
         bar = tqdm(total=total, initial=self.step, desc="train", unit=" steps", disable=not (main and self.progress),
                    dynamic_ncols=True)
@@ -645,3 +646,14 @@ def add_parser(subparsers) -> None:
                                                          "unless --config is given)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar (logs only)")
     p.set_defaults(func=_cmd_train)
+
+
+def _wait_for_a_later_event_file_second(tb_dir: Path) -> None:
+    """TensorBoard reads a run's event files in name order, and the names start with the creation
+    second followed by the pid and a counter, compared as text (pid 10003 sorts before 9998). A
+    resumed run's file must come after the killed run's, or its purge and its steps are applied in
+    the wrong order; starting it in a later second than every existing file guarantees that."""
+    seconds = [int(p.name.split(".")[3]) for p in tb_dir.glob("events.out.tfevents.*")
+               if p.name.split(".")[3].isdigit()]
+    while seconds and int(time.time()) <= max(seconds):
+        time.sleep(0.05)
