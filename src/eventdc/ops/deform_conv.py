@@ -4,9 +4,9 @@ Two pure-PyTorch paths compute the same function:
 - on CPU (groups == 1, >= 16 channels per offset group), a tiled im2col through ``embedding_bag``
   with a hand-written backward (``deform_conv_tiled.py``), several times faster than torchvision's;
 - everywhere else (GPU, conv groups > 1, few channels, and while tracing for ONNX or
-  ``torch.compile``), one
-  ``grid_sample`` for all taps into an im2col buffer and one matmul, differentiated by autograd.
-  ``grid_sample`` exports to ONNX (opset >= 16), so exported models run in ONNX Runtime.
+  ``torch.compile``), one ``grid_sample`` for all taps into an im2col buffer and one matmul,
+  differentiated by autograd. ``grid_sample`` exports to ONNX (opset >= 16), so exported models
+  run in ONNX Runtime.
 Both use torchvision's bilinear rule: corners outside the image contribute zero.
 
 ``backend="torchvision"`` calls ``torchvision.ops.deform_conv2d`` instead; the process-wide default
@@ -106,8 +106,7 @@ def deform_conv2d(input: Tensor, offset: Tensor, weight: Tensor, bias: Tensor | 
         raise EventDCError(f"input {h}x{w} is too small for kernel {kh}x{kw} with this padding/dilation")
     groups, offset_groups = _check_shapes(input, offset, weight, mask, (ho, wo), taps)
     if groups == 1 and input.device.type == "cpu" and supports(input, offset_groups) and not _tracing():
-        out = TiledDeformConv2d.apply(input, offset, mask, weight,
-                                      stride, padding, dilation)
+        out = TiledDeformConv2d.apply(input, offset, mask, weight, stride, padding, dilation)
         return out if bias is None else out + bias.view(1, c_out, 1, 1)
     return _reference_deform_conv2d(input, offset, weight, bias, stride, padding, dilation, mask,
                                     (ho, wo), groups, offset_groups)
