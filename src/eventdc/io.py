@@ -68,7 +68,8 @@ def _write_png(path: str | os.PathLike, image: np.ndarray) -> None:
             raise EventDCError("could not encode PNG", path)
 
 
-def _read_png(path: str | os.PathLike) -> np.ndarray:
+def read_png(path: str | os.PathLike) -> np.ndarray:
+    """Any PNG as stored (8 or 16 bit, any channels); missing or unreadable files name the path."""
     path = Path(path)
     if not path.is_file():
         raise EventDCError("file not found", path)
@@ -98,7 +99,7 @@ def write_depth(path: str | os.PathLike, depth_m: np.ndarray) -> None:
 
 def read_depth(path: str | os.PathLike) -> np.ndarray:
     """Read a KITTI uint16 depth PNG as float32 metres (0 = invalid)."""
-    image = _read_png(path)
+    image = read_png(path)
     if image.dtype != np.uint16:
         raise EventDCError(
             f"depth PNG must be 16-bit (metres x 256), got {image.dtype} "
@@ -118,7 +119,7 @@ def write_rgb(path: str | os.PathLike, rgb: np.ndarray) -> None:
 
 def read_rgb(path: str | os.PathLike) -> np.ndarray:
     """Read an 8-bit PNG as H x W x 3 uint8 RGB (grey images are replicated)."""
-    image = _read_png(path)
+    image = read_png(path)
     if image.dtype != np.uint8:
         raise EventDCError(f"RGB image must be 8-bit, got {image.dtype}", path)
     if image.ndim == 2:
@@ -141,7 +142,7 @@ def write_mask(path: str | os.PathLike, mask: np.ndarray) -> None:
 
 
 def read_mask(path: str | os.PathLike) -> np.ndarray:
-    image = _read_png(path)
+    image = read_png(path)
     if image.ndim != 2:
         raise EventDCError(f"mask PNG must have one channel, got shape {image.shape}", path)
     return image

@@ -29,7 +29,7 @@ from eventdc.datasets.external import RawSampleDataset, remap_events, sample_see
 from eventdc.datasets.registry import register_dataset
 from eventdc.errors import EventDCError
 from eventdc.events.formats.dsec import DsecEventFile
-from eventdc.io import read_rgb, read_yaml
+from eventdc.io import read_png, read_rgb, read_yaml
 
 VIEWS = ("event", "image")
 
@@ -94,12 +94,7 @@ def disparity_to_depth(disparity: np.ndarray, Q: np.ndarray) -> np.ndarray:
 
 def read_disparity_png(path: str | os.PathLike) -> np.ndarray:
     """DSEC disparity: uint16 PNG, disparity x 256, 0 = invalid."""
-    path = Path(path)
-    if not path.is_file():
-        raise EventDCError("disparity map not found", path)
-    img = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
-    if img is None:
-        raise EventDCError("not a readable PNG", path)
+    img = read_png(path)
     if img.dtype != np.uint16 or img.ndim != 2:
         raise EventDCError(f"DSEC disparity must be a 1-channel uint16 PNG, got {img.dtype} {img.shape}", path)
     return img.astype(np.float32) / 256.0
