@@ -114,6 +114,22 @@ def test_blur_width_of_a_moving_edge_is_image_velocity_times_exposure():
     assert width_10_90 == pytest.approx(0.8 * expected, abs=1.0)
 
 
+def test_motion_blur_off_gives_a_sharp_edge_and_leaves_the_other_sensors_unchanged():
+    z, v, exposure = 4.0, 25.0, 45000
+    scene = box_scene([(z + 0.05, v * 0.2, -v, (0.05, 1.5, 3.0), 0.8), (40.0, 0.0, 0.0, (0.5, 60.0, 30.0), 0.05)])
+    common = dict(exposure_us=exposure, read_noise_e=0.0, full_well_e=1e12, max_renders=200)
+    blurred = SequenceEngine(small(**common), 0, 0, 1, scene=scene).sample(0)
+    sharp = SequenceEngine(small(**common, motion_blur=False), 0, 0, 1, scene=scene).sample(0)
+    lin = (sharp.rgb[H // 4, :, 1].astype(np.float64) / 255.0) ** 2.2
+    frac = (lin - np.median(lin[:10])) / (np.median(lin[W // 2 - 3:W // 2 + 3]) - np.median(lin[:10]))
+    ramp = np.count_nonzero((frac[W // 2:] > 0.1) & (frac[W // 2:] < 0.9))
+    assert ramp <= 1  # the blurred edge of the same box is > 15 px wide (test above)
+    assert not np.array_equal(blurred.rgb, sharp.rgb)
+    for name in ("sparse", "gt", "motion", "instance"):
+        np.testing.assert_array_equal(getattr(blurred, name), getattr(sharp, name))
+    assert blurred.events == sharp.events and len(sharp.events) > 0
+
+
 def test_hat_weights_integrate_linear_functions_exactly():
     t = np.array([0.0, 1.0, 2.5, 3.0, 5.0])
     w = hat_weights(t, 0.5, 4.0)

@@ -133,3 +133,19 @@ def test_splits_hold_whole_sequences():
     seqs = {k: {key.split("/")[0] for key in v} for k, v in splits.items()}
     assert not (seqs["train"] & seqs["val"]) and not (seqs["val"] & seqs["test"])
     assert np.all([key.endswith(("000000", "000001", "000002")) for key in splits["test"]])
+
+
+def test_first_sequence_rerenders_the_same_scenes_and_split_counts_are_honoured(reference, tmp_path):
+    # Sequence 1 alone, as the test split of its own folder: the same bytes as in the reference.
+    assert run(tmp_path / "late", "--first-sequence", "1", "--val-sequences", "0", "--test-sequences", "1",
+               sequences=1) == 0
+    layout = EventDCLayout(tmp_path / "late")
+    assert layout.sequences() == ["seq_00001"]
+    assert layout.split("test") == EventDCLayout(reference).split("all")[2:] and layout.split("train") == []
+    ref_files, late_files = tree_bytes(reference / "seq_00001"), tree_bytes(tmp_path / "late" / "seq_00001")
+    assert late_files == ref_files
+    splits = synth_dataset._splits([f"s{i}" for i in range(10)], 2, val=1, test=4)
+    assert [len(splits[k]) for k in ("train", "val", "test")] == [10, 2, 8]
+    with pytest.raises(EventDCError, match="leave at most"):
+        synth_dataset._splits([f"s{i}" for i in range(3)], 2, val=2, test=2)
+    assert run(tmp_path / "bad", "--first-sequence", "-1") == 2

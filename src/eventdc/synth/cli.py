@@ -11,7 +11,8 @@ def _cmd_generate(args) -> int:
     from eventdc.synth.dataset import generate_dataset
 
     counts = generate_dataset(args.out, args.preset, args.overrides, args.sequences, args.frames_per_seq, args.seed,
-                              args.workers, args.shard, progress=not args.quiet)
+                              args.workers, args.shard, progress=not args.quiet, first_sequence=args.first_sequence,
+                              val_sequences=args.val_sequences, test_sequences=args.test_sequences)
     state = "finished" if counts["finished"] else "not finished yet (other shards pending)"
     print(f"{args.out}: {counts['written']} samples written, {counts['skipped']} already there; dataset {state}")
     return 0
@@ -48,6 +49,10 @@ def add_parser(subparsers) -> None:
     p.add_argument("--sequences", type=int, default=1)
     p.add_argument("--frames-per-seq", type=int, default=10)
     p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--first-sequence", type=int, default=0,
+                   help="make sequences K.. of the seed (same scenes as in a folder that starts at 0)")
+    p.add_argument("--val-sequences", type=int, help="whole sequences in the val split (default ~10 %%)")
+    p.add_argument("--test-sequences", type=int, help="whole sequences, the last ones, in the test split (default ~10 %%)")
     p.add_argument("--workers", type=int, default=1, help="processes (results do not depend on it)")
     p.add_argument("--shard", help="i/n: make sequences i, i+n, ... only (run the n shards anywhere, then merge)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")

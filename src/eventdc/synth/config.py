@@ -28,6 +28,7 @@ class SynthConfig:
     gamma: float = 2.2
     full_well_e: float = 6000.0  # electrons at white: sets the shot noise
     read_noise_e: float = 4.0
+    motion_blur: bool = True  # False: the image is the instant at the timestamp (same exposure level and noise)
     radial_blur_strength: float = 0.0  # the paper's zoom blur, on top of the true motion blur
     radial_blur_steps: int = 8
     # scene

@@ -50,9 +50,31 @@ def parse_shard(text: str | None) -> tuple[int, int]:
     return int(i), int(n)
 
 
-def generator_params(preset: str, cfg: SynthConfig, seed: int, sequences: int, frames: int) -> dict[str, Any]:
-    return {"name": "eventdc.synth", "engine_version": ENGINE_VERSION, "preset": preset, "seed": int(seed),
-            "sequences": int(sequences), "frames_per_seq": int(frames), "config": cfg.to_dict()}
+def generator_params(preset: str, cfg: SynthConfig, seed: int, sequences: int, frames: int, first_sequence: int = 0,
+                     val_sequences: int | None = None, test_sequences: int | None = None) -> dict[str, Any]:
+    params = {"name": "eventdc.synth", "engine_version": ENGINE_VERSION, "preset": preset, "seed": int(seed),
+              "sequences": int(sequences), "frames_per_seq": int(frames), "config": cfg.to_dict()}
+    # Written only when set, so that folders made before these options existed still resume.
+    if first_sequence:
+        params["first_sequence"] = int(first_sequence)
+    if val_sequences is not None or test_sequences is not None:
+        params["val_sequences"], params["test_sequences"] = _eval_counts(sequences, val_sequences, test_sequences)
+    return params
+
+
+def _eval_counts(sequences: int, val: int | None, test: int | None) -> tuple[int, int]:
+    default = max(1, int(math.ceil(0.1 * sequences)))
+    val, test = default if val is None else int(val), default if test is None else int(test)
+    if val < 0 or test < 0 or val + test > sequences:
+        raise EventDCError(f"--val-sequences {val} and --test-sequences {test} must be >= 0 and leave at most "
+                           f"--sequences {sequences} in all")
+    return val, test
+
+
+def sequence_indices(params: dict) -> list[int]:
+    """The engine's sequence numbers in a folder: ``first_sequence`` onwards."""
+    first = int(params.get("first_sequence", 0))
+    return list(range(first, first + int(params["sequences"])))
 
 
 def _params_diff(a: dict, b: dict, prefix: str = "") -> list[str]:
@@ -116,25 +138,25 @@ def _finish_sequence(writer: SequenceWriter, frames: int, width: int, height: in
     shutil.rmtree(parts, ignore_errors=True)
 
 
-def _splits(names: list[str], frames: int) -> dict[str, list[str]]:
-    """Whole sequences per split: the last ~10 % test, the 10 % before val (all in each if < 3)."""
+def _splits(names: list[str], frames: int, val: int | None = None, test: int | None = None) -> dict[str, list[str]]:
+    """Whole sequences per split: the last ``test`` sequences test, the ``val`` before them val (by default
+    ~10 % each; all sequences in every split if there are fewer than 3 and no counts are given)."""
     keys = [[f"{n}/{frame_name(i)}" for i in range(frames)] for n in names]
     flat = [k for ks in keys for k in ks]
-    if len(names) < 3:
+    if len(names) < 3 and val is None and test is None:
         return {"train": flat, "val": flat, "test": flat}
-    n_eval = max(1, int(math.ceil(0.1 * len(names))))
-    train = keys[:len(names) - 2 * n_eval]
-    val = keys[len(names) - 2 * n_eval:len(names) - n_eval]
-    test = keys[len(names) - n_eval:]
-    return {"train": [k for ks in train for k in ks], "val": [k for ks in val for k in ks],
-            "test": [k for ks in test for k in ks]}
+    val, test = _eval_counts(len(names), val, test)
+    cut_val, cut_test = len(names) - val - test, len(names) - test
+    return {"train": [k for ks in keys[:cut_val] for k in ks], "val": [k for ks in keys[cut_val:cut_test] for k in ks],
+            "test": [k for ks in keys[cut_test:] for k in ks]}
 
 
 def _meta(params: dict) -> dict:
     cfg = params["config"]
     return make_meta("eventdc-synth-" + params["preset"], cfg["width"], cfg["height"],
                      (-cfg["event_window_us"], cfg["event_window_us"]),
-                     sensors={"camera": f"pinhole, hfov {cfg['hfov_deg']} deg, global shutter, true motion blur",
+                     sensors={"camera": f"pinhole, hfov {cfg['hfov_deg']} deg, global shutter, "
+                                       + ("true motion blur" if cfg.get("motion_blur", True) else "no motion blur"),
                               "events": f"ESIM simulator, preset {cfg['event_preset']}",
                               "lidar": f"{cfg['lidar_model']} ({len(LIDAR_MODELS[cfg['lidar_model']])} beams"
                                        f"{', keep ' + str(cfg['lidar_beams_keep']) if cfg['lidar_beams_keep'] else ''}), "
@@ -144,12 +166,13 @@ def _meta(params: dict) -> dict:
 
 def finish_if_complete(root: Path, params: dict) -> bool:
     """Write the splits and ``meta.yaml`` once every sequence is complete."""
-    names = [sequence_name(i) for i in range(params["sequences"])]
+    names = [sequence_name(i) for i in sequence_indices(params)]
     if not all(sequence_complete(root, n) for n in names):
         return False
     if not (root / "meta.yaml").is_file():
         writer = DatasetWriter(root, _meta(params))
-        writer.write_splits(_splits(names, params["frames_per_seq"]))
+        writer.write_splits(_splits(names, params["frames_per_seq"], params.get("val_sequences"),
+                                    params.get("test_sequences")))
         writer.finish()
     return True
 
@@ -181,18 +204,24 @@ def _render_task(task: tuple[int, int]):
 
 def generate_dataset(out: str | os.PathLike, preset: str = "fullsyn-cpu", overrides: list[str] | None = None,
                      sequences: int = 1, frames_per_seq: int = 10, seed: int = 0, workers: int = 1,
-                     shard: str | None = None, progress: bool = True) -> dict[str, int]:
-    """Generate (or resume) a dataset; returns counts of written, skipped and pending samples."""
+                     shard: str | None = None, progress: bool = True, first_sequence: int = 0,
+                     val_sequences: int | None = None, test_sequences: int | None = None) -> dict[str, int]:
+    """Generate (or resume) a dataset; returns counts of written, skipped and pending samples.
+
+    Sequence ``k`` of a seed is the same scene in every folder, so ``first_sequence`` can re-render
+    another folder's test sequences with other sensor settings (the CPU benchmark's no-blur set)."""
     if sequences < 1 or frames_per_seq < 1:
         raise EventDCError(f"--sequences and --frames-per-seq must be >= 1, got {sequences} and {frames_per_seq}")
+    if first_sequence < 0:
+        raise EventDCError(f"--first-sequence must be >= 0, got {first_sequence}")
     if workers < 1:
         raise EventDCError(f"--workers must be >= 1, got {workers}")
     shard_i, shard_n = parse_shard(shard)
     cfg = make_config(preset, overrides)
-    params = generator_params(preset, cfg, seed, sequences, frames_per_seq)
+    params = generator_params(preset, cfg, seed, sequences, frames_per_seq, first_sequence, val_sequences, test_sequences)
     root = Path(out)
     claim_folder(root, params)
-    mine = [s for s in range(sequences) if s % shard_n == shard_i]
+    mine = [s for s in sequence_indices(params) if s % shard_n == shard_i]
     tasks, skipped = [], 0
     for s in mine:
         name = sequence_name(s)
@@ -267,7 +296,7 @@ def merge_datasets(out: str | os.PathLike, sources: list[str | os.PathLike]) -> 
         src = Path(src)
         if src.resolve() == root.resolve():
             continue
-        for i in range(params["sequences"]):
+        for i in sequence_indices(params):
             name = sequence_name(i)
             if not sequence_complete(src, name):
                 continue

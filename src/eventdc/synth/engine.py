@@ -109,13 +109,15 @@ class SequenceEngine:
         linear = np.zeros((cfg.height, cfg.width, 3), np.float64)
         for k, tk in enumerate(times):
             in_events = first <= k <= last
-            if weights[k] <= 0 and not in_events:
+            if (weights[k] <= 0 or not cfg.motion_blur) and not in_events:
                 continue
             view = self.camera.render(tk * 1e-6)
-            if weights[k] > 0:
+            if weights[k] > 0 and cfg.motion_blur:
                 linear += weights[k] * view.radiance
             if in_events:
                 ev_cam.feed(view.radiance if self.event_view is None else self.event_view.render(tk * 1e-6).radiance, tk)
+        if not cfg.motion_blur:
+            linear = gt_view.radiance.astype(np.float64)
         info = {"renders": int(len(times)), "capped": bool(capped), "speed_px_s": float(speed)}
         return linear.astype(np.float32), ev_cam.events(lo, hi), info
 
