@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import difflib
+import math
 from dataclasses import asdict, dataclass, fields, replace
 from typing import Any
 
@@ -43,6 +44,7 @@ class SynthConfig:
     pedestrians_per_100m: float = 6.0
     cyclists_per_100m: float = 1.5
     handheld_shake_deg: float = 3.0
+    texture_contrast: float = 1.0  # scales every procedural texture (noise, windows, road paint); 0: flat materials
     # time sampling (shared by the exposure integration and the event camera)
     render_max_px: float = 0.5  # at most this much image motion between two renders
     max_renders: int = 240  # per sample; the cap wins over render_max_px (then logged in stats)
@@ -51,6 +53,8 @@ class SynthConfig:
     event_preset: str = "clean"
     event_hfov_deg: float = 0.0  # 0: same as the RGB camera
     event_baseline_m: float = 0.0  # to the right of the RGB camera
+    event_shot_noise_hz: float = -1.0  # per-pixel noise event rate; negative: the preset's (night adds 2 Hz)
+    event_threshold_sigma: float = -1.0  # per-pixel contrast-threshold mismatch (std, log units); negative: the preset's
     # LiDAR
     lidar_model: str = "hdl-64e"
     lidar_columns: int = 0  # 0: the model's default
@@ -64,6 +68,8 @@ class SynthConfig:
     lidar_forward_m: float = -0.3  # ahead of the camera (negative: behind)
     lidar_occlusion_window: int = 0  # >0: drop parallax-occluded points (eventdc.geometry.project_points)
     lidar_deskew: bool = False  # True: compensate ego-motion over the sweep (object motion remains)
+    lidar_calib_rot_deg: float = 0.0  # extrinsic error: rotation about the camera's vertical axis (points shift right)
+    lidar_calib_trans_m: float = 0.0  # extrinsic error: translation along the camera's x axis (right)
     # ground truth
     gt_max_depth_m: float = 200.0  # beyond: invalid (0), like the sky
 
@@ -95,10 +101,16 @@ class SynthConfig:
         non_negative = ("exposure_us", "read_noise_e", "radial_blur_strength", "ego_speed_max_mps", "object_speed_max_mps",
                         "moving_vehicles_per_100m", "parked_vehicles_per_100m", "pedestrians_per_100m",
                         "cyclists_per_100m", "handheld_shake_deg", "lidar_range_sigma_m", "lidar_columns",
-                        "lidar_latency_us", "lidar_occlusion_window", "event_hfov_deg", "max_lateral_accel_mps2")
+                        "lidar_latency_us", "lidar_occlusion_window", "event_hfov_deg", "max_lateral_accel_mps2",
+                        "texture_contrast")
         for name in non_negative:
             if getattr(self, name) < 0:
                 raise bad(f"{name} must be >= 0, got {getattr(self, name)}")
+        for name in ("event_shot_noise_hz", "event_threshold_sigma", "lidar_calib_rot_deg", "lidar_calib_trans_m"):
+            if not math.isfinite(getattr(self, name)):
+                raise bad(f"{name} must be finite, got {getattr(self, name)}")
+        if abs(self.lidar_calib_rot_deg) >= 45:
+            raise bad(f"lidar_calib_rot_deg must be in (-45, 45), got {self.lidar_calib_rot_deg}")
         for name in ("turn_probability", "lidar_dropout"):
             if not 0 <= getattr(self, name) <= 1:
                 raise bad(f"{name} must be in [0, 1], got {getattr(self, name)}")
@@ -111,7 +123,14 @@ class SynthConfig:
         return self
 
     def to_dict(self) -> dict[str, Any]:
-        return asdict(self)
+        """Every key, except the later-added ones still at their default (see ``LATER_KEYS``)."""
+        return {k: v for k, v in asdict(self).items() if k not in LATER_KEYS or v != LATER_KEYS[k]}
+
+
+# Keys added after folders of ENGINE_VERSION 1 were written, with the defaults that reproduce those
+# folders' bytes: written to synth.yaml / meta.yaml only when set, so that such folders still resume.
+LATER_KEYS: dict[str, Any] = {"texture_contrast": 1.0, "event_shot_noise_hz": -1.0, "event_threshold_sigma": -1.0,
+                              "lidar_calib_rot_deg": 0.0, "lidar_calib_trans_m": 0.0}
 
 
 PRESETS: dict[str, SynthConfig] = {

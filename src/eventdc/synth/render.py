@@ -332,40 +332,41 @@ def cast_lidar(origins, R_wl, elevations, azimuths, prim_type, prim_obj, prim_of
 
 # -- surfaces -------------------------------------------------------------------------------------
 @numba.njit(cache=True)
-def _albedo(mat, colour, seed, px, py, pz, nx, ny, nz, footprint, night):
-    """Albedo (r, g, b) and emission (r, g, b) of a material at local point p with normal n."""
+def _albedo(mat, colour, seed, px, py, pz, nx, ny, nz, footprint, night, texture=1.0):
+    """Albedo (r, g, b) and emission (r, g, b) of a material at local point p with normal n. ``texture``
+    scales every pattern (noise, windows, stripes): 0 gives each material its flat colour."""
     r, g, b = colour[0], colour[1], colour[2]
     er, eg, eb = 0.0, 0.0, 0.0
     if mat == M_FACADE:
         # Face coordinate along the wall: x on faces facing +-y, y on faces facing +-x.
         h = px if abs(ny) > abs(nx) else py
-        n = _fbm(h, pz, 0.0, 2.0, 3, footprint, seed, True)
+        n = _fbm(h, pz, 0.0, 2.0, 3, footprint, seed, True) * texture
         win_x = _stripe(h, 3.0, 1.5, footprint)
         win_z = _stripe(pz - 1.5, 3.2, 1.6, footprint)
         brick = 0.9 + 0.5 * n
         r, g, b = r * brick, g * brick, b * brick
         if abs(nz) < 0.5:
-            w = win_x * win_z
+            w = win_x * win_z * texture
             lit = _hash3(np.int64(math.floor(h / 3.0)), np.int64(math.floor((pz - 1.5) / 3.2)), 7, seed) < 0.35
             r, g, b = r + w * (0.06 - r), g + w * (0.07 - g), b + w * (0.09 - b)
             if lit:
                 er, eg, eb = 0.9 * w * night, 0.75 * w * night, 0.45 * w * night
     elif mat == M_FOLIAGE:
-        n = _fbm(px, py, pz, 3.0, 3, footprint, seed, False)
+        n = _fbm(px, py, pz, 3.0, 3, footprint, seed, False) * texture
         k = 0.6 + 1.6 * n
         r, g, b = r * k, g * k, b * k
     elif mat == M_BARK:
-        n = _fbm(px * 4.0, py * 4.0, pz * 0.5, 4.0, 2, footprint, seed, False)
+        n = _fbm(px * 4.0, py * 4.0, pz * 0.5, 4.0, 2, footprint, seed, False) * texture
         k = 0.7 + 1.0 * n
         r, g, b = r * k, g * k, b * k
     elif mat == M_GLASS:
         fu, fv = _face_coords(px, py, pz, nx, ny, nz)
-        n = _fbm(fu, fv, 0.0, 1.5, 2, footprint, seed, True)
+        n = _fbm(fu, fv, 0.0, 1.5, 2, footprint, seed, True) * texture
         k = 1.0 + 1.5 * n
         r, g, b = r * k, g * k, b * k
     elif mat == M_CLOTH:
-        n = _fbm(px, py, pz, 8.0, 2, footprint, seed, False)
-        k = 0.8 + 0.8 * n + 0.3 * _stripe(pz, 0.25, 0.08, footprint)
+        n = _fbm(px, py, pz, 8.0, 2, footprint, seed, False) * texture
+        k = 0.8 + 0.8 * n + 0.3 * _stripe(pz, 0.25, 0.08, footprint) * texture
         r, g, b = r * k, g * k, b * k
     elif mat == M_FLAT:  # untextured (closed-form tests)
         pass
@@ -375,42 +376,42 @@ def _albedo(mat, colour, seed, px, py, pz, nx, ny, nz, footprint, night):
         er, eg, eb = 1.0 * night, 0.1 * night, 0.05 * night
     else:  # paint, metal, concrete, skin: a little noise so that surfaces give events when they move
         fu, fv = _face_coords(px, py, pz, nx, ny, nz)
-        n = _fbm(fu, fv, 0.0, 4.0, 2, footprint, seed, True)
+        n = _fbm(fu, fv, 0.0, 4.0, 2, footprint, seed, True) * texture
         k = 1.0 + 0.35 * n
         r, g, b = r * k, g * k, b * k
     return max(r, 0.0), max(g, 0.0), max(b, 0.0), er, eg, eb  # strong noise must not go negative
 
 
 @numba.njit(cache=True)
-def _ground_albedo(x, y, road, footprint):
+def _ground_albedo(x, y, road, footprint, texture=1.0):
     s, l, region = _ground_region(x, y, road)
     seed = np.int64(road[5])
     if region == 0:
-        n = _fbm(x, y, 0.0, 3.0, 3, footprint, seed, True)
+        n = _fbm(x, y, 0.0, 3.0, 3, footprint, seed, True) * texture
         v = 0.11 + 0.08 * n
         half = road[1]
         centre = _stripe(l, 1e9, 0.15, footprint) * _stripe(s, 6.0, 3.0, footprint)
         edge = _stripe(abs(l) - (half - 0.35), 1e9, 0.15, footprint)
-        paint = max(centre, edge)
+        paint = max(centre, edge) * texture
         v = v + paint * (0.65 - v)
         return v, v, v * 1.02
     if region == 1:
-        n = _fbm(x, y, 0.0, 4.0, 2, footprint, seed + 5, True)
+        n = _fbm(x, y, 0.0, 4.0, 2, footprint, seed + 5, True) * texture
         v = 0.36 + 0.10 * n
-        joints = max(_stripe(s, 1.2, 0.04, footprint), _stripe(l, 1.2, 0.04, footprint))
+        joints = max(_stripe(s, 1.2, 0.04, footprint), _stripe(l, 1.2, 0.04, footprint)) * texture
         v = v * (1.0 - 0.5 * joints)
         return v, v * 0.98, v * 0.94
-    n = _fbm(x, y, 0.0, 1.5, 3, footprint, seed + 9, True)
+    n = _fbm(x, y, 0.0, 1.5, 3, footprint, seed + 9, True) * texture
     k = 1.0 + 1.2 * n
     return 0.12 * k, 0.17 * k, 0.07 * k
 
 
 @numba.njit(cache=True)
 def _surface(prim, k, hx, hy, hz, dist, footprint, prim_type, prim_obj, prim_off, prim_size, prim_mat, prim_colour,
-             prim_seed, poses, road, night):
+             prim_seed, poses, road, night, texture):
     """World normal, albedo and emission at world point h on ``prim`` (GROUND for the ground)."""
     if prim == GROUND:
-        r, g, b = _ground_albedo(hx, hy, road, footprint)
+        r, g, b = _ground_albedo(hx, hy, road, footprint, texture)
         return 0.0, 0.0, 1.0, r, g, b, 0.0, 0.0, 0.0
     j = prim_obj[prim]
     px, py, pz, c, s = poses[k, j, 0], poses[k, j, 1], poses[k, j, 2], poses[k, j, 3], poses[k, j, 4]
@@ -437,15 +438,16 @@ def _surface(prim, k, hx, hy, hz, dist, footprint, prim_type, prim_obj, prim_off
         rr = max(math.sqrt(lx * lx + ly * ly + lz * lz), 1e-9)
         nx, ny, nz = lx / rr, ly / rr, lz / rr
     r, g, b, er, eg, eb = _albedo(prim_mat[prim], prim_colour[prim], prim_seed[prim], ax, ay, az, nx, ny, nz,
-                                  footprint, night)
+                                  footprint, night, texture)
     return c * nx - s * ny, s * nx + c * ny, nz, r, g, b, er, eg, eb
 
 
 @numba.njit(cache=True, parallel=True)
 def shade_camera(origin, R_wc, Kinv, t_img, prim_img, prim_type, prim_obj, prim_off, prim_size, prim_mat,
-                 prim_colour, prim_seed, poses, road, light, out_rgb):
+                 prim_colour, prim_seed, poses, road, light, texture, out_rgb):
     """Linear radiance of a cast image. ``light``: sun dir (3), sun rgb (3), ambient rgb (3), sky zenith
-    rgb (3), sky horizon rgb (3), headlight gain, emission gain, pixel angle (rad)."""
+    rgb (3), sky horizon rgb (3), headlight gain, emission gain, pixel angle (rad). ``texture``: the
+    texture contrast (``_albedo``)."""
     height, width = t_img.shape
     fx_, fy_, fz_ = R_wc[0, 2], R_wc[1, 2], R_wc[2, 2]
     for v in numba.prange(height):
@@ -464,7 +466,7 @@ def shade_camera(origin, R_wc, Kinv, t_img, prim_img, prim_type, prim_obj, prim_
             hx, hy, hz = origin[0] + t * dx, origin[1] + t * dy, origin[2] + t * dz
             nx, ny, nz, r, g, b, er, eg, eb = _surface(p, 0, hx, hy, hz, dist, dist * light[17] * 1.0,
                                                        prim_type, prim_obj, prim_off, prim_size, prim_mat,
-                                                       prim_colour, prim_seed, poses, road, light[16])
+                                                       prim_colour, prim_seed, poses, road, light[16], texture)
             cos_view = -(nx * ex + ny * ey + nz * ez)
             if cos_view < 0:  # back faces of thin geometry: light them as the front
                 nx, ny, nz = -nx, -ny, -nz
@@ -483,7 +485,7 @@ def shade_camera(origin, R_wc, Kinv, t_img, prim_img, prim_type, prim_obj, prim_
 
 @numba.njit(cache=True, parallel=True)
 def lidar_surface(origins, dirs, ranges, prims, cols, prim_type, prim_obj, prim_off, prim_size, prim_mat,
-                  prim_colour, prim_seed, poses, road, out):
+                  prim_colour, prim_seed, poses, road, texture, out):
     """Per LiDAR return: albedo luminance and |cos| of the incidence angle (for dropout)."""
     for i in numba.prange(ranges.shape[0]):
         c = cols[i]
@@ -492,7 +494,7 @@ def lidar_surface(origins, dirs, ranges, prims, cols, prim_type, prim_obj, prim_
         hy = origins[c, 1] + t * dirs[i, 1]
         hz = origins[c, 2] + t * dirs[i, 2]
         nx, ny, nz, r, g, b, er, eg, eb = _surface(prims[i], c, hx, hy, hz, t, 0.0, prim_type, prim_obj, prim_off,
-                                                   prim_size, prim_mat, prim_colour, prim_seed, poses, road, 0.0)
+                                                   prim_size, prim_mat, prim_colour, prim_seed, poses, road, 0.0, texture)
         out[i, 0] = 0.2126 * r + 0.7152 * g + 0.0722 * b
         out[i, 1] = abs(nx * dirs[i, 0] + ny * dirs[i, 1] + nz * dirs[i, 2])
 

@@ -88,6 +88,7 @@ class Scene:
     ego_mode: str
     sun_azimuth: float = 0.0
     labels: list[str] = field(default_factory=list)
+    texture_contrast: float = 1.0  # scales the procedural textures (render._albedo); 0: flat materials
 
     @property
     def prim_radius(self) -> np.ndarray:
@@ -170,7 +171,8 @@ class SceneBuilder:
         self.prims.append((kind, body, tuple(off), tuple(size), mat, tuple(colour), seed))
 
     def build(self, road: np.ndarray, ego_motion, camera_height: float, lighting: str, ego_mode: str,
-              sun_azimuth: float = 0.0, ego_shake: np.ndarray | None = None, ego_bob: np.ndarray | None = None) -> "Scene":
+              sun_azimuth: float = 0.0, ego_shake: np.ndarray | None = None, ego_bob: np.ndarray | None = None,
+              texture_contrast: float = 1.0) -> "Scene":
         kinds, objs, offs, sizes, mats, cols, seeds = zip(*self.prims)
         return Scene(kappa=float(road[0]), road=np.asarray(road, np.float64),
                      motion=np.array(self.motion, dtype=np.float64), moving=np.array(self.moving),
@@ -180,7 +182,8 @@ class SceneBuilder:
                      prim_seed=np.array(seeds, np.int64), ego_motion=np.asarray(ego_motion, np.float64),
                      ego_shake=np.zeros((3, 2, 3)) if ego_shake is None else ego_shake,
                      ego_bob=np.zeros(2) if ego_bob is None else ego_bob, camera_height=float(camera_height),
-                     lighting=lighting, ego_mode=ego_mode, sun_azimuth=float(sun_azimuth), labels=list(self.labels))
+                     lighting=lighting, ego_mode=ego_mode, sun_azimuth=float(sun_azimuth), labels=list(self.labels),
+                     texture_contrast=float(texture_contrast))
 
 
 _FACADES = np.array([[0.55, 0.45, 0.35], [0.45, 0.22, 0.16], [0.6, 0.6, 0.58], [0.75, 0.7, 0.6], [0.35, 0.37, 0.4],
@@ -380,4 +383,4 @@ def make_scene(cfg: SynthConfig, seed: int, sequence: int, duration_s: float) ->
 
     road = np.array([kappa, ROAD_HALF_WIDTH, SIDEWALK_WIDTH, LANE_WIDTH, KERB_HEIGHT, float(rng.integers(1 << 20))])
     return b.build(road, ego_motion, cam_h, lighting, mode, sun_azimuth=float(rng.uniform(0, 2 * np.pi)),
-                   ego_shake=shake, ego_bob=bob)
+                   ego_shake=shake, ego_bob=bob, texture_contrast=cfg.texture_contrast)

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -130,7 +130,8 @@ class Camera:
         radiance = np.zeros((self.height, self.width, 3), np.float32)
         if shade:
             R.shade_camera(origin, R_wc, self.Kinv, depth, prim, sc.prim_type, sc.prim_obj, sc.prim_off, sc.prim_size,
-                           sc.prim_mat, sc.prim_colour, sc.prim_seed, poses, sc.road, self.light, radiance)
+                           sc.prim_mat, sc.prim_colour, sc.prim_seed, poses, sc.road, self.light, sc.texture_contrast,
+                           radiance)
         return View(radiance, depth.astype(np.float32), prim)
 
     def image_speed(self, t_s: float, half_window_s: float, view: View, step: int = 4) -> float:
@@ -201,11 +202,17 @@ def rgb_sensor(linear: np.ndarray, lighting: str, exposure: int, cfg: SynthConfi
 
 
 def event_config(cfg: SynthConfig, lighting: str):
-    """The configured simulator preset; at night more shot noise and threshold jitter (low light)."""
+    """The configured simulator preset with the noise / mismatch overrides; at night more shot noise and
+    threshold jitter (low light)."""
+    overrides = {}
+    if cfg.event_shot_noise_hz >= 0:
+        overrides["shot_noise_hz"] = cfg.event_shot_noise_hz
+    if cfg.event_threshold_sigma >= 0:
+        overrides["sigma"] = cfg.event_threshold_sigma
+    base = simulator_config(cfg.event_preset, **overrides)
     if lighting != "night":
-        return simulator_config(cfg.event_preset)
-    base = simulator_config(cfg.event_preset)
-    return simulator_config(cfg.event_preset, shot_noise_hz=base.shot_noise_hz + 2.0, jitter=max(base.jitter, 0.05))
+        return base
+    return replace(base, shot_noise_hz=base.shot_noise_hz + 2.0, jitter=max(base.jitter, 0.05)).validate()
 
 
 class EventCamera:
@@ -223,6 +230,17 @@ class EventCamera:
     def events(self, t_start_us: int, t_end_us: int) -> EventStream:
         out = concatenate(self.chunks) if self.chunks else EventStream.empty(self.camera.width, self.camera.height)
         return out.slice_time(t_start_us, t_end_us + 1)
+
+
+def calibration_error(rot_deg: float, trans_m: float) -> np.ndarray | None:
+    """The error of a miscalibrated camera-from-lidar extrinsic, in the camera frame (OpenCV axes):
+    a rotation by ``rot_deg`` about the vertical (y) axis, then a shift by ``trans_m`` along x. A point
+    at the image centre moves f*tan(rot) px to the right, any point f*trans/z px more. None when both are 0."""
+    if rot_deg == 0 and trans_m == 0:
+        return None
+    r = math.radians(rot_deg)
+    rot = np.array([[math.cos(r), 0.0, math.sin(r)], [0.0, 1.0, 0.0], [-math.sin(r), 0.0, math.cos(r)]])
+    return make_pose(rot, [trans_m, 0.0, 0.0])
 
 
 @dataclass
@@ -254,7 +272,10 @@ class Lidar:
         self.azimuths = 2 * math.pi * np.arange(k_max, -k_max - 1, -1) / columns  # scan order: left to right
         self.T_bl = make_pose(np.eye(3), [cfg.lidar_forward_m, 0.0, scene.camera_height + cfg.lidar_height_m])
         T_bc = invert_pose(scene.camera_pose(np.array([0.0]))[0]) @ scene.ego_pose(np.array([0.0]))[0]
-        self.T_cl = T_bc @ self.T_bl  # camera-from-lidar extrinsic (fixed)
+        self.calib_error = calibration_error(cfg.lidar_calib_rot_deg, cfg.lidar_calib_trans_m)
+        # The camera-from-lidar extrinsic the pipeline uses (fixed; it goes to calib.yaml): the true one,
+        # or with lidar_calib_* the miscalibrated one (then the sparse map is misregistered, GT is not).
+        self.T_cl = T_bc @ self.T_bl if self.calib_error is None else self.calib_error @ T_bc @ self.T_bl
 
     def column_times_us(self, t_image_us: int) -> np.ndarray:
         """Column instants: the sweep passes azimuth 0 (the camera axis) at ``t_image - latency``."""
@@ -283,7 +304,7 @@ class Lidar:
         info = np.empty((len(r_true), 2))
         R.lidar_surface(np.ascontiguousarray(T_wl[:, :3, 3]), np.ascontiguousarray(d_w), r_true, prims[b_idx, c_idx],
                         c_idx, sc.prim_type, sc.prim_obj, sc.prim_off, sc.prim_size, sc.prim_mat, sc.prim_colour,
-                        sc.prim_seed, poses, sc.road, info)
+                        sc.prim_seed, poses, sc.road, sc.texture_contrast, info)
         albedo, cos_inc = info[:, 0], info[:, 1]
         p_drop = cfg.lidar_dropout + 0.6 * np.clip((0.05 - albedo) / 0.05, 0, 1) + 0.5 * np.clip((0.1 - cos_inc) / 0.1, 0, 1)
         keep = rng.random(len(r_true)) >= np.clip(p_drop, 0, 1)
@@ -295,6 +316,8 @@ class Lidar:
         if cfg.lidar_deskew:
             p_w = np.einsum("nij,nj->ni", T_wl[c_idx, :3, :3], p_l) + T_wl[c_idx, :3, 3]
             points_cam = transform_points(p_w, T_cw_img)
+            if self.calib_error is not None:  # deskewing uses the same (wrong) extrinsic
+                points_cam = transform_points(points_cam, self.calib_error)
         else:
             points_cam = transform_points(p_l, self.T_cl)
         # Where each hit surface point is at the image instant (ground truth of the misalignment).
