@@ -109,3 +109,45 @@ def import_modules(names: list[str]) -> None:
             importlib.import_module(name)
         except ImportError as exc:
             raise EventDCError(f"config 'imports': cannot import {name!r} ({exc})") from None
+
+
+# Entries only ``--resume`` needs; a shipped (slim) checkpoint leaves them out.
+TRAINING_STATE_KEYS = ("optimizer", "scheduler", "scaler", "rng")
+
+
+def slim_state(state: dict[str, Any]) -> dict[str, Any]:
+    """``state`` without its training state: the weights (raw and EMA), config, spec and metadata."""
+    compact = lambda sd: None if sd is None else {k: v.detach().cpu().contiguous().clone() for k, v in sd.items()}
+    out = {k: v for k, v in state.items() if k not in TRAINING_STATE_KEYS and k not in ("path", "format")}
+    out["model"], out["ema"] = compact(state["model"]), compact(state.get("ema"))
+    return out
+
+
+def slim_checkpoint(src: str | os.PathLike, dst: str | os.PathLike) -> dict[str, Any]:
+    """Write ``src`` without its optimizer, scheduler, scaler and RNG states to ``dst`` (atomically).
+
+    What ``model_from_checkpoint`` needs (spec, weights, EMA weights, config) and the metadata stay, so
+    ``eventdc eval`` / ``infer`` / ``export`` read the result like the original; ``--resume`` does not.
+    Returns the slim state (as ``load_checkpoint(dst)`` would, without ``path``).
+    """
+    state = slim_state(load_checkpoint(src))
+    save_checkpoint(dst, state)
+    return state
+
+
+def resolve_checkpoint(ref: str | os.PathLike) -> Path:
+    """The file behind a ``--checkpoint`` argument: an existing file wins, else a shipped pretrained name.
+
+    A pretrained file's size and sha256 are checked against the weights index before it is returned.
+    """
+    path = Path(ref)
+    if path.is_file():
+        return path
+    if path.exists():
+        raise EventDCError("is not a checkpoint file (a folder?)", path)
+    from eventdc.pretrained import list_pretrained, pretrained_path, unknown_name_hint
+
+    if str(ref) in list_pretrained():
+        return pretrained_path(str(ref))
+    raise EventDCError("neither a checkpoint file nor the name of shipped pretrained weights ("
+                       + unknown_name_hint(str(ref)) + ")", path)

@@ -7,6 +7,7 @@ numbers printed here are exactly those ``eventdc metrics`` computes on the ``--s
 from __future__ import annotations
 
 import argparse
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -84,34 +85,56 @@ def build_eval_dataset(root: str, split: str, data_config: dict | None = None):
     return make_dataset({**DEFAULTS["data"], **(data_config or {}), "root": root}, split)
 
 
-def _cmd_eval(args) -> int:
-    from eventdc.checkpoint import load_checkpoint, model_from_checkpoint
+@dataclass
+class Method:
+    """What ``evaluate`` runs: a model, the data config its dataset is read with, its event channels."""
+
+    model: nn.Module
+    label: str
+    data_config: dict | None = None
+    event_channels: int | None = None
+
+
+def load_method(checkpoint: str | None = None, model: str | None = None, use_ema: bool = True) -> Method:
+    """A trained model from ``checkpoint`` (a file or a pretrained name), or a non-learned ``model`` by name.
+
+    With both, the checkpoint must be of that model.
+    """
+    from eventdc.checkpoint import load_checkpoint, model_from_checkpoint, resolve_checkpoint
     from eventdc.infer import event_channels_of
-    from eventdc.metrics import markdown_table, write_json
     from eventdc.models import build_model
+
+    if not checkpoint and not model:
+        raise EventDCError("give --checkpoint CKPT (a trained model) or --model NAME (a non-learned method)")
+    if checkpoint:
+        state = load_checkpoint(resolve_checkpoint(checkpoint))
+        net = model_from_checkpoint(state, use_ema=use_ema, expect_model=model)
+        return Method(net, f"{state['model_spec']['name']} ({checkpoint})", state["config"]["data"],
+                      event_channels_of(state))
+    net = build_model(model)
+    if any(p.numel() for p in net.parameters()):
+        raise EventDCError(f"model {model!r} is learned: give its --checkpoint")
+    return Method(net, model)
+
+
+def evaluate_method(method: Method, root: str | Path, split: str = "test", *, device: torch.device | str = "cpu",
+                    **options) -> dict:
+    """``evaluate`` of ``method`` on the ``split`` of ``root``, read the way the method was trained on."""
+    method.model.to(device)
+    dataset = build_eval_dataset(str(root), split, method.data_config)
+    return evaluate(method.model, dataset, device=device, event_channels=method.event_channels, **options)
+
+
+def _cmd_eval(args) -> int:
+    from eventdc.metrics import markdown_table, write_json
     from eventdc.train import resolve_device
 
-    if not args.checkpoint and not args.model:
-        raise EventDCError("give --checkpoint CKPT (a trained model) or --model NAME (a non-learned method)")
-    if args.checkpoint:
-        state = load_checkpoint(args.checkpoint)
-        model = model_from_checkpoint(state, use_ema=not args.no_ema, expect_model=args.model)
-        data_config = state["config"]["data"]
-        channels = event_channels_of(state)
-        label = f"{state['model_spec']['name']} ({args.checkpoint})"
-    else:
-        model = build_model(args.model)
-        if any(p.numel() for p in model.parameters()):
-            raise EventDCError(f"model {args.model!r} is learned: give its --checkpoint")
-        data_config, channels = None, None
-        label = args.model
+    method = load_method(args.checkpoint, args.model, use_ema=not args.no_ema)
     device = resolve_device(args.device)
-    model.to(device)
-    dataset = build_eval_dataset(args.data, args.split, data_config)
-    results = evaluate(model, dataset, device=device, batch_size=args.batch_size, num_workers=args.workers,
-                       max_samples=args.max_samples, save_dir=args.save_pred, min_depth=args.min_depth,
-                       max_depth=args.max_depth, event_channels=channels)
-    print(f"{label} on {args.data} [{args.split}]")
+    results = evaluate_method(method, args.data, args.split, device=device, batch_size=args.batch_size,
+                              num_workers=args.workers, max_samples=args.max_samples, save_dir=args.save_pred,
+                              min_depth=args.min_depth, max_depth=args.max_depth)
+    print(f"{method.label} on {args.data} [{args.split}]")
     print(markdown_table(results))
     if args.json:
         write_json(args.json, results)
@@ -129,7 +152,8 @@ def add_parser(subparsers) -> None:
                               formatter_class=argparse.ArgumentDefaultsHelpFormatter)
     p.add_argument("--data", required=True, help="dataset folder (eventdc layout)")
     p.add_argument("--split", default="test", choices=["train", "val", "test", "all"])
-    p.add_argument("--checkpoint", help="a checkpoint written by `eventdc train`")
+    p.add_argument("--checkpoint", help="a checkpoint written by `eventdc train`, or the name of shipped "
+                                        "weights (`eventdc pretrained list`)")
     p.add_argument("--model", help="a non-learned method by name (e.g. nearest), or the model the "
                                    "checkpoint must be of")
     p.add_argument("--json", help="write the metrics here (the `eventdc metrics` format)")

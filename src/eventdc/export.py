@@ -95,13 +95,13 @@ def median_latency_ms(fn, runs: int = 20, warmup: int = 3) -> float:
 
 
 def _cmd_export(args) -> int:
-    from eventdc.checkpoint import load_checkpoint, model_from_checkpoint
+    from eventdc.checkpoint import load_checkpoint, model_from_checkpoint, resolve_checkpoint
     from eventdc.evaluate import build_eval_dataset
     from eventdc.infer import as_batch, check_inputs, event_channels_of, pad_inputs, predict
 
     if args.format != "onnx":
         raise EventDCError(f"unknown format {args.format!r} (supported: onnx)")
-    state = load_checkpoint(args.checkpoint)
+    state = load_checkpoint(resolve_checkpoint(args.checkpoint))
     model = model_from_checkpoint(state, use_ema=not args.no_ema)
     cfg = state["config"]
     root = args.data or cfg["data"]["root"]
@@ -143,7 +143,8 @@ def _cmd_export(args) -> int:
 def add_parser(subparsers) -> None:
     p = subparsers.add_parser("export", help="export a checkpoint to ONNX, with a parity check",
                               formatter_class=argparse.ArgumentDefaultsHelpFormatter)
-    p.add_argument("--checkpoint", required=True)
+    p.add_argument("--checkpoint", required=True, help="a checkpoint file, or the name of shipped weights "
+                                                      "(`eventdc pretrained list`)")
     p.add_argument("--format", default="onnx", help="onnx")
     p.add_argument("--out", required=True)
     p.add_argument("--data", help="dataset for the parity sample (default: the checkpoint's data.root)")

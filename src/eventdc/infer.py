@@ -141,11 +141,11 @@ def write_prediction(out: Path, key: str, depth: np.ndarray) -> None:
 def _cmd_infer(args) -> int:
     from tqdm import tqdm
 
-    from eventdc.checkpoint import load_checkpoint, model_from_checkpoint
+    from eventdc.checkpoint import load_checkpoint, model_from_checkpoint, resolve_checkpoint
     from eventdc.events.representations import make_representation
     from eventdc.train import resolve_device, to_device
 
-    state = load_checkpoint(args.checkpoint)
+    state = load_checkpoint(resolve_checkpoint(args.checkpoint))
     model = model_from_checkpoint(state, use_ema=not args.no_ema)
     device = resolve_device(args.device)
     model.to(device)
@@ -176,7 +176,8 @@ def _cmd_infer(args) -> int:
 def add_parser(subparsers) -> None:
     p = subparsers.add_parser("infer", help="dense depth from a checkpoint, at any resolution",
                               formatter_class=argparse.ArgumentDefaultsHelpFormatter)
-    p.add_argument("--checkpoint", required=True)
+    p.add_argument("--checkpoint", required=True, help="a checkpoint file, or the name of shipped weights "
+                                                      "(`eventdc pretrained list`)")
     p.add_argument("--sample", help="an eventdc dataset folder, or one sequence folder inside it")
     p.add_argument("--split", default="all", help="with --sample: train, val, test or all")
     p.add_argument("--index", type=int, help="with --sample: only the sample with this frame index")

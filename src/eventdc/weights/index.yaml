@@ -1,0 +1,3 @@
+format: eventdc-weights-index
+version: 1
+weights: {}
