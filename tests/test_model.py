@@ -39,6 +39,14 @@ def test_tiny_output_shape(size):
     assert float(out["pred"].min()) >= 0  # depth is clamped at 0 in eval mode
 
 
+def test_small_preset_is_tiny_widened():
+    tiny, small = build_model("eventdc-tiny"), build_model("eventdc-small").eval()
+    assert 4 * _params(tiny) < _params(small) < 8 * _params(tiny)
+    with torch.no_grad():
+        out = small(_sample(64, 96))
+    assert out["pred"].shape == (1, 1, 64, 96) and len(out["aligned_rgb"]) == 4
+
+
 @pytest.mark.parametrize("name", ["eventdc", "eventdc-effb0", "eventdc-half"])
 def test_large_presets_forward_full_resolution(name):
     model = build_model(name).eval()

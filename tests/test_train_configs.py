@@ -8,7 +8,8 @@ from eventdc.config import load_config
 from eventdc.models import list_models
 
 CONFIGS = sorted(p for p in (Path(__file__).resolve().parents[1] / "configs").glob("*/*.yaml")
-                 if not p.parent.name.startswith("_"))
+                 if not p.parent.name.startswith("_") and p.parent.name != "cpu-bench")
+BENCH = sorted((Path(__file__).resolve().parents[1] / "configs" / "cpu-bench").glob("[!_]*.yaml"))
 PRESETS = ("eventdc", "eventdc-half", "eventdc-quarter", "eventdc-effb0", "eventdc-tiny")
 
 
@@ -32,3 +33,20 @@ def test_config_resolves(path):
         assert cfg["device"] == "cpu" and cfg["train"]["batch_size"] == 2
     assert cfg["out_dir"] == f"runs/{path.parent.name}/{path.stem}"
 
+
+
+def test_cpu_bench_methods_share_one_budget():
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("cpu_bench", Path(__file__).resolve().parents[1] / "benchmarks" / "cpu_bench.py")
+    cpu_bench = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(cpu_bench)
+    assert {p.stem for p in BENCH} == set(cpu_bench.TRAINED)
+    budgets = set()
+    for path in BENCH:
+        cfg = load_config(path)
+        assert cfg["model"]["name"] in list_models()
+        assert cfg["out_dir"] == f"runs/cpu-bench/{path.stem}"
+        budgets.add((cfg["train"]["steps"], cfg["train"]["batch_size"], tuple(cfg["data"]["crop"]), cfg["optim"]["lr"],
+                     cfg["data"]["root"], cfg["seed"], cfg["loss"]["w_mot"]))
+    assert len(budgets) == 1

@@ -194,8 +194,11 @@ PRESETS: dict[str, tuple[str, dict]] = {
     "eventdc-quarter": ("EventDC with a quarter of the channels", {"channels": (16, 32, 64, 64, 64)}),
     "eventdc-effb0": ("EventDC with EfficientNet-B0 encoders (no pretrained weights)", {"backbone": "effb0"}),
     "eventdc-tiny": ("EventDC for real-time CPU inference (features from 1/4 resolution, 4 stages)",
-                     {"channels": (24, 32, 48, 64), "strides": (2, 2, 2, 2), "stem_stride": 2, "blocks": 1,
+                     {"channels": (16, 24, 48, 80), "strides": (2, 2, 2, 2), "stem_stride": 2, "blocks": 1,
                       "head_blocks": 0, "full_resolution_head": False}),
+    "eventdc-small": ("EventDC, mid-size CPU variant: eventdc-tiny's layout, wider, two blocks per stage",
+                      {"channels": (24, 48, 96, 160), "strides": (2, 2, 2, 2), "stem_stride": 2, "blocks": 2,
+                       "head_blocks": 0, "full_resolution_head": False}),
 }
 
 

@@ -1,0 +1,262 @@
+"""The CPU benchmark ``cpu-bench`` (docs/benchmark.md): data, training, evaluation, tables, figure.
+
+    python benchmarks/cpu_bench.py data              # fullsyn-cpu seed 0 + its test scenes without blur
+    python benchmarks/cpu_bench.py train --jobs 2    # every method, same budget (configs/cpu-bench/)
+    python benchmarks/cpu_bench.py eval --jobs 2     # blur and no-blur test sets, all regions
+    python benchmarks/cpu_bench.py report            # tables (+ latency) -> runs/cpu-bench/report.md
+    python benchmarks/cpu_bench.py figure            # moving objects panel -> docs/img/cpu_bench_dynamic.png
+
+Every step resumes: finished runs and result files are skipped, killed runs continue from last.pt.
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime
+import json
+import platform
+import subprocess
+import sys
+import time
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+CONFIGS = ROOT / "configs" / "cpu-bench"
+RUNS = ROOT / "runs" / "cpu-bench"
+RESULTS = RUNS / "results"
+DATA = {"blur": ROOT / "data" / "cpu-bench" / "fullsyn-cpu", "no-blur": ROOT / "data" / "cpu-bench" / "fullsyn-cpu-noblur"}
+# The dataset: 450 sequences x 10 frames of seed 0; the last 40 sequences (410-449) are the test split,
+# rendered a second time without motion blur (same events, LiDAR and GT).
+SYNTH = {
+    "blur": ["--sequences", "450", "--val-sequences", "10", "--test-sequences", "40"],
+    "no-blur": ["--first-sequence", "410", "--sequences", "40", "--val-sequences", "0", "--test-sequences", "40",
+                "motion_blur=false"],
+}
+# Relative cost of one training step (measured once on this machine), for scheduling the longest first.
+TRAINED = {
+    "eventdc-tiny": 1.0, "eventdc-small": 1.5, "eventdc-tiny-no-events": 0.7, "eventdc-tiny-no-ema": 0.8,
+    "eventdc-tiny-no-ldf": 0.8, "eventdc-tiny-early-fusion": 0.6,
+    "s2d-cpu": 1.7, "cspn-cpu": 2.9, "nlspn-cpu": 5.2, "dyspn-cpu": 3.5, "fusionnet-cpu": 3.2, "rignet-cpu": 2.9,
+    "ognidc-cpu": 2.9, "lpnet-cpu": 5.3,
+}
+NON_LEARNED = ("ipbasic-extrapolate", "linear", "nearest")
+EVENTDC = ("eventdc-tiny", "eventdc-small")
+ABLATIONS = ("eventdc-tiny", "eventdc-tiny-no-events", "eventdc-tiny-no-ema", "eventdc-tiny-no-ldf",
+             "eventdc-tiny-early-fusion")
+EVENTDC_CLI = [sys.executable, "-m", "eventdc"]
+
+
+def _log(msg: str) -> None:
+    print(f"[{time.strftime('%H:%M:%S')}] {msg}", flush=True)
+
+
+def cmd_data(args) -> None:
+    for name, extra in SYNTH.items():
+        cmd = EVENTDC_CLI + ["synth", "--preset", "fullsyn-cpu", "--out", str(DATA[name]), "--frames-per-seq", "10",
+                             "--seed", "0", "--workers", str(args.workers), *extra]
+        _log(" ".join(cmd[2:]))
+        subprocess.run(cmd, check=True)
+
+
+def _finished_step(method: str) -> int:
+    import torch
+
+    last = RUNS / method / "checkpoints" / "last.pt"
+    if not last.is_file():
+        return 0
+    return int(torch.load(last, map_location="cpu", weights_only=False)["step"])
+
+
+def _train_one(method: str) -> str:
+    from eventdc.config import load_config
+
+    steps = load_config(CONFIGS / f"{method}.yaml")["train"]["steps"]
+    done = _finished_step(method)
+    if done >= steps:
+        return f"{method}: finished earlier ({done} steps)"
+    (RUNS / method).mkdir(parents=True, exist_ok=True)
+    cmd = EVENTDC_CLI + ["train", "--config", str(CONFIGS / f"{method}.yaml"), "--no-progress"]
+    if done:
+        cmd.append("--resume")
+    _log(f"{method}: {'resuming at step ' + str(done) if done else 'starting'}")
+    start = time.time()
+    with open(RUNS / method / "train.log", "a") as log:
+        code = subprocess.run(cmd, stdout=log, stderr=subprocess.STDOUT, cwd=ROOT).returncode
+    if code:
+        raise SystemExit(f"{method}: training failed (exit {code}); see {RUNS / method / 'train.log'}")
+    return f"{method}: trained in {(time.time() - start) / 60:.1f} min"
+
+
+def _pool(jobs: int, work, items) -> None:
+    with ThreadPoolExecutor(jobs) as pool:  # each item is its own process; threads only wait
+        for message in pool.map(work, items):
+            _log(message)
+
+
+def cmd_train(args) -> None:
+    methods = args.only or sorted(TRAINED, key=TRAINED.get, reverse=True)
+    _pool(args.jobs, _train_one, methods)
+
+
+def checkpoint_of(method: str) -> Path:
+    return RUNS / method / "checkpoints" / "best.pt"
+
+
+def _eval_one(item: tuple[str, str]) -> str:
+    method, test_set = item
+    out = RESULTS / f"{method}.{test_set}.json"
+    if out.is_file():
+        return f"{method} [{test_set}]: done earlier"
+    source = ["--checkpoint", str(checkpoint_of(method))] if method in TRAINED else ["--model", method]
+    cmd = EVENTDC_CLI + ["evaluate", *source, "--data", str(DATA[test_set]), "--split", "test", "--json", str(out)]
+    env = {"OMP_NUM_THREADS": "1", "NUMBA_NUM_THREADS": "1"}
+    code = subprocess.run(cmd, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
+                          env={**__import__("os").environ, **env})
+    if code.returncode:
+        raise SystemExit(f"{method} [{test_set}]: evaluation failed:\n{code.stderr[-2000:]}")
+    return f"{method} [{test_set}]: {json.loads(out.read_text())['all']['rmse_mm']:.0f} mm"
+
+
+def cmd_eval(args) -> None:
+    RESULTS.mkdir(parents=True, exist_ok=True)
+    methods = args.only or [*TRAINED, *NON_LEARNED]
+    _pool(args.jobs, _eval_one, [(m, s) for m in methods for s in DATA])
+
+
+def _results(method: str, test_set: str) -> dict | None:
+    path = RESULTS / f"{method}.{test_set}.json"
+    return json.loads(path.read_text()) if path.is_file() else None
+
+
+def _load(method: str):
+    from eventdc.evaluate import load_method
+
+    if method in TRAINED:
+        return load_method(str(checkpoint_of(method))).model
+    return load_method(model=method).model
+
+
+def _latency_ms(method: str, threads: int) -> tuple[int, float]:
+    import torch
+
+    from eventdc.bench import synthetic_batch
+    from eventdc.export import median_latency_ms
+
+    torch.set_num_threads(threads)
+    model = _load(method).eval()
+    inputs = synthetic_batch(256, 128)
+
+    def forward():
+        with torch.no_grad():
+            model(inputs)
+
+    return sum(p.numel() for p in model.parameters()), median_latency_ms(forward, 20, 5)
+
+
+def _fmt(res: dict | None, region: str, key: str, digits: int = 0) -> str:
+    return "-" if res is None or region not in res else f"{res[region][key]:.{digits}f}"
+
+
+def cmd_report(args) -> None:
+    methods = [*EVENTDC, *[m for m in TRAINED if m not in ABLATIONS and m not in EVENTDC], *NON_LEARNED]
+    lines = [f"cpu-bench results: `python benchmarks/cpu_bench.py report{' --latency' if args.latency else ''}`, "
+             f"{platform.machine()} CPU ({__import__('os').cpu_count()} cores), no GPU, "
+             f"{datetime.date.today().isoformat()}.", ""]
+    lat = {}
+    if args.latency:
+        for m in [*methods, *ABLATIONS[1:]]:
+            lat[m] = _latency_ms(m, args.threads)
+            _log(f"latency {m}: {lat[m][1]:.1f} ms")
+    keys = [("rmse_mm", "RMSE (mm)", 0), ("mae_mm", "MAE (mm)", 0), ("irmse_per_km", "iRMSE (1/km)", 2),
+            ("imae_per_km", "iMAE (1/km)", 2), ("rel", "REL", 4), ("delta_1_25", "δ<1.25 (%)", 2)]
+    for region in ("all", "dynamic", "static"):
+        head = "| method | " + ("params (M) | latency (ms) | " if region == "all" and lat else "")
+        lines += [f"### Test set with motion blur, region `{region}`", "",
+                  head + " | ".join(k[1] for k in keys) + " |",
+                  "|" + "---|" * (1 + len(keys) + (2 if region == "all" and lat else 0))]
+        for m in methods:
+            res = _results(m, "blur")
+            extra = f"{lat[m][0] / 1e6:.2f} | {lat[m][1]:.1f} | " if region == "all" and lat else ""
+            lines.append(f"| {m} | {extra}" + " | ".join(_fmt(res, region, k, d) for k, _, d in keys) + " |")
+        lines.append("")
+    lines += ["### Ablations of eventdc-tiny (test set with motion blur)", "",
+              "| variant | params (M) | RMSE all | MAE all | RMSE dynamic | MAE dynamic | RMSE static |", "|" + "---|" * 7]
+    for m in ABLATIONS:
+        res = _results(m, "blur")
+        params = f"{lat[m][0] / 1e6:.2f}" if m in lat else "-"
+        lines.append(f"| {m} | {params} | {_fmt(res, 'all', 'rmse_mm')} | {_fmt(res, 'all', 'mae_mm')} | "
+                     f"{_fmt(res, 'dynamic', 'rmse_mm')} | {_fmt(res, 'dynamic', 'mae_mm')} | {_fmt(res, 'static', 'rmse_mm')} |")
+    lines += ["", "### Blur and no blur (RMSE, mm; the same test scenes, images rendered without motion blur)", "",
+              "| method | all, blur | all, no blur | dynamic, blur | dynamic, no blur |", "|---|---|---|---|---|"]
+    for m in [*methods[:len(EVENTDC)], *ABLATIONS[1:], *methods[len(EVENTDC):]]:
+        b, n = _results(m, "blur"), _results(m, "no-blur")
+        lines.append(f"| {m} | {_fmt(b, 'all', 'rmse_mm')} | {_fmt(n, 'all', 'rmse_mm')} | "
+                     f"{_fmt(b, 'dynamic', 'rmse_mm')} | {_fmt(n, 'dynamic', 'rmse_mm')} |")
+    text = "\n".join(lines) + "\n"
+    from eventdc.io import write_text
+
+    write_text(RUNS / "report.md", text)
+    print(text)
+
+
+def cmd_figure(args) -> None:
+    import numpy as np
+    import torch
+
+    from eventdc.evaluate import build_eval_dataset
+    from eventdc.infer import predict
+    from eventdc.viz import colorize_depth, colorize_sparse, compose_panel, error_map, event_frame_image, write_panel
+
+    dataset = build_eval_dataset(str(DATA["blur"]), "test")
+    # The test frames with the largest moving area, one per sequence.
+    raws = [dataset.raw(i) for i in range(len(dataset))]
+    moving = sorted(((float((r["motion"] > 0).mean()) if r.get("motion") is not None else 0.0, i)
+                     for i, r in enumerate(raws)), reverse=True)
+    picks, seen = [], set()
+    for _, i in moving:
+        if dataset.samples[i].sequence not in seen:
+            picks.append(i)
+            seen.add(dataset.samples[i].sequence)
+        if len(picks) == args.rows:
+            break
+    models = {m: _load(m).eval() for m in args.methods}
+    tiles = []
+    for i in picks:
+        sample = dataset[i]
+        batch = {k: (v[None] if torch.is_tensor(v) else v) for k, v in sample.items()}
+        gt = sample["gt"][0].numpy()
+        row = [("RGB", (sample["rgb"].permute(1, 2, 0).numpy() * 255).astype(np.uint8)[..., ::-1]),
+               ("events", event_frame_image(raws[i]["events"], *gt.shape)),
+               ("sparse LiDAR", colorize_sparse(sample["sparse"][0].numpy())), ("GT", colorize_depth(gt))]
+        for m, model in models.items():
+            pred = predict(model, batch)[0, 0].numpy()
+            row += [(m, colorize_depth(pred)), (f"{m} error", error_map(pred, gt))]
+        tiles += row
+    out = Path(args.out)
+    write_panel(out, compose_panel(tiles, columns=4 + 2 * len(models)))
+    _log(f"wrote {out}")
+
+
+def main(argv: list[str] | None = None) -> None:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    sub = p.add_subparsers(dest="command", required=True)
+    d = sub.add_parser("data")
+    d.add_argument("--workers", type=int, default=2)
+    for name in ("train", "eval"):
+        s = sub.add_parser(name)
+        s.add_argument("--jobs", type=int, default=2, help="runs side by side (one core each)")
+        s.add_argument("--only", nargs="+", help="these methods only")
+    r = sub.add_parser("report")
+    r.add_argument("--latency", action="store_true", help="also time every method (run on a quiet machine)")
+    r.add_argument("--threads", type=int, default=2)
+    f = sub.add_parser("figure")
+    f.add_argument("--methods", nargs="+", default=["eventdc-tiny", "eventdc-tiny-no-events", "s2d-cpu"])
+    f.add_argument("--rows", type=int, default=3)
+    f.add_argument("--out", default=str(ROOT / "docs" / "img" / "cpu_bench_dynamic.png"))
+    args = p.parse_args(argv)
+    {"data": cmd_data, "train": cmd_train, "eval": cmd_eval, "report": cmd_report, "figure": cmd_figure}[args.command](args)
+
+
+if __name__ == "__main__":
+    main()
