@@ -17,7 +17,7 @@ $(STAMP): pyproject.toml
 venv: $(STAMP)
 
 demo: $(STAMP)
-	$(PY) -m eventdc demo --out outputs/demo
+	$(PY) -m eventdc demo --out demo_out
 
 test: $(STAMP)
 	$(PY) -m pytest -q
@@ -29,4 +29,4 @@ bench: $(STAMP)
 	$(PY) benchmarks/events.py
 
 clean:
-	rm -rf outputs .pytest_cache
+	rm -rf outputs demo_out .pytest_cache

@@ -198,14 +198,6 @@ def _cmd_events_simulate(args) -> int:
     return 0
 
 
-# -- demo ---------------------------------------------------------------------------------------
-def _cmd_demo(args) -> int:
-    from eventdc.demo import run_demo
-
-    run_demo(Path(args.out))
-    return 0
-
-
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="eventdc", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
@@ -259,11 +251,9 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--seed", type=int, default=0)
     s.set_defaults(func=_cmd_events_simulate)
 
-    d = sub.add_parser("demo", help="the end-to-end demo: scene -> dataset -> completion -> metrics -> panel")
-    d.add_argument("--out", default="outputs/demo")
-    d.set_defaults(func=_cmd_demo)
-
-    from eventdc import bench, evaluate, export, infer, train
+    from eventdc import bench, demo, evaluate, export, infer, pretrained, train
+    demo.add_parser(sub)
+    pretrained.add_parser(sub)
     train.add_parser(sub)
     evaluate.add_parser(sub)
     infer.add_parser(sub)

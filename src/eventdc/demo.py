@@ -1,51 +1,173 @@
-"""``make demo``: the smallest end-to-end path that exists today.
+"""``eventdc demo`` (``make demo``): the shipped models and the classical baselines on a fresh dynamic scene.
 
-1. Generate a toy dynamic scene (moving box, motion blur, LiDAR latency, simulated events) and write
-   it in the eventdc layout.
-2. Read it back through the torch Dataset (voxel-grid events).
-3. Complete depth with the non-learned nearest-neighbour baseline.
-4. Save predictions as uint16 PNGs, score them with ``eventdc metrics``' code per region, and write
-   a panel (RGB | events | sparse | prediction | GT | error).
+1. Render a seeded dynamic scene with the data engine (``eventdc.synth``, preset ``fullsyn-cpu``,
+   256x128; one sequence of ``--frames`` frames) into ``OUT/scene-*``. A rerun with the same
+   options reuses it.
+2. Run every shipped weights entry marked ``demo: true`` in the weights index (``eventdc pretrained
+   list``; EventDC models first, then the learned RGB-D baselines) and the non-learned methods,
+   each through ``eventdc eval``'s code path (``evaluate_method``), which also saves the predictions
+   to ``OUT/predictions/METHOD/{pred,gt,motion}``.
+3. Print the metrics per method (overall and on moving objects), write ``OUT/metrics.json``
+   (``{method: the eventdc metrics JSON of that method}``) and ``OUT/panel.png``.
 """
 
 from __future__ import annotations
 
+import argparse
+import shutil
 from pathlib import Path
 
+import cv2
+import numpy as np
 from tqdm import tqdm
 
-from eventdc.datasets import EventDCDataset
-from eventdc.io import write_depth, write_mask
-from eventdc.metrics import markdown_table, score_folders, write_json
-from eventdc.models.baselines import nearest_fill
-from eventdc.synth.toy import write_toy_dataset
-from eventdc.viz import depth_panel, write_panel
+from eventdc.errors import EventDCError
+
+DEFAULT_SEED = 12  # a street with several moving vehicles: they cover 8.5-12 % of each frame (dynamic_fraction)
+DEFAULT_FRAMES = 6
+PRESET = "fullsyn-cpu"
+NON_LEARNED = ("ipbasic-extrapolate", "linear", "nearest")
 
 
-def run_demo(out: Path, num_frames: int = 6) -> dict:
-    data = out / "data"
-    print(f"[1/4] generating a toy dynamic scene in {data}")
-    write_toy_dataset(data, num_frames=num_frames)
-    dataset = EventDCDataset(data, "test", representation="voxel")
-    pred_dir, gt_dir, motion_dir = out / "pred", out / "gt", out / "motion"
-    print(f"[2/4] completing {len(dataset)} samples with the nearest-neighbour baseline")
-    panel = None
-    for i in tqdm(range(len(dataset)), desc="complete", unit=" samples"):
+def render_scene(out: Path, seed: int, frames: int, size: tuple[int, int] | None = None,
+                 progress: bool = True) -> Path:
+    """The demo's dataset folder (one sequence, in every split), generated unless already complete."""
+    from eventdc.synth import generate_dataset, make_config
+
+    overrides = [f"width={size[0]}", f"height={size[1]}"] if size else []
+    cfg = make_config(PRESET, overrides)
+    root = out / f"scene-seed{seed}-{frames}f-{cfg.width}x{cfg.height}"
+    generate_dataset(root, PRESET, overrides, sequences=1, frames_per_seq=frames, seed=seed, progress=progress)
+    return root
+
+
+def demo_methods(weights_dir: str | Path | None = None, use_ema: bool = True) -> tuple[list, list[str]]:
+    """(methods, names of the shipped EventDC entries): the index's demo entries, then ``NON_LEARNED``."""
+    from eventdc.evaluate import load_method
+    from eventdc.pretrained import pretrained_path, read_index
+
+    entries = {n: e for n, e in read_index(weights_dir).items() if e.get("demo", True)}
+    eventdc_first = sorted(entries, key=lambda n: (not entries[n]["model"].startswith("eventdc"), n))
+    methods = []
+    for name in eventdc_first:
+        method = load_method(str(pretrained_path(name, weights_dir)), use_ema=use_ema)
+        method.label = name
+        methods.append(method)
+    methods += [load_method(model=name) for name in NON_LEARNED]
+    return methods, [n for n in eventdc_first if entries[n]["model"].startswith("eventdc")]
+
+
+def most_dynamic_index(dataset) -> int:
+    """The sample whose valid ground truth is most covered by moving objects."""
+    shares = []
+    for i in range(len(dataset)):
         raw = dataset.raw(i)
-        voxels = dataset[i]["events"]  # the 5-bin voxel grid the learned models will consume
-        if i == 0:
-            print(f"      event voxel grid {tuple(voxels.shape)}, {int((voxels != 0).sum())} non-zero cells")
-        pred = nearest_fill(raw["sparse"])
-        name = f"{raw['sequence']}/{raw['index']:06d}.png"
-        write_depth(pred_dir / name, pred)
-        write_depth(gt_dir / name, raw["gt"])
-        write_mask(motion_dir / name, (raw["motion"] > 0).astype("uint8") * 255)
-        if panel is None:
-            panel = depth_panel(raw["rgb"], raw["events"], raw["sparse"], pred, raw["gt"])
-    print("[3/4] scoring (per image, then averaged; regions all / dynamic / static)")
-    results = score_folders(pred_dir, gt_dir, motion_dir)
-    print(markdown_table(results))
+        valid = raw["gt"] > 0
+        moving = np.zeros_like(valid) if raw.get("motion") is None else np.asarray(raw["motion"]) > 0
+        shares.append(float((moving & valid).sum()) / max(1, int(valid.sum())))
+    return int(np.argmax(shares))
+
+
+def zoom_box(moving: np.ndarray, aspect: float, margin: float = 0.3, min_frac: float = 0.3) -> tuple[int, int, int, int]:
+    """(x0, y0, x1, y1) around the largest moving object, of the tile's aspect ratio, inside the image."""
+    H, W = moving.shape
+    count, labels, stats, _ = cv2.connectedComponentsWithStats(moving.astype(np.uint8), connectivity=8)
+    if count <= 1:
+        return 0, 0, W, H
+    k = 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))
+    x, y, w, h = (int(stats[k, c]) for c in (cv2.CC_STAT_LEFT, cv2.CC_STAT_TOP, cv2.CC_STAT_WIDTH, cv2.CC_STAT_HEIGHT))
+    bw = max(w * (1 + 2 * margin), h * (1 + 2 * margin) * aspect, min_frac * W)
+    bw = min(bw, W, H * aspect)
+    bh = bw / aspect
+    cx, cy = x + w / 2, y + h / 2
+    x0 = int(round(min(max(cx - bw / 2, 0), W - bw)))
+    y0 = int(round(min(max(cy - bh / 2, 0), H - bh)))
+    return x0, y0, x0 + int(round(bw)), y0 + int(round(bh))
+
+
+def _zoom(tile: np.ndarray, box: tuple[int, int, int, int]) -> np.ndarray:
+    x0, y0, x1, y1 = box
+    return cv2.resize(tile[y0:y1, x0:x1], (tile.shape[1], tile.shape[0]), interpolation=cv2.INTER_NEAREST)
+
+
+def demo_panel(raw: dict, predictions: dict[str, np.ndarray]) -> np.ndarray:
+    """Row 1: RGB (zoom box drawn) | events | sparse | GT. One row per method: prediction | |error| | both zoomed
+    on the largest moving object."""
+    from eventdc.viz import colorize_depth, colorize_sparse, compose_panel, error_map, event_frame_image
+
+    gt = raw["gt"]
+    H, W = gt.shape
+    moving = np.zeros((H, W), bool) if raw.get("motion") is None else np.asarray(raw["motion"]) > 0
+    box = zoom_box(moving, W / H)
+    rgb = np.ascontiguousarray(raw["rgb"], dtype=np.uint8).copy()
+    cv2.rectangle(rgb, box[:2], (box[2] - 1, box[3] - 1), (255, 255, 0), 1)
+    tiles = [("RGB (box: zoom)", rgb), ("events", event_frame_image(raw["events"], H, W)),
+             ("sparse LiDAR", colorize_sparse(raw["sparse"])), ("GT", colorize_depth(gt))]
+    for label, pred in predictions.items():
+        depth, error = colorize_depth(pred), error_map(pred, gt)
+        tiles += [(label, depth), (f"{label} |error| 0-2 m", error), (f"{label} (zoom)", _zoom(depth, box)),
+                  (f"{label} |error| (zoom)", _zoom(error, box))]
+    return compose_panel(tiles, columns=4)
+
+
+def run_demo(out: str | Path = "demo_out", seed: int = DEFAULT_SEED, frames: int = DEFAULT_FRAMES,
+             size: tuple[int, int] | None = None, weights_dir: str | Path | None = None, use_ema: bool = True,
+             progress: bool = True) -> dict[str, dict]:
+    """Render, complete, score and draw; returns ``{method: eventdc metrics results}``."""
+    from eventdc.datasets.layout import frame_name
+    from eventdc.evaluate import build_eval_dataset, evaluate_method
+    from eventdc.io import read_depth
+    from eventdc.metrics import comparison_table, write_json
+    from eventdc.pretrained import weights_folder
+    from eventdc.viz import write_panel
+
+    out = Path(out)
+    if frames < 1:
+        raise EventDCError(f"--frames must be >= 1, got {frames}")
+    print(f"[1/3] rendering a dynamic scene ({PRESET}, seed {seed}, {frames} frames) into {out}")
+    root = render_scene(out, seed, frames, size, progress)
+    methods, eventdc_names = demo_methods(weights_dir, use_ema)
+    if eventdc_names:
+        print(f"      shipped EventDC weights: {', '.join(eventdc_names)}")
+    else:
+        print(f"      no shipped EventDC weights found in {weights_folder(weights_dir)}: running the other "
+              f"methods only (see docs/pretrained.md)")
+    print(f"[2/3] completing depth with {len(methods)} methods: {', '.join(m.label for m in methods)}")
+    pred_root = out / "predictions"
+    shutil.rmtree(pred_root, ignore_errors=True)  # the demo's own output: no stale frames of another run
+    results = {}
+    for method in tqdm(methods, desc="demo", unit=" method", disable=not progress):
+        results[method.label] = evaluate_method(method, root, "test", save_dir=pred_root / method.label,
+                                                progress=False)
+    print("[3/3] metrics per image, averaged (RMSE/MAE in mm; 'dynamic' = pixels on moving objects)")
+    print(comparison_table(results))
     write_json(out / "metrics.json", results)
-    write_panel(out / "panel.png", panel)
-    print(f"[4/4] wrote {out / 'metrics.json'} and {out / 'panel.png'}")
+    dataset = build_eval_dataset(str(root), "test")
+    raw = dataset.raw(most_dynamic_index(dataset))
+    name = f"{raw['sequence']}/{frame_name(raw['index'])}.png"
+    predictions = {m.label: read_depth(pred_root / m.label / "pred" / name) for m in methods}
+    write_panel(out / "panel.png", demo_panel(raw, predictions))
+    print(f"wrote {out / 'metrics.json'} and {out / 'panel.png'} (frame {name}); predictions in {pred_root}")
     return results
+
+
+def _cmd_demo(args) -> int:
+    from eventdc.bench import parse_size
+
+    run_demo(args.out, args.seed, args.frames, parse_size(args.size) if args.size else None,
+             args.weights_dir, use_ema=not args.no_ema, progress=not args.no_progress)
+    return 0
+
+
+def add_parser(subparsers) -> None:
+    p = subparsers.add_parser("demo", help="shipped models and baselines on a fresh dynamic scene: "
+                                           "metrics table, metrics.json, panel.png",
+                              formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    p.add_argument("--out", default="demo_out")
+    p.add_argument("--seed", type=int, default=DEFAULT_SEED, help="scene seed of the data engine")
+    p.add_argument("--frames", type=int, default=DEFAULT_FRAMES)
+    p.add_argument("--size", help=f"WIDTHxHEIGHT (default: the {PRESET} preset's 256x128)")
+    p.add_argument("--weights-dir", help="weights folder (default: $EVENTDC_WEIGHTS_DIR, else the package's)")
+    p.add_argument("--no-ema", action="store_true", help="raw weights even where EMA weights exist")
+    p.add_argument("--no-progress", action="store_true")
+    p.set_defaults(func=_cmd_demo)

@@ -132,6 +132,21 @@ def markdown_table(results: dict[str, dict[str, float]]) -> str:
     return "\n".join(rows)
 
 
+def comparison_table(results: dict[str, dict[str, dict[str, float]]], regions: tuple[str, ...] = ("all", "dynamic"),
+                     metrics: tuple[str, ...] = ("rmse_mm", "mae_mm", "irmse_per_km", "delta_1_25")) -> str:
+    """Methods side by side (``{method: results}``): one row per method, ``metrics`` of each region."""
+    names = {"rmse_mm": "RMSE (mm)", "mae_mm": "MAE (mm)", "irmse_per_km": "iRMSE (1/km)",
+             "imae_per_km": "iMAE (1/km)", "rel": "REL", "delta_1_05": "δ<1.05", "delta_1_10": "δ<1.10",
+             "delta_1_15": "δ<1.15", "delta_1_25": "δ<1.25"}
+    columns = [(r, m) for r in regions for m in metrics]
+    rows = ["| method | " + " | ".join(f"{r} {names[m]}" for r, m in columns) + " |", "|" + "---|" * (1 + len(columns))]
+    digits = {"rmse_mm": 1, "mae_mm": 1, "rel": 4}  # as markdown_table; 2 for the others
+    for method, res in results.items():
+        cell = lambda r, m: f"{res[r][m]:.{digits.get(m, 2)}f}" if r in res else "-"
+        rows.append(f"| {method} | " + " | ".join(cell(r, m) for r, m in columns) + " |")
+    return "\n".join(rows)
+
+
 def _png_files(root: Path) -> list[Path]:
     return sorted(p.relative_to(root) for p in root.rglob("*.png") if not p.name.startswith("."))
 
