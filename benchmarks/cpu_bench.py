@@ -109,7 +109,7 @@ def _eval_one(item: tuple[str, str]) -> str:
     if out.is_file():
         return f"{method} [{test_set}]: done earlier"
     source = ["--checkpoint", str(checkpoint_of(method))] if method in TRAINED else ["--model", method]
-    cmd = EVENTDC_CLI + ["evaluate", *source, "--data", str(DATA[test_set]), "--split", "test", "--json", str(out)]
+    cmd = EVENTDC_CLI + ["eval", *source, "--data", str(DATA[test_set]), "--split", "test", "--json", str(out)]
     env = {"OMP_NUM_THREADS": "1", "NUMBA_NUM_THREADS": "1"}
     code = subprocess.run(cmd, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
                           env={**__import__("os").environ, **env})
@@ -221,20 +221,25 @@ def cmd_figure(args) -> None:
         if len(picks) == args.rows:
             break
     models = {m: _load(m).eval() for m in args.methods}
+    columns = max(4, len(models))
     tiles = []
+
+    def add_row(row):
+        blank = np.zeros_like(row[0][1])
+        tiles.extend(row + [("", blank)] * (columns - len(row)))
+
     for i in picks:
         sample = dataset[i]
         batch = {k: (v[None] if torch.is_tensor(v) else v) for k, v in sample.items()}
         gt = sample["gt"][0].numpy()
-        row = [("RGB", (sample["rgb"].permute(1, 2, 0).numpy() * 255).astype(np.uint8)[..., ::-1]),
-               ("events", event_frame_image(raws[i]["events"], *gt.shape)),
-               ("sparse LiDAR", colorize_sparse(sample["sparse"][0].numpy())), ("GT", colorize_depth(gt))]
-        for m, model in models.items():
-            pred = predict(model, batch)[0, 0].numpy()
-            row += [(m, colorize_depth(pred)), (f"{m} error", error_map(pred, gt))]
-        tiles += row
+        add_row([("RGB", (sample["rgb"].permute(1, 2, 0).numpy() * 255).astype(np.uint8)[..., ::-1]),
+                 ("events", event_frame_image(raws[i]["events"], *gt.shape)),
+                 ("sparse LiDAR", colorize_sparse(sample["sparse"][0].numpy())), ("GT", colorize_depth(gt))])
+        preds = {m: predict(model, batch)[0, 0].numpy() for m, model in models.items()}
+        add_row([(m, colorize_depth(p)) for m, p in preds.items()])
+        add_row([(f"{m} error", error_map(p, gt)) for m, p in preds.items()])
     out = Path(args.out)
-    write_panel(out, compose_panel(tiles, columns=4 + 2 * len(models)))
+    write_panel(out, compose_panel(tiles, columns=columns))
     _log(f"wrote {out}")
 
 
