@@ -58,8 +58,9 @@ def test_demo_metrics_equal_a_rescore_of_its_predictions(demo_run):
     assert "shipped EventDC weights: tiny-demo" in printed and "no shipped EventDC weights" not in printed
     results = json.loads((out / "metrics.json").read_text())
     assert list(results) == ["tiny-demo", "s2d-demo", *NON_LEARNED]  # EventDC first; 'hidden' is demo: false
+    (scene,) = out.glob("scene-*")
     for method, res in results.items():
-        d = out / "predictions" / method
+        d = out / "predictions" / scene.name / method
         rescored = out.parent / f"rescore-{method}.json"
         assert main(["metrics", "--pred", str(d / "pred"), "--gt", str(d / "gt"), "--motion", str(d / "motion"),
                      "--json", str(rescored)]) == 0

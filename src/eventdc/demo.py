@@ -6,7 +6,7 @@
 2. Run every shipped weights entry marked ``demo: true`` in the weights index (``eventdc pretrained
    list``; EventDC models first, then the learned RGB-D baselines) and the non-learned methods,
    each through ``eventdc eval``'s code path (``evaluate_method``), which also saves the predictions
-   to ``OUT/predictions/METHOD/{pred,gt,motion}``.
+   to ``OUT/predictions/SCENE/METHOD/{pred,gt,motion}``.
 3. Print the metrics per method (overall and on moving objects), write ``OUT/metrics.json``
    (``{method: the eventdc metrics JSON of that method}``) and ``OUT/panel.png``.
 """
@@ -14,7 +14,6 @@
 from __future__ import annotations
 
 import argparse
-import shutil
 from pathlib import Path
 
 import cv2
@@ -133,8 +132,7 @@ def run_demo(out: str | Path = "demo_out", seed: int = DEFAULT_SEED, frames: int
         print(f"      no shipped EventDC weights found in {weights_folder(weights_dir)}: running the other "
               f"methods only (see docs/pretrained.md)")
     print(f"[2/3] completing depth with {len(methods)} methods: {', '.join(m.label for m in methods)}")
-    pred_root = out / "predictions"
-    shutil.rmtree(pred_root, ignore_errors=True)  # the demo's own output: no stale frames of another run
+    pred_root = out / "predictions" / root.name  # per scene: a rerun overwrites exactly its own files
     results = {}
     for method in tqdm(methods, desc="demo", unit=" method", disable=not progress):
         results[method.label] = evaluate_method(method, root, "test", save_dir=pred_root / method.label,
