@@ -30,6 +30,7 @@ from __future__ import annotations
 import argparse
 import difflib
 import hashlib
+import json
 import os
 import re
 import time
@@ -170,8 +171,6 @@ def _write_index(folder: Path, entries: dict[str, dict]) -> None:
 
 def _test_metrics(path: PathLike, command: str | None) -> dict[str, Any]:
     """The all / dynamic / static regions of an ``eventdc eval --json`` (``eventdc metrics``) file."""
-    import json
-
     try:
         results = json.loads(Path(path).read_text())
     except (OSError, ValueError) as exc:
@@ -181,6 +180,11 @@ def _test_metrics(path: PathLike, command: str | None) -> dict[str, Any]:
     out: dict[str, Any] = {"command": command}
     out.update({r: results[r] for r in ("all", "dynamic", "static") if r in results})
     return out
+
+
+def _plain(value: Any) -> Any:
+    """``value`` with tuples as lists and unknown objects as text, so the index stays plain YAML."""
+    return json.loads(json.dumps(value, default=str))
 
 
 def add_pretrained(name: str, source: PathLike, *, notes: str = "", command: str | None = None,
@@ -226,6 +230,7 @@ def add_pretrained(name: str, source: PathLike, *, notes: str = "", command: str
             }
             if test_metrics:
                 entry["test_metrics"] = test_metrics
+            entry = _plain(entry)
             os.replace(staging, target)
         finally:
             staging.unlink(missing_ok=True)
