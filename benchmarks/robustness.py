@@ -354,6 +354,8 @@ def gallery(report: dict, plan: Plan, models: list[Model], limit: int) -> list[d
     from eventdc.io import read_depth
     from eventdc.viz import colorize_depth, colorize_sparse, compose_panel, error_map, event_frame_image, write_panel
 
+    for old in (plan.out / "gallery").glob("*.png"):  # panels of an earlier run would be taken for this one's
+        old.unlink()
     if len(models) < 2 or limit <= 0:
         return []
     a, b = models[0], models[1]

@@ -14,7 +14,7 @@ from eventdc.synth import render as R
 from eventdc.synth.config import LATER_KEYS, make_config
 from eventdc.synth.dataset import generator_params
 from eventdc.synth.engine import SequenceEngine, frame_time_us
-from eventdc.synth.sensors import EventCamera, event_config
+from eventdc.synth.sensors import EventCamera, calibration_error, event_config
 from test_synth import H, W, box_scene, small
 
 # A static scene seen by a static camera, from config keys only (what the benchmark's "static" point uses).
@@ -68,39 +68,41 @@ def test_threshold_mismatch_override_sets_the_per_pixel_threshold_spread():
     assert thresholds.mean() == pytest.approx(base.pos_threshold, abs=0.01)
 
 
-def _scans(**calib):
-    """The same LiDAR scan (same noise draws) of a wall 40 m ahead, calibrated and miscalibrated."""
+def _shifted(**calib):
+    """The same LiDAR scan (same noise draws) of a wall 40 m ahead without and with a calibration error:
+    both engines, both scans, and the returns' pixels (u0, v0, z0 calibrated; u1, v1 miscalibrated)."""
     scene = box_scene([(40.5, 0.0, 0.0, (0.5, 60.0, 30.0), 0.5)])
-    out = []
+    engines, scans = [], []
     for kw in ({}, calib):
         eng = SequenceEngine(small(lidar_range_sigma_m=0.0, **kw), 0, 0, 1, scene=scene)
-        out.append((eng, eng.lidar.scan(frame_time_us(eng.cfg, 0), np.random.default_rng(0))))
-    return out
+        engines.append(eng)
+        scans.append(eng.lidar.scan(frame_time_us(eng.cfg, 0), np.random.default_rng(0)))
+    u0, v0, z0 = project_to_pixels(scans[0].points_cam, engines[0].K)
+    u1, v1, _ = project_to_pixels(scans[1].points_cam, engines[0].K)
+    return engines, scans, (u0, v0, z0, u1, v1)
 
 
-def test_calibration_rotation_moves_the_centre_by_f_tan_r():
+@pytest.mark.parametrize("deskew", [False, True])
+def test_calibration_rotation_moves_the_centre_by_f_tan_r(deskew):
     r = 1.5
-    (eng0, good), (eng1, bad) = _scans(lidar_calib_rot_deg=r)
+    (eng0, eng1), (good, bad), (u0, v0, z0, u1, v1) = _shifted(lidar_calib_rot_deg=r, lidar_deskew=deskew)
     K = eng0.K
-    u0, v0, z0 = project_to_pixels(good.points_cam, K)
-    u1, v1, _ = project_to_pixels(bad.points_cam, K)
     centre = (np.abs(u0 - K[0, 2]) < 2) & (np.abs(v0 - K[1, 2]) < 2) & (z0 > 0)
     assert centre.sum() > 3
     np.testing.assert_allclose(u1[centre] - u0[centre], K[0, 0] * math.tan(math.radians(r)), atol=0.05)
     np.testing.assert_allclose(v1[centre], v0[centre], atol=0.05)
     np.testing.assert_allclose(bad.true_cam, good.true_cam)  # the surface (and GT) did not move
-    # calib.yaml holds the extrinsic the pipeline used, so re-projecting with it reproduces the error.
-    assert not np.allclose(eng1.extrinsics["camera_from_lidar"], eng0.extrinsics["camera_from_lidar"])
+    # calib.yaml holds the extrinsic the pipeline used: the true one with the error applied.
+    np.testing.assert_allclose(eng1.extrinsics["camera_from_lidar"],
+                               calibration_error(r, 0.0) @ eng0.extrinsics["camera_from_lidar"], atol=1e-12)
+    assert calibration_error(0.0, 0.0) is None  # the default path is untouched (same bytes)
 
 
 def test_calibration_translation_shifts_by_f_t_over_z():
     t = 0.2
-    (eng0, good), (_, bad) = _scans(lidar_calib_trans_m=t)
-    K = eng0.K
-    u0, _, z0 = project_to_pixels(good.points_cam, K)
-    u1, _, _ = project_to_pixels(bad.points_cam, K)
+    (eng0, _), _, (u0, _, z0, u1, _) = _shifted(lidar_calib_trans_m=t)
     front = z0 > 1
-    np.testing.assert_allclose(u1[front] - u0[front], K[0, 0] * t / z0[front], rtol=1e-6)
+    np.testing.assert_allclose(u1[front] - u0[front], eng0.K[0, 0] * t / z0[front], rtol=1e-6)
 
 
 def test_texture_zero_makes_every_material_flat(rng):
