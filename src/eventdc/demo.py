@@ -30,12 +30,21 @@ NON_LEARNED = ("ipbasic-extrapolate", "linear", "nearest")
 
 def render_scene(out: Path, seed: int, frames: int, size: tuple[int, int] | None = None,
                  progress: bool = True) -> Path:
-    """The demo's dataset folder (one sequence, in every split), generated unless already complete."""
+    """The demo's dataset folder (one sequence, in every split), generated unless already complete.
+
+    The name ends in a hash of the generator parameters, so a changed engine or preset renders anew
+    instead of meeting a folder of other parameters."""
+    import hashlib
+    import json
+
     from eventdc.synth import generate_dataset, make_config
+    from eventdc.synth.dataset import generator_params
 
     overrides = [f"width={size[0]}", f"height={size[1]}"] if size else []
     cfg = make_config(PRESET, overrides)
-    root = out / f"scene-seed{seed}-{frames}f-{cfg.width}x{cfg.height}"
+    params = json.dumps(generator_params(PRESET, cfg, seed, 1, frames), sort_keys=True, default=str)
+    tag = hashlib.sha256(params.encode()).hexdigest()[:8]
+    root = out / f"scene-seed{seed}-{frames}f-{cfg.width}x{cfg.height}-{tag}"
     generate_dataset(root, PRESET, overrides, sequences=1, frames_per_seq=frames, seed=seed, progress=progress)
     return root
 
