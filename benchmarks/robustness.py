@@ -399,9 +399,14 @@ def header(argv: list[str]) -> dict:
     from eventdc.checkpoint import git_hash
 
     gpu = torch.cuda.get_device_name(0) if torch.cuda.is_available() else "no GPU"
-    return {"command": "python benchmarks/robustness.py " + " ".join(shlex.quote(a) for a in argv),
-            "machine": f"{os.cpu_count()}-core {platform.machine()} CPU, {gpu} ({platform.processor() or 'cpu'}, "
-                       f"torch {torch.__version__}, torch threads: {torch.get_num_threads()})",
+    python = Path(sys.executable)
+    if python.is_relative_to(Path.cwd()):  # e.g. .venv/bin/python, as the user typed it
+        python = python.relative_to(Path.cwd())
+    else:
+        python = Path("python")
+    return {"command": f"{python} benchmarks/robustness.py " + " ".join(shlex.quote(a) for a in argv),
+            "machine": f"{os.cpu_count()}-core {platform.machine()} CPU, {gpu} (torch {torch.__version__}, "
+                       f"torch threads: {torch.get_num_threads()})",
             "date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()), "git": git_hash()}
 
 

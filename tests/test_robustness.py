@@ -132,7 +132,8 @@ def test_quick_run_matches_an_independent_evaluation_and_resumes(tmp_path, untra
     rows = report["sweeps"]["calibration_rotation"]["rows"]
     assert [r["value"] for r in rows] == [0.0, 2.0]
     md = (out / "robustness.md").read_text()
-    assert "Command: `python benchmarks/robustness.py --quick" in md and "Machine: " in md and "Date: " in md
+    assert "benchmarks/robustness.py --quick --sweeps calibration_rotation" in md.splitlines()[2]
+    assert "Machine: " in md and "Date: " in md
     assert md.strip() in printed
     for row in rows:
         data = out / "data" / row["point"]
