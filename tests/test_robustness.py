@@ -96,6 +96,8 @@ def test_bad_arguments_are_one_line_errors(tmp_path, capsys):
     assert "unknown sweep wobble" in capsys.readouterr().err
     assert rb.main(["--method", "no-such-method", "--quick", "--sweeps", "latency", "--out", str(tmp_path)]) == 2
     assert "unknown method" in capsys.readouterr().err
+    assert rb.main(["--checkpoint", "no-such-weights", "--out", str(tmp_path)]) == 2
+    assert "neither a checkpoint file nor the name of shipped pretrained weights" in capsys.readouterr().err
     assert rb.main(["--method", "nearest", "--label", "x", "--out", str(tmp_path)]) == 2
     assert "--label" in capsys.readouterr().err
     assert rb.main(["--method", "nearest", "--base", "texture_contrast=-1", "--out", str(tmp_path)]) == 2
