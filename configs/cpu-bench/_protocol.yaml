@@ -6,9 +6,9 @@ data:
   crop: [128, 128]     # random crops of the 256x128 frames; evaluation is on full frames
 threads: 1             # two runs side by side, one core each (benchmarks/cpu_bench.py train --jobs 2)
 train:
-  steps: 1000
+  steps: 800
   batch_size: 4
   ckpt_every: 100
-  val_every: 250
-  image_every: 1000
+  val_every: 200
+  image_every: 800
 val: {max_samples: 100, batch_size: 4, metric: rmse_mm}
