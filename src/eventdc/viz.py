@@ -220,7 +220,8 @@ def line_plot(series: Sequence[Series | tuple], *, title: str = "", x_label: str
         px, _ = to_px(t, y_lo)
         cv2.line(img, (px, bottom), (px, bottom + 4), black, 1)
         (tw, th), _ = cv2.getTextSize(text, font, 0.4, 1)
-        cv2.putText(img, text, (px - tw // 2, bottom + 8 + th), font, 0.4, black, 1, cv2.LINE_AA)
+        tx = min(max(px - tw // 2, 2), width - tw - 2)  # long labels at the ends stay in the image
+        cv2.putText(img, text, (tx, bottom + 8 + th), font, 0.4, black, 1, cv2.LINE_AA)
     cv2.rectangle(img, (left, top), (right, bottom), black, 1)
     if title:
         (tw, _), _ = cv2.getTextSize(title, font, 0.5, 1)
