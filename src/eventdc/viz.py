@@ -127,6 +127,8 @@ def nice_ticks(lo: float, hi: float, count: int = 5) -> list[float]:
 
 
 def _tick_text(value: float) -> str:
+    if float(value).is_integer() and abs(value) < 1e7:
+        return str(int(value))  # 25000, not 2.5e+04
     return f"{value:.4g}"
 
 
