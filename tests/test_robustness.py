@@ -125,7 +125,7 @@ def test_quick_run_matches_an_independent_evaluation_and_resumes(tmp_path, untra
     from eventdc.io import read_png, read_yaml
 
     out = tmp_path / "rb"
-    argv = ["--quick", "--sweeps", "calibration_rotation", "--base", "width=128", "height=64",
+    argv = ["--quick", "--sweeps", "calibration_rotation", "--base", "width=64", "height=32",
             "--checkpoint", str(untrained_tiny), "--label", "tiny", "--method", "nearest", "--out", str(out),
             "--workers", "1", "--no-progress"]
     assert rb.main(argv) == 0
@@ -158,7 +158,7 @@ def test_quick_run_matches_an_independent_evaluation_and_resumes(tmp_path, untra
     assert plot.shape[:2] == (400, 640)
     assert report["gallery"] and all((out / c["file"]).is_file() for c in report["gallery"])
     panel = read_png(out / report["gallery"][0]["file"])
-    assert panel.shape[1] == 4 * 128  # RGB, events, sparse, GT / both predictions, both errors
+    assert panel.shape[1] == 4 * 64  # RGB, events, sparse, GT / both predictions, both errors
 
     # Resume: nothing is generated or evaluated again, the numbers are the same.
     stamps = {p: p.stat().st_mtime_ns for p in out.rglob("metrics.json")} | \
