@@ -118,10 +118,21 @@ def _eval_one(item: tuple[str, str]) -> str:
     return f"{method} [{test_set}]: {json.loads(out.read_text())['all']['rmse_mm']:.0f} mm"
 
 
+def no_blur_methods() -> list[str]:
+    """What the no-blur set is scored for (time): every EventDC variant, the 3 best learned baselines
+    on the blur set, and the best non-learned one."""
+    rmse = lambda m: (_results(m, "blur") or {}).get("all", {}).get("rmse_mm", float("inf"))
+    learned = sorted((m for m in TRAINED if not m.startswith("eventdc")), key=rmse)[:3]
+    return [*(m for m in TRAINED if m.startswith("eventdc")), *learned, min(NON_LEARNED, key=rmse)]
+
+
 def cmd_eval(args) -> None:
     RESULTS.mkdir(parents=True, exist_ok=True)
-    methods = args.only or [*TRAINED, *NON_LEARNED]
-    _pool(args.jobs, _eval_one, [(m, s) for m in methods for s in DATA])
+    methods = args.only or sorted([*TRAINED, *NON_LEARNED], key=lambda m: TRAINED.get(m, 0.1), reverse=True)
+    _pool(args.jobs, _eval_one, [(m, "blur") for m in methods])
+    sharp = args.only or no_blur_methods()
+    _log("no-blur set: " + ", ".join(sharp))
+    _pool(args.jobs, _eval_one, [(m, "no-blur") for m in sorted(sharp, key=lambda m: TRAINED.get(m, 0.1), reverse=True)])
 
 
 def _results(method: str, test_set: str) -> dict | None:
