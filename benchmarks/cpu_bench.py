@@ -14,6 +14,7 @@ from __future__ import annotations
 import argparse
 import datetime
 import json
+import os
 import platform
 import subprocess
 import sys
@@ -103,19 +104,67 @@ def checkpoint_of(method: str) -> Path:
     return RUNS / method / "checkpoints" / "best.pt"
 
 
-def _eval_one(item: tuple[str, str]) -> str:
-    method, test_set = item
-    out = RESULTS / f"{method}.{test_set}.json"
-    if out.is_file():
-        return f"{method} [{test_set}]: done earlier"
-    source = ["--checkpoint", str(checkpoint_of(method))] if method in TRAINED else ["--model", method]
-    cmd = EVENTDC_CLI + ["eval", *source, "--data", str(DATA[test_set]), "--split", "test", "--json", str(out)]
-    env = {"OMP_NUM_THREADS": "1", "NUMBA_NUM_THREADS": "1"}
-    code = subprocess.run(cmd, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
-                          env={**__import__("os").environ, **env})
-    if code.returncode:
-        raise SystemExit(f"{method} [{test_set}]: evaluation failed:\n{code.stderr[-2000:]}")
-    return f"{method} [{test_set}]: {json.loads(out.read_text())['all']['rmse_mm']:.0f} mm"
+def _eval_group(item: tuple[tuple[str, ...], str]) -> str:
+    """Score ``methods`` on one test set in a subprocess (one core), the set read once for all of them."""
+    methods, test_set = item
+    todo = [m for m in methods if not (RESULTS / f"{m}.{test_set}.json").is_file()]
+    if not todo:
+        return f"{', '.join(methods)} [{test_set}]: done earlier"
+    cmd = [sys.executable, str(Path(__file__).resolve()), "eval-worker", test_set, *todo]
+    env = {**os.environ, "OMP_NUM_THREADS": "1", "NUMBA_NUM_THREADS": "1"}
+    run = subprocess.run(cmd, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=env)
+    if run.returncode:
+        raise SystemExit(f"{todo} [{test_set}]: evaluation failed:\n{run.stdout[-3000:]}")
+    return run.stdout.strip()
+
+
+def cmd_eval_worker(args) -> None:
+    """Every method of ``args.methods`` on ``args.test_set`` through ``eventdc eval``'s ``evaluate``.
+
+    The samples are decoded once and kept in memory (400 samples of 256x128 are ~0.6 GB), so the
+    methods do not each pay for PNG decoding and event voxelisation; the numbers are those of
+    ``eventdc eval --checkpoint CKPT --data DIR --split test`` (a test checks one against the other)."""
+    import torch
+
+    from eventdc.evaluate import build_eval_dataset, evaluate, load_method
+    from eventdc.metrics import write_json
+
+    torch.set_num_threads(1)
+    cache: dict[str, CachedDataset] = {}
+    lines = []
+    for method_name in args.methods:
+        source = {"checkpoint": str(checkpoint_of(method_name))} if method_name in TRAINED else {"model": method_name}
+        method = load_method(**source)
+        key = json.dumps(method.data_config, sort_keys=True, default=str)
+        if key not in cache:
+            cache[key] = CachedDataset(build_eval_dataset(str(DATA[args.test_set]), "test", method.data_config))
+        results = evaluate(method.model, cache[key], event_channels=method.event_channels, progress=False)
+        write_json(RESULTS / f"{method_name}.{args.test_set}.json", results)
+        lines.append(f"{method_name} [{args.test_set}]: {results['all']['rmse_mm']:.0f} mm")
+    print("\n".join(lines))
+
+
+class CachedDataset:
+    """A dataset whose items are read once; ``layout`` passes through (evaluate reads motion masks' presence)."""
+
+    def __init__(self, dataset):
+        self.layout = getattr(dataset, "layout", None)
+        self.items = [dataset[i] for i in range(len(dataset))]
+
+    def __len__(self) -> int:
+        return len(self.items)
+
+    def __getitem__(self, index: int) -> dict:
+        return self.items[index]
+
+
+def _groups(methods: list[str], jobs: int) -> list[tuple[str, ...]]:
+    """``jobs`` groups of about equal cost (longest first onto the lightest group)."""
+    groups: list[list[str]] = [[] for _ in range(jobs)]
+    cost = lambda m: TRAINED.get(m, 0.3)
+    for m in sorted(methods, key=cost, reverse=True):
+        min(groups, key=lambda g: sum(map(cost, g))).append(m)
+    return [tuple(g) for g in groups if g]
 
 
 def no_blur_methods() -> list[str]:
@@ -128,11 +177,11 @@ def no_blur_methods() -> list[str]:
 
 def cmd_eval(args) -> None:
     RESULTS.mkdir(parents=True, exist_ok=True)
-    methods = args.only or sorted([*TRAINED, *NON_LEARNED], key=lambda m: TRAINED.get(m, 0.1), reverse=True)
-    _pool(args.jobs, _eval_one, [(m, "blur") for m in methods])
+    methods = args.only or [*TRAINED, *NON_LEARNED]
+    _pool(args.jobs, _eval_group, [(g, "blur") for g in _groups(methods, args.jobs)])
     sharp = args.only or no_blur_methods()
     _log("no-blur set: " + ", ".join(sharp))
-    _pool(args.jobs, _eval_one, [(m, "no-blur") for m in sorted(sharp, key=lambda m: TRAINED.get(m, 0.1), reverse=True)])
+    _pool(args.jobs, _eval_group, [(g, "no-blur") for g in _groups(sharp, args.jobs)])
 
 
 def _results(method: str, test_set: str) -> dict | None:
@@ -172,7 +221,7 @@ def _fmt(res: dict | None, region: str, key: str, digits: int = 0) -> str:
 def cmd_report(args) -> None:
     methods = [*EVENTDC, *[m for m in TRAINED if m not in ABLATIONS and m not in EVENTDC], *NON_LEARNED]
     lines = [f"cpu-bench results: `python benchmarks/cpu_bench.py report{' --latency' if args.latency else ''}`, "
-             f"{platform.machine()} CPU ({__import__('os').cpu_count()} cores), no GPU, "
+             f"{platform.machine()} CPU ({os.cpu_count()} cores), no GPU, "
              f"{datetime.date.today().isoformat()}.", ""]
     lat = {}
     if args.latency:
@@ -263,6 +312,9 @@ def main(argv: list[str] | None = None) -> None:
         s = sub.add_parser(name)
         s.add_argument("--jobs", type=int, default=2, help="runs side by side (one core each)")
         s.add_argument("--only", nargs="+", help="these methods only")
+    w = sub.add_parser("eval-worker", help="(internal) score methods on one test set in this process")
+    w.add_argument("test_set", choices=list(DATA))
+    w.add_argument("methods", nargs="+")
     r = sub.add_parser("report")
     r.add_argument("--latency", action="store_true", help="also time every method (run on a quiet machine)")
     r.add_argument("--threads", type=int, default=2)
@@ -271,7 +323,7 @@ def main(argv: list[str] | None = None) -> None:
     f.add_argument("--rows", type=int, default=3)
     f.add_argument("--out", default=str(ROOT / "docs" / "img" / "cpu_bench_dynamic.png"))
     args = p.parse_args(argv)
-    {"data": cmd_data, "train": cmd_train, "eval": cmd_eval, "report": cmd_report, "figure": cmd_figure}[args.command](args)
+    {"data": cmd_data, "train": cmd_train, "eval": cmd_eval, "eval-worker": cmd_eval_worker, "report": cmd_report, "figure": cmd_figure}[args.command](args)
 
 
 if __name__ == "__main__":
