@@ -5,6 +5,7 @@
     python benchmarks/cpu_bench.py eval --jobs 2     # blur and no-blur test sets, all regions
     python benchmarks/cpu_bench.py report            # tables (+ latency) -> runs/cpu-bench/report.md
     python benchmarks/cpu_bench.py figure            # moving objects panel -> docs/img/cpu_bench_dynamic.png
+    python benchmarks/cpu_bench.py ship              # eventdc-tiny + the 3 best baselines -> src/eventdc/weights
 
 Every step resumes: finished runs and result files are skipped, killed runs continue from last.pt.
 """
@@ -303,6 +304,24 @@ def cmd_figure(args) -> None:
     _log(f"wrote {out}")
 
 
+def shipped_methods() -> list[str]:
+    """What goes in the package: eventdc-tiny and the 3 best learned baselines (eventdc-small's
+    23.8 MB alone would exceed the 20 MB cap)."""
+    return ["eventdc-tiny", *no_blur_methods()[len([m for m in TRAINED if m.startswith("eventdc")]):][:3]]
+
+
+def cmd_ship(args) -> None:
+    for method in shipped_methods():
+        cmd = EVENTDC_CLI + ["pretrained", "add", method, "--from", str(checkpoint_of(method)), "--replace",
+                             "--command", f"python benchmarks/cpu_bench.py train --only {method}  "
+                             f"(= eventdc train --config configs/cpu-bench/{method}.yaml)",
+                             "--metrics", str(RESULTS / f"{method}.blur.json"),
+                             "--metrics-command", f"python benchmarks/cpu_bench.py eval --only {method}",
+                             "--notes", "cpu-bench (docs/benchmark.md): fullsyn-cpu seed 0, 800 steps of batch 4, "
+                             "128x128 crops; metrics on its 400 test samples with motion blur"]
+        subprocess.run(cmd, cwd=ROOT, check=True)
+
+
 def main(argv: list[str] | None = None) -> None:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = p.add_subparsers(dest="command", required=True)
@@ -318,12 +337,15 @@ def main(argv: list[str] | None = None) -> None:
     r = sub.add_parser("report")
     r.add_argument("--latency", action="store_true", help="also time every method (run on a quiet machine)")
     r.add_argument("--threads", type=int, default=2)
+    sub.add_parser("ship", help="add eventdc-tiny and the 3 best learned baselines to the shipped weights")
     f = sub.add_parser("figure")
     f.add_argument("--methods", nargs="+", default=["eventdc-tiny", "eventdc-tiny-no-events", "s2d-cpu"])
     f.add_argument("--rows", type=int, default=3)
     f.add_argument("--out", default=str(ROOT / "docs" / "img" / "cpu_bench_dynamic.png"))
     args = p.parse_args(argv)
-    {"data": cmd_data, "train": cmd_train, "eval": cmd_eval, "eval-worker": cmd_eval_worker, "report": cmd_report, "figure": cmd_figure}[args.command](args)
+    commands = {"data": cmd_data, "train": cmd_train, "eval": cmd_eval, "eval-worker": cmd_eval_worker,
+                "report": cmd_report, "figure": cmd_figure, "ship": cmd_ship}
+    commands[args.command](args)
 
 
 if __name__ == "__main__":
