@@ -179,7 +179,10 @@ def no_blur_methods() -> list[str]:
 def cmd_eval(args) -> None:
     RESULTS.mkdir(parents=True, exist_ok=True)
     methods = args.only or [*TRAINED, *NON_LEARNED]
-    _pool(args.jobs, _eval_group, [(g, "blur") for g in _groups(methods, args.jobs)])
+    if "blur" in args.sets:
+        _pool(args.jobs, _eval_group, [(g, "blur") for g in _groups(methods, args.jobs)])
+    if "no-blur" not in args.sets:
+        return
     sharp = args.only or no_blur_methods()
     _log("no-blur set: " + ", ".join(sharp))
     _pool(args.jobs, _eval_group, [(g, "no-blur") for g in _groups(sharp, args.jobs)])
@@ -331,6 +334,8 @@ def main(argv: list[str] | None = None) -> None:
         s = sub.add_parser(name)
         s.add_argument("--jobs", type=int, default=2, help="runs side by side (one core each)")
         s.add_argument("--only", nargs="+", help="these methods only")
+    sub.choices["eval"].add_argument("--sets", nargs="+", choices=list(DATA), default=list(DATA),
+                                     help="test sets to score (default both)")
     w = sub.add_parser("eval-worker", help="(internal) score methods on one test set in this process")
     w.add_argument("test_set", choices=list(DATA))
     w.add_argument("methods", nargs="+")
