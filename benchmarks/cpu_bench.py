@@ -229,7 +229,7 @@ def cmd_report(args) -> None:
              f"{datetime.date.today().isoformat()}.", ""]
     lat = {}
     if args.latency:
-        for m in [*methods, *ABLATIONS[1:]]:
+        for m in [m for m in [*methods, *ABLATIONS[1:]] if _results(m, "blur")]:  # trained and scored
             lat[m] = _latency_ms(m, args.threads)
             _log(f"latency {m}: {lat[m][1]:.1f} ms")
     keys = [("rmse_mm", "RMSE (mm)", 0), ("mae_mm", "MAE (mm)", 0), ("irmse_per_km", "iRMSE (1/km)", 2),
@@ -241,7 +241,7 @@ def cmd_report(args) -> None:
                   "|" + "---|" * (1 + len(keys) + (2 if region == "all" and lat else 0))]
         for m in methods:
             res = _results(m, "blur")
-            extra = f"{lat[m][0] / 1e6:.2f} | {lat[m][1]:.1f} | " if region == "all" and lat else ""
+            extra = (f"{lat[m][0] / 1e6:.2f} | {lat[m][1]:.1f} | " if m in lat else "- | - | ") if region == "all" and lat else ""
             lines.append(f"| {m} | {extra}" + " | ".join(_fmt(res, region, k, d) for k, _, d in keys) + " |")
         lines.append("")
     lines += ["### Ablations of eventdc-tiny (test set with motion blur)", "",
