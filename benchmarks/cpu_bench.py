@@ -62,12 +62,10 @@ def cmd_data(args) -> None:
 
 
 def _finished_step(method: str) -> int:
-    import torch
+    from eventdc.checkpoint import load_checkpoint
 
     last = RUNS / method / "checkpoints" / "last.pt"
-    if not last.is_file():
-        return 0
-    return int(torch.load(last, map_location="cpu", weights_only=False)["step"])
+    return int(load_checkpoint(last)["step"]) if last.is_file() else 0
 
 
 def _train_one(method: str) -> str:
