@@ -169,9 +169,16 @@ def _groups(methods: list[str], jobs: int) -> list[tuple[str, ...]]:
 def no_blur_methods() -> list[str]:
     """What the no-blur set is scored for (time): every EventDC variant, the 3 best learned baselines
     on the blur set, and the best non-learned one."""
-    rmse = lambda m: (_results(m, "blur") or {}).get("all", {}).get("rmse_mm", float("inf"))
-    learned = sorted((m for m in TRAINED if not m.startswith("eventdc")), key=rmse)[:3]
-    return [*(m for m in TRAINED if m.startswith("eventdc")), *learned, min(NON_LEARNED, key=rmse)]
+    return [*(m for m in TRAINED if m.startswith("eventdc")), *best_baselines(3), min(NON_LEARNED, key=_blur_rmse)]
+
+
+def _blur_rmse(method: str) -> float:
+    return (_results(method, "blur") or {}).get("all", {}).get("rmse_mm", float("inf"))
+
+
+def best_baselines(count: int) -> list[str]:
+    """The ``count`` learned baselines with the lowest overall RMSE on the blur test set."""
+    return sorted((m for m in TRAINED if not m.startswith("eventdc")), key=_blur_rmse)[:count]
 
 
 def cmd_eval(args) -> None:
@@ -308,7 +315,7 @@ def cmd_figure(args) -> None:
 def shipped_methods() -> list[str]:
     """What goes in the package: eventdc-tiny and the 3 best learned baselines (eventdc-small's
     23.8 MB alone would exceed the 20 MB cap)."""
-    return ["eventdc-tiny", *no_blur_methods()[len([m for m in TRAINED if m.startswith("eventdc")]):][:3]]
+    return ["eventdc-tiny", *best_baselines(3)]
 
 
 def cmd_ship(args) -> None:
