@@ -9,6 +9,7 @@ import pytest
 import torch
 import torch.nn.functional as F
 import torchvision.ops
+from torch import Tensor
 
 import eventdc.ops.deform_conv_tiled as tiled
 from eventdc.errors import EventDCError
@@ -154,3 +155,135 @@ def test_onnx_export_runs_in_onnxruntime(tmp_path):
     with torch.no_grad():
         y = layer(x).numpy()
     assert np.abs(y_ort - y).max() < 1e-4
+
+
+# --- backend="numba": the optional fused CPU kernels -------------------------------------------------
+
+@pytest.fixture
+def numba_calls(monkeypatch):
+    """Counts the calls that really ran the numba kernels (so a silent fallback cannot pass)."""
+    import eventdc.ops.deform_conv_numba as numba_path
+
+    calls = []
+    apply = numba_path.NumbaDeformConv2d.apply
+    monkeypatch.setattr(numba_path.NumbaDeformConv2d, "apply", lambda *a: calls.append(1) or apply(*a))
+    return calls
+
+
+def _numba(*args, **kwargs):
+    return deform_conv2d(*args, backend="numba", **kwargs)
+
+
+def _snap_to_grid(offset: Tensor, seed: int) -> Tensor:
+    """Round a random half of the offsets to whole or half pixels: samples on exact integer rows or
+    columns (the one-sided position gradient) and on the image border at -1 and H."""
+    gen = torch.Generator().manual_seed(seed)
+    snap = torch.rand(offset.shape, generator=gen) < 0.5
+    return torch.where(snap, torch.round(offset * 2) / 2, offset)
+
+
+@pytest.mark.parametrize("seed", range(12))
+def test_numba_backend_matches_torchvision(seed, numba_calls, monkeypatch):
+    import eventdc.ops.deform_conv_numba as numba_path
+
+    if seed % 3 == 0:  # many tiles, some of a single output pixel, split over the thread chunks
+        monkeypatch.setattr(numba_path, "TILE_BYTES", 64 if seed % 2 else 4096)
+    (x, offset, weight, bias, mask), kwargs = _random_case(seed, groups=1, with_mask=seed % 4 != 1)
+    if seed % 2:
+        offset = _snap_to_grid(offset, seed)
+    if seed >= 8:  # more channels and offset groups: full vector loops, 3 groups of 8 channels
+        gen = torch.Generator().manual_seed(seed)
+        x = torch.randn(x.shape[0], 24, *x.shape[2:], generator=gen)
+        weight = torch.randn(weight.shape[0], 24, *weight.shape[2:], generator=gen)
+        offset = torch.cat([offset] * 3, 1) + torch.randn(offset.shape[0], 3 * offset.shape[1], *offset.shape[2:],
+                                                          generator=gen)
+        mask = None if mask is None else torch.rand(mask.shape[0], 3 * mask.shape[1], *mask.shape[2:], generator=gen)
+    tensors = (x, offset, weight, bias, mask)
+    ref = _outputs_and_grads(torchvision.ops.deform_conv2d, tensors, kwargs)
+    ours = _outputs_and_grads(_numba, tensors, kwargs)
+    assert numba_calls, "the numba kernels did not run"
+    _assert_close_relative(ours, ref, 1e-5)
+
+
+def test_numba_backend_large_offsets_and_batch(numba_calls):
+    """Batch of 3, 32 channels, offsets up to ~8 px: many samples leave the image on every side."""
+    gen = torch.Generator().manual_seed(5)
+    x = torch.randn(3, 32, 10, 14, generator=gen)
+    offset = 4 * torch.randn(3, 18, 10, 14, generator=gen)
+    offset[:, :, :2] += 9.0  # the top rows sample far below the image
+    mask = torch.rand(3, 9, 10, 14, generator=gen)
+    weight, bias = torch.randn(16, 32, 3, 3, generator=gen), torch.randn(16, generator=gen)
+    tensors, kwargs = (x, offset, weight, bias, mask), dict(stride=1, padding=1, dilation=1)
+    ref = _outputs_and_grads(torchvision.ops.deform_conv2d, tensors, kwargs)
+    _assert_close_relative(_outputs_and_grads(_numba, tensors, kwargs), ref, 1e-5)
+    assert len(numba_calls) == 1
+
+
+@pytest.mark.parametrize("threads", [1, 2])
+def test_numba_backend_thread_counts_agree(threads, numba_calls):
+    tensors, kwargs = _random_case(7, groups=1)
+    ref = _outputs_and_grads(torchvision.ops.deform_conv2d, tensors, kwargs)
+    previous = torch.get_num_threads()
+    torch.set_num_threads(threads)
+    try:
+        ours = _outputs_and_grads(_numba, tensors, kwargs)
+    finally:
+        torch.set_num_threads(previous)
+    _assert_close_relative(ours, ref, 1e-5)
+    assert numba_calls
+
+
+def test_numba_backend_gradcheck_float64(numba_calls):
+    gen = torch.Generator().manual_seed(0)
+
+    def leaves(*shapes, scale=1.0):
+        return [(scale * torch.randn(*s, dtype=torch.float64, generator=gen)).requires_grad_() for s in shapes]
+
+    # 2 offset groups, a mask, stride/padding/dilation: output 4x6.
+    x, offset, weight, bias = leaves((2, 4, 5, 6), (2, 16, 4, 6), (3, 4, 2, 2), (3,))
+    mask = torch.rand(2, 8, 4, 6, dtype=torch.float64, generator=gen, requires_grad=True)
+    assert torch.autograd.gradcheck(
+        lambda *t: _numba(*t[:4], stride=(1, 1), padding=(0, 1), dilation=(1, 2), mask=t[4]),
+        (x, offset, weight, bias, mask))
+    # DCNv1 (no mask), stride 2: output 3x4.
+    x, offset, weight = leaves((1, 3, 5, 6), (1, 8, 3, 4), (2, 3, 2, 2))
+    with torch.no_grad():
+        offset.mul_(1.5)
+    assert torch.autograd.gradcheck(lambda *t: _numba(*t, stride=2, padding=1), (x, offset, weight))
+    assert len(numba_calls) > 2
+
+
+def test_numba_backend_falls_back_where_it_does_not_apply(numba_calls):
+    tensors, kwargs = _random_case(2, groups=2)  # conv groups > 1: the pure-PyTorch paths
+    ref = _outputs_and_grads(torchvision.ops.deform_conv2d, tensors, kwargs)
+    _assert_close_relative(_outputs_and_grads(_numba, tensors, kwargs), ref, 1e-5)
+    tensors, kwargs = _random_case(3, groups=1)
+    x, offset, weight, bias, mask = (t.to(torch.bfloat16) for t in tensors)
+    assert deform_conv2d(x, offset, weight, bias, mask=mask, backend="numba", **kwargs).dtype == torch.bfloat16
+    assert not numba_calls
+
+
+def test_numba_backend_selection(numba_calls):
+    torch.manual_seed(0)
+    layer = DeformConv2d(8, 6, 3, backend="numba")
+    with torch.no_grad():
+        layer.offset_predictor.weight.normal_(0, 0.3)
+    x = torch.randn(2, 8, 9, 11)
+    expected = DeformConv2d(8, 6, 3, backend="torchvision")
+    expected.load_state_dict(layer.state_dict())
+    assert torch.allclose(layer(x), expected(x), atol=1e-5) and len(numba_calls) == 1
+    layer.backend = None
+    try:
+        set_default_backend("numba")
+        assert torch.allclose(layer(x), expected(x), atol=1e-5) and len(numba_calls) == 2
+    finally:
+        set_default_backend("torch")
+
+
+def test_numba_backend_onnx_export_uses_grid_sample(tmp_path, numba_calls):
+    onnx = pytest.importorskip("onnx")
+    layer = DeformConv2d(4, 5, 3, backend="numba").eval()
+    path = tmp_path / "dcn.onnx"
+    torch.onnx.export(layer, (torch.randn(1, 4, 8, 8),), str(path), opset_version=17, dynamo=False)
+    assert "GridSample" in {node.op_type for node in onnx.load(str(path)).graph.node}
+    assert not numba_calls

@@ -1,13 +1,17 @@
-"""Deformable convolution (DCNv1/v2) in pure PyTorch, with torchvision's signature and semantics.
+"""Deformable convolution (DCNv1/v2) with torchvision's signature and semantics.
 
-Two pure-PyTorch paths compute the same function:
+Three paths compute the same function. The default (``backend="torch"``) is pure PyTorch:
 - on CPU (groups == 1, >= 16 channels per offset group), a tiled im2col through ``embedding_bag``
   with a hand-written backward (``deform_conv_tiled.py``), several times faster than torchvision's;
 - everywhere else (GPU, conv groups > 1, few channels, and while tracing for ONNX or
   ``torch.compile``), one ``grid_sample`` for all taps into an im2col buffer and one matmul,
   differentiated by autograd. ``grid_sample`` exports to ONNX (opset >= 16), so exported models
   run in ONNX Runtime.
-Both use torchvision's bilinear rule: corners outside the image contribute zero.
+The optional ``backend="numba"`` runs fused numba CPU kernels (``deform_conv_numba.py``) for CPU
+float32/float64 tensors with conv groups == 1 (any offset groups), compiled on first use and cached
+on disk; elsewhere (other devices or dtypes, groups > 1, while tracing) it silently takes the
+pure-PyTorch paths above, so ONNX export always uses ``grid_sample``.
+All use torchvision's bilinear rule: corners outside the image contribute zero.
 
 ``backend="torchvision"`` calls ``torchvision.ops.deform_conv2d`` instead; the process-wide default
 is set with :func:`set_default_backend` (or per module).
@@ -24,7 +28,7 @@ from torch import Tensor, nn
 from eventdc.errors import EventDCError
 from eventdc.ops.deform_conv_tiled import TiledDeformConv2d, supports
 
-BACKENDS = ("torch", "torchvision")
+BACKENDS = ("torch", "numba", "torchvision")
 _default_backend = "torch"
 
 
@@ -94,7 +98,7 @@ def deform_conv2d(input: Tensor, offset: Tensor, weight: Tensor, bias: Tensor | 
 
         return torchvision.ops.deform_conv2d(input, offset, weight, bias, stride=stride, padding=padding,
                                              dilation=dilation, mask=mask)
-    if backend != "torch":
+    if backend not in BACKENDS:
         raise EventDCError(f"unknown deformable-conv backend {backend!r} (choose from {', '.join(BACKENDS)})")
 
     n, c_in, h, w = input.shape
@@ -105,6 +109,12 @@ def deform_conv2d(input: Tensor, offset: Tensor, weight: Tensor, bias: Tensor | 
     if ho <= 0 or wo <= 0:
         raise EventDCError(f"input {h}x{w} is too small for kernel {kh}x{kw} with this padding/dilation")
     groups, offset_groups = _check_shapes(input, offset, weight, mask, (ho, wo), taps)
+    if backend == "numba" and not _tracing():
+        from eventdc.ops import deform_conv_numba  # imported on first use: numba loads in ~1 s
+
+        if deform_conv_numba.supports(input, groups):
+            out = deform_conv_numba.NumbaDeformConv2d.apply(input, offset, mask, weight, stride, padding, dilation)
+            return out if bias is None else out + bias.view(1, c_out, 1, 1)
     if groups == 1 and input.device.type == "cpu" and supports(input, offset_groups) and not _tracing():
         out = TiledDeformConv2d.apply(input, offset, mask, weight, stride, padding, dilation)
         return out if bias is None else out + bias.view(1, c_out, 1, 1)
