@@ -169,7 +169,15 @@ def _groups(methods: list[str], jobs: int) -> list[tuple[str, ...]]:
 def no_blur_methods() -> list[str]:
     """What the no-blur set is scored for (time): every EventDC variant, the 3 best learned baselines
     on the blur set, and the best non-learned one."""
-    return [*(m for m in TRAINED if m.startswith("eventdc")), *best_baselines(3), min(NON_LEARNED, key=_blur_rmse)]
+    return [*(m for m in TRAINED if m.startswith("eventdc")), *best_baselines(3), best_non_learned()]
+
+
+def best_non_learned() -> str:
+    return min(NON_LEARNED, key=_blur_rmse)
+
+
+def figure_methods() -> list[str]:
+    return ["eventdc-tiny", "eventdc-tiny-no-events", *best_baselines(1), best_non_learned()]
 
 
 def _blur_rmse(method: str) -> float:
@@ -289,7 +297,8 @@ def cmd_figure(args) -> None:
             seen.add(dataset.samples[i].sequence)
         if len(picks) == args.rows:
             break
-    models = {m: _load(m).eval() for m in args.methods}
+    methods = args.methods or figure_methods()
+    models = {m: _load(m).eval() for m in methods}
     columns = max(4, len(models))
     tiles = []
 
@@ -349,7 +358,8 @@ def main(argv: list[str] | None = None) -> None:
     r.add_argument("--threads", type=int, default=2)
     sub.add_parser("ship", help="add eventdc-tiny and the 3 best learned baselines to the shipped weights")
     f = sub.add_parser("figure")
-    f.add_argument("--methods", nargs="+", default=["eventdc-tiny", "eventdc-tiny-no-events", "s2d-cpu"])
+    f.add_argument("--methods", nargs="+", help="default: eventdc-tiny, its no-events ablation, the best "
+                   "learned baseline and the best non-learned method on the blur test set")
     f.add_argument("--rows", type=int, default=3)
     f.add_argument("--out", default=str(ROOT / "docs" / "img" / "cpu_bench_dynamic.png"))
     args = p.parse_args(argv)

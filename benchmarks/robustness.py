@@ -333,6 +333,19 @@ def sweep_table(sweep: Sweep, rows: list[dict], labels: list[str]) -> str:
     return "\n".join(lines)
 
 
+def summary_table(report: dict) -> str:
+    """Markdown: every point of every sweep in one table, RMSE overall and on moving objects per model."""
+    labels = [m["label"] for m in report["models"]]
+    head = ["sweep", "point", "events / sample"] + [f"{lab} {region}" for lab in labels for region in ("all", "dyn")]
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for sweep in report["sweeps"].values():
+        for row in sweep["rows"]:
+            cells = [sweep["title"], row["text"], f"{row['events_per_sample']:,.0f}"]
+            cells += [_cell(_metric(row["results"][lab], region)) for lab in labels for region in ("all", "dynamic")]
+            lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
 def sweep_plot(sweep: Sweep, rows: list[dict], labels: list[str]) -> np.ndarray:
     from eventdc.viz import Series, line_plot
 
@@ -419,7 +432,8 @@ def render_markdown(report: dict) -> str:
            f"× {report['data']['frames']} frames per point, base `{' '.join(report['data']['base'])}`", "",
            "RMSE / MAE in mm over all valid GT pixels and over moving objects (dyn; – where nothing moves); "
            f"the last columns are {report['models'][0]['label']} minus each other model (negative: "
-           f"{report['models'][0]['label']} is better).", ""]
+           f"{report['models'][0]['label']} is better).", "",
+           "## Summary (RMSE, mm)", "", summary_table(report), ""]
     for sweep in report["sweeps"].values():
         out += [f"## {sweep['title']}", "", sweep["table"], "", f"![{sweep['title']}]({sweep['plot']})", ""]
     cases = report.get("gallery") or []

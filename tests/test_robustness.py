@@ -153,6 +153,10 @@ def test_quick_run_matches_an_independent_evaluation_and_resumes(tmp_path, untra
         assert cell in md
         diff = res["tiny"]["all"]["rmse_mm"] - res["nearest"]["all"]["rmse_mm"]
         assert f"| {diff:+.1f} |" in md
+        summary = (f"| Extrinsic rotation error | {row['text']} | {row['events_per_sample']:,.0f} | "
+                   + " | ".join(f"{res[m][r]['rmse_mm']:.1f}" for m in ("tiny", "nearest") for r in ("all", "dynamic"))
+                   + " |")
+        assert summary in md
     assert rows[0]["results"]["nearest"]["all"]["rmse_mm"] != rows[1]["results"]["nearest"]["all"]["rmse_mm"]
     plot = read_png(out / "plots" / "calibration_rotation.png")
     assert plot.shape[:2] == (400, 640)
