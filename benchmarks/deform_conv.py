@@ -1,8 +1,9 @@
-"""Deformable conv on CPU: F.conv2d vs torchvision.ops.deform_conv2d vs eventdc.ops.deform_conv2d.
+"""Deformable conv on CPU: F.conv2d vs torchvision.ops.deform_conv2d vs eventdc.ops.deform_conv2d
+(the default pure-PyTorch backend, "ours", and the optional numba backend).
 
 Run: ``.venv/bin/python benchmarks/deform_conv.py [--repeats 5] [--threads N]``
 
-Every timing is the median of ``--repeats`` runs after one warm-up, all three kernels interleaved
+Every timing is the median of ``--repeats`` runs after one warm-up, all four kernels interleaved
 in one process on the same tensors (3x3 kernel, C->C channels, DCNv2 with a mask, offsets ~ N(0, 1)
 px). Backward is the time of ``out.backward(g)`` for all inputs that need grads: input and weight
 for the conv; input, offset, mask and weight for the deformable ones.
@@ -53,9 +54,13 @@ def bench_shape(shape: tuple[int, int, int, int], repeats: int) -> dict[str, flo
     def ours(*args):
         return deform_conv2d(args[0], args[2], args[1], bias, padding=1, mask=args[3])
 
+    def ours_numba(*args):
+        return deform_conv2d(args[0], args[2], args[1], bias, padding=1, mask=args[3], backend="numba")
+
     results = {}
     for name, fn, inputs in (("conv", conv, (x, weight)), ("torchvision", tv, (x, weight, offset, mask)),
-                             ("ours", ours, (x, weight, offset, mask))):
+                             ("ours", ours, (x, weight, offset, mask)),
+                             ("numba", ours_numba, (x, weight, offset, mask))):
         with torch.no_grad():
             results[f"{name}_fwd"] = _time(lambda: fn(*inputs), repeats)
         leaves = [t.detach().requires_grad_() for t in inputs]
@@ -78,16 +83,16 @@ def main() -> None:
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
     print(f"# torch {torch.__version__}, {args.threads} threads, {platform.processor() or platform.machine()}")
-    print("| N,C,H,W | conv fwd ms | tv fwd ms | ours fwd ms | tv/conv | ours/conv | "
-          "conv bwd ms | tv bwd ms | ours bwd ms | tv/conv bwd | ours/conv bwd |")
-    print("|---|---|---|---|---|---|---|---|---|---|---|")
+    print("| N,C,H,W | conv fwd ms | tv fwd ms | ours fwd ms | numba fwd ms | tv/conv | ours/conv | numba/conv | "
+          "conv bwd ms | tv bwd ms | ours bwd ms | numba bwd ms | tv/conv bwd | ours/conv bwd | numba/conv bwd |")
+    print("|---" * 15 + "|")
     for shape in SHAPES:
         r = bench_shape(shape, args.repeats)
-        print(f"| {','.join(map(str, shape))} | {r['conv_fwd']:.1f} | {r['torchvision_fwd']:.1f} | "
-              f"{r['ours_fwd']:.1f} | {r['torchvision_fwd'] / r['conv_fwd']:.1f}x | "
-              f"{r['ours_fwd'] / r['conv_fwd']:.1f}x | {r['conv_bwd']:.1f} | {r['torchvision_bwd']:.1f} | "
-              f"{r['ours_bwd']:.1f} | {r['torchvision_bwd'] / r['conv_bwd']:.1f}x | "
-              f"{r['ours_bwd'] / r['conv_bwd']:.1f}x |", flush=True)
+        cells = [",".join(map(str, shape))]
+        for phase in ("fwd", "bwd"):
+            times = [r[f"{name}_{phase}"] for name in ("conv", "torchvision", "ours", "numba")]
+            cells += [f"{t:.1f}" for t in times] + [f"{t / times[0]:.1f}x" for t in times[1:]]
+        print("| " + " | ".join(cells) + " |", flush=True)
 
 
 if __name__ == "__main__":

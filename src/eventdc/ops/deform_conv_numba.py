@@ -27,6 +27,9 @@ cached on disk (``cache=True``), so later processes start at once.
 
 from __future__ import annotations
 
+import threading
+from concurrent.futures import ThreadPoolExecutor
+
 import numba
 import numpy as np
 import torch
@@ -44,177 +47,222 @@ def supports(x: Tensor, groups: int) -> bool:
     return x.device.type == "cpu" and groups == 1 and x.dtype in (torch.float32, torch.float64)
 
 
-def _threads() -> int:
-    """Follow torch's thread count (capped by numba's pool size)."""
-    n = max(1, min(torch.get_num_threads(), numba.config.NUMBA_NUM_THREADS))
-    numba.set_num_threads(n)
-    return n
+class _Workers:
+    """A pool of ``torch.get_num_threads()`` Python threads, each running torch single-threaded.
+
+    Why not ``prange`` + torch's own parallel matmul: numba's and torch's OpenMP runtimes are two
+    separate thread pools, and each spins a few ms after every parallel region; alternating them
+    per tile left both fighting for the cores. Here each worker takes whole tiles (numba kernel with
+    the GIL released, then a single-threaded matmul on its own, L2-resident tile): no barriers and no
+    spinning between tiles.
+    """
+
+    def __init__(self) -> None:
+        self.pool: ThreadPoolExecutor | None = None
+        self.size = 0
+        self.lock = threading.Lock()
+
+    def get(self, size: int) -> ThreadPoolExecutor:
+        with self.lock:
+            if self.pool is None or self.size != size:
+                if self.pool is not None:
+                    self.pool.shutdown(wait=True)
+                self.pool, self.size = ThreadPoolExecutor(size, thread_name_prefix="eventdc-dcn"), size
+                # One init job per worker (the barrier keeps each on its own thread). torch's thread
+                # count is per thread for OpenMP/MKL, but set_num_threads also changes the default
+                # that new threads start with: restore it for the caller.
+                barrier, threads = threading.Barrier(size), torch.get_num_threads()
+                list(self.pool.map(lambda _: (torch.set_num_threads(1), barrier.wait()), range(size)))
+                torch.set_num_threads(threads)
+            return self.pool
+
+    def run(self, job, count: int) -> list:
+        """``job(worker_index)`` for ``count`` workers in parallel; their results, in order."""
+        if count == 1:
+            return [job(0)]
+        return list(self.get(torch.get_num_threads()).map(job, range(count)))
 
 
-@numba.njit(cache=True, nogil=True, parallel=True)
-def _columns_kernel(table, offset, mask, has_mask, base_y, base_x, lo, hi, wo, h, w, one, cols):
+_workers = _Workers()
+
+
+# Kernel layout. A tile's samples are visited tap by tap (and offset group): first one vectorised
+# pass over the tile's pixels turns positions into a corner index and fractions (``_corners``),
+# then one pass per sample does the C-long work. Per-sample scalar work (floor, tests, index) costs
+# as much as the channel loop when C is 32-64, and this way it runs 8-16 samples per instruction.
+# The channel loops index flat 1-D views with unsigned integers: no slice objects per sample (each
+# costs reference counting) and no negative-index wraparound tests, so they vectorise too.
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def _corners(ys, xs, mask, has_mask, ch, lo, hi, limits, wp, c_all, first_channel, one, index, fy, fx, mw):
+    """For pixels lo..hi of sample plane ``ch``: flat table index of the top-left corner (-1 where
+    all 4 corners are outside the image: -1 <= y < H and -1 <= x < W fails), fractions, mask."""
+    h_f, w_f = limits
+    for i in range(hi - lo):
+        y = ys[ch, lo + i]
+        x = xs[ch, lo + i]
+        inside = (y >= -one) & (y < h_f) & (x >= -one) & (x < w_f)
+        y = min(max(y, -one), h_f)  # keeps the index arithmetic finite where the sample is outside
+        x = min(max(x, -one), w_f)
+        y0 = np.floor(y)
+        x0 = np.floor(x)
+        fy[i] = y - y0
+        fx[i] = x - x0
+        mw[i] = mask[ch, lo + i] if has_mask else one
+        corner = ((np.int64(y0) + 1) * wp + np.int64(x0) + 1) * c_all + first_channel  # +1: the zero border
+        index[i] = corner if inside else -1
+
+
+@numba.njit(cache=True, nogil=True, fastmath={"contract"})
+def _columns_kernel(table, ys, xs, mask, has_mask, n_taps, lo, hi, limits, one, cols):
     """cols[i, k·C + g·Cg + c] = mask · bilinear(table, y, x)[g·Cg + c] for output pixel lo + i.
 
-    table (Hp, Wp, C) zero-bordered channels-last input; offset (2·G·K, L); mask (G·K, L);
-    base_y (K, Ho), base_x (K, Wo) undeformed positions in the input dtype.
+    table (Hp, Wp, C): zero-bordered channels-last input; ys, xs (G·K, L): sampling positions, plane
+    g·K + k for offset group g and tap k; mask (G·K, L); limits: (H, W) in the input dtype.
     """
-    n_taps = base_y.shape[0]
-    c_all = table.shape[2]
-    n_groups = offset.shape[0] // (2 * n_taps)
+    n_planes = ys.shape[0]
+    wp, c_all = table.shape[1], table.shape[2]
+    n_groups = n_planes // n_taps
     cg = c_all // n_groups
+    tab = table.reshape(-1)
+    out = cols.reshape(-1)
+    n_c, right, down, row = np.uint64(cg), np.uint64(c_all), np.uint64(wp * c_all), np.uint64(cols.shape[1])
     zero = one - one
-    for i in numba.prange(hi - lo):
-        pix = lo + i
-        oy = pix // wo
-        ox = pix - oy * wo
-        for k in range(n_taps):
-            for g in range(n_groups):
-                ch = g * n_taps + k
-                col0 = k * c_all + g * cg
-                y = base_y[k, oy] + offset[2 * ch, pix]
-                x = base_x[k, ox] + offset[2 * ch + 1, pix]
-                if not (y >= -1 and y < h and x >= -1 and x < w):
-                    for c in range(cg):
-                        cols[i, col0 + c] = zero
-                    continue
-                m = mask[ch, pix] if has_mask else one
-                y0 = np.floor(y)
-                x0 = np.floor(x)
-                fy = y - y0
-                fx = x - x0
-                hy = one - fy
-                hx = one - fx
-                w00 = hy * hx * m
-                w01 = hy * fx * m
-                w10 = fy * hx * m
-                w11 = fy * fx * m
-                iy = int(y0) + 1  # +1: the zero border
-                ix = int(x0) + 1
-                r0 = table[iy, ix, g * cg:(g + 1) * cg]
-                r1 = table[iy, ix + 1, g * cg:(g + 1) * cg]
-                r2 = table[iy + 1, ix, g * cg:(g + 1) * cg]
-                r3 = table[iy + 1, ix + 1, g * cg:(g + 1) * cg]
-                out = cols[i, col0:col0 + cg]
-                for c in range(cg):
-                    out[c] = w00 * r0[c] + w01 * r1[c] + w10 * r2[c] + w11 * r3[c]
-
-
-@numba.njit(cache=True, nogil=True, parallel=True, fastmath={"reassoc", "contract"})
-def _backward_kernel(table, offset, mask, has_mask, base_y, base_x, lo, hi, wo, h, w, one,
-                     grad_cols, cols, need_cols, grad_tables, need_x, grad_offset, need_offset,
-                     grad_mask, need_mask):
-    """One pass over a tile's samples: input gradient (into ``grad_tables[chunk]``), offset and
-    mask gradients (into ``grad_offset``/``grad_mask`` (.., L)) and the tile's columns."""
-    n_taps = base_y.shape[0]
-    c_all = table.shape[2]
-    n_groups = offset.shape[0] // (2 * n_taps)
-    cg = c_all // n_groups
-    zero = one - one
-    n_chunks = grad_tables.shape[0]
     count = hi - lo
+    index = np.empty(count, np.int64)
+    fy, fx, mw = np.empty(count, ys.dtype), np.empty(count, ys.dtype), np.empty(count, ys.dtype)
+    for ch in range(n_planes):
+        g, k = ch // n_taps, ch % n_taps
+        _corners(ys, xs, mask, has_mask, ch, lo, hi, limits, wp, c_all, g * cg, one, index, fy, fx, mw)
+        col0 = np.uint64(k * c_all + g * cg)
+        for i in range(count):
+            o = np.uint64(i) * row + col0
+            if index[i] < 0:
+                for c in range(n_c):
+                    out[o + c] = zero
+                continue
+            p = np.uint64(index[i])
+            hy, hx = one - fy[i], one - fx[i]
+            w00, w01, w10, w11 = hy * hx * mw[i], hy * fx[i] * mw[i], fy[i] * hx * mw[i], fy[i] * fx[i] * mw[i]
+            for c in range(n_c):
+                out[o + c] = (w00 * tab[p + c] + w01 * tab[p + right + c]
+                              + w10 * tab[p + down + c] + w11 * tab[p + down + right + c])
+
+
+@numba.njit(cache=True, nogil=True, fastmath={"reassoc", "contract"})
+def _backward_kernel(table, ys, xs, mask, has_mask, n_taps, lo, hi, limits, one, grad_cols, cols, need_cols,
+                     grad_table, need_x, grad_ys, grad_xs, need_offset, grad_mask, need_mask):
+    """One pass over a tile's samples: input gradient (added into ``grad_table``, laid out as
+    ``table``), position and mask gradients (into ``grad_ys``/``grad_xs``/``grad_mask``, laid out as
+    ``ys``) and, when ``need_cols``, the tile's columns as ``_columns_kernel``."""
+    n_planes = ys.shape[0]
+    wp, c_all = table.shape[1], table.shape[2]
+    n_groups = n_planes // n_taps
+    cg = c_all // n_groups
+    tab = table.reshape(-1)
+    gtab = grad_table.reshape(-1)
+    gcol = grad_cols.reshape(-1)
+    out = cols.reshape(-1)
+    n_c, right, down, row = np.uint64(cg), np.uint64(c_all), np.uint64(wp * c_all), np.uint64(grad_cols.shape[1])
+    zero = one - one
     need_dots = need_offset or need_mask
-    for chunk in numba.prange(n_chunks):
-        gt = grad_tables[chunk]
-        for i in range(chunk * count // n_chunks, (chunk + 1) * count // n_chunks):
-            pix = lo + i
-            oy = pix // wo
-            ox = pix - oy * wo
-            for k in range(n_taps):
-                for g in range(n_groups):
-                    ch = g * n_taps + k
-                    col0 = k * c_all + g * cg
-                    y = base_y[k, oy] + offset[2 * ch, pix]
-                    x = base_x[k, ox] + offset[2 * ch + 1, pix]
-                    if not (y >= -1 and y < h and x >= -1 and x < w):
-                        # All 4 corners outside the image: zero value and gradients; outputs start at zero.
-                        if need_cols:
-                            for c in range(cg):
-                                cols[i, col0 + c] = zero
-                        continue
-                    m = mask[ch, pix] if has_mask else one
-                    y0 = np.floor(y)
-                    x0 = np.floor(x)
-                    fy = y - y0
-                    fx = x - x0
-                    hy = one - fy
-                    hx = one - fx
-                    iy = int(y0) + 1
-                    ix = int(x0) + 1
-                    gc = grad_cols[i, col0:col0 + cg]
-                    if need_dots or need_cols:
-                        r0 = table[iy, ix, g * cg:(g + 1) * cg]
-                        r1 = table[iy, ix + 1, g * cg:(g + 1) * cg]
-                        r2 = table[iy + 1, ix, g * cg:(g + 1) * cg]
-                        r3 = table[iy + 1, ix + 1, g * cg:(g + 1) * cg]
-                        w00 = hy * hx
-                        w01 = hy * fx
-                        w10 = fy * hx
-                        w11 = fy * fx
-                        if need_dots:
-                            s_val = zero
-                            s_y = zero
-                            s_x = zero
-                            for c in range(cg):
-                                a, b, d, e = r0[c], r1[c], r2[c], r3[c]
-                                s_val += gc[c] * (w00 * a + w01 * b + w10 * d + w11 * e)
-                                s_y += gc[c] * (hx * (d - a) + fx * (e - b))
-                                s_x += gc[c] * (hy * (b - a) + fy * (e - d))
-                            if need_offset:
-                                grad_offset[2 * ch, pix] = m * s_y
-                                grad_offset[2 * ch + 1, pix] = m * s_x
-                            if need_mask:
-                                grad_mask[ch, pix] = s_val
-                        if need_cols:
-                            out = cols[i, col0:col0 + cg]
-                            w00m, w01m, w10m, w11m = w00 * m, w01 * m, w10 * m, w11 * m
-                            for c in range(cg):
-                                out[c] = w00m * r0[c] + w01m * r1[c] + w10m * r2[c] + w11m * r3[c]
-                    if need_x:
-                        # One loop per corner: each is a plain a += s·b that vectorises.
-                        for dy in range(2):
-                            wy = (hy if dy == 0 else fy) * m
-                            for dx in range(2):
-                                wgt = wy * (hx if dx == 0 else fx)
-                                dst = gt[iy + dy, ix + dx, g * cg:(g + 1) * cg]
-                                for c in range(cg):
-                                    dst[c] += wgt * gc[c]
+    count = hi - lo
+    index = np.empty(count, np.int64)
+    fy, fx, mw = np.empty(count, ys.dtype), np.empty(count, ys.dtype), np.empty(count, ys.dtype)
+    for ch in range(n_planes):
+        g, k = ch // n_taps, ch % n_taps
+        _corners(ys, xs, mask, has_mask, ch, lo, hi, limits, wp, c_all, g * cg, one, index, fy, fx, mw)
+        col0 = np.uint64(k * c_all + g * cg)
+        for i in range(count):
+            o = np.uint64(i) * row + col0
+            if index[i] < 0:
+                # No corner inside the image: zero value and gradients (the gradients start at zero).
+                if need_cols:
+                    for c in range(n_c):
+                        out[o + c] = zero
+                continue
+            p = np.uint64(index[i])
+            ly, lx, m = fy[i], fx[i], mw[i]
+            hy, hx = one - ly, one - lx
+            w00, w01, w10, w11 = hy * hx, hy * lx, ly * hx, ly * lx
+            if need_dots:
+                s_val = zero
+                s_y = zero
+                s_x = zero
+                for c in range(n_c):
+                    a = tab[p + c]
+                    b = tab[p + right + c]
+                    d = tab[p + down + c]
+                    e = tab[p + down + right + c]
+                    gc = gcol[o + c]
+                    s_val += gc * (w00 * a + w01 * b + w10 * d + w11 * e)
+                    s_y += gc * (hx * (d - a) + lx * (e - b))
+                    s_x += gc * (hy * (b - a) + ly * (e - d))
+                if need_offset:
+                    grad_ys[ch, lo + i] = m * s_y
+                    grad_xs[ch, lo + i] = m * s_x
+                if need_mask:
+                    grad_mask[ch, lo + i] = s_val
+            w00, w01, w10, w11 = w00 * m, w01 * m, w10 * m, w11 * m
+            if need_cols:
+                for c in range(n_c):
+                    out[o + c] = (w00 * tab[p + c] + w01 * tab[p + right + c]
+                                  + w10 * tab[p + down + c] + w11 * tab[p + down + right + c])
+            if need_x:
+                # One loop per corner: each is a plain a += s·b that vectorises.
+                for c in range(n_c):
+                    gtab[p + c] += w00 * gcol[o + c]
+                for c in range(n_c):
+                    gtab[p + right + c] += w01 * gcol[o + c]
+                for c in range(n_c):
+                    gtab[p + down + c] += w10 * gcol[o + c]
+                for c in range(n_c):
+                    gtab[p + down + right + c] += w11 * gcol[o + c]
 
 
 class _Plan:
-    """Shapes, numpy views and undeformed positions shared by forward and backward."""
+    """Shapes, sampling positions and numpy views shared by forward and backward."""
 
     def __init__(self, x: Tensor, offset: Tensor, mask: Tensor | None, weight: Tensor, stride, padding, dilation):
         self.n, self.c, self.h, self.w = x.shape
-        self.c_out, _, kh, self.kw = weight.shape
-        self.k = kh * self.kw
+        self.c_out, _, kh, kw = weight.shape
+        self.k = kh * kw
         self.ho, self.wo = offset.shape[2:]
         self.l = self.ho * self.wo
-        self.dtype = x.dtype
+        self.g = offset.shape[1] // (2 * self.k)
         self.one = np.float32(1) if x.dtype == torch.float32 else np.float64(1)
+        self.limits = (self.one * self.h, self.one * self.w)
         self.tile = max(1, TILE_BYTES // (x.element_size() * self.k * self.c))
-        ky = torch.arange(kh, dtype=x.dtype).repeat_interleave(self.kw) * dilation[0]
-        kx = torch.arange(self.kw, dtype=x.dtype).repeat(kh) * dilation[1]
+        # Positions as torchvision forms them: integer base + offset, in the input dtype.
+        ky = torch.arange(kh, dtype=x.dtype).repeat_interleave(kw) * dilation[0]
+        kx = torch.arange(kw, dtype=x.dtype).repeat(kh) * dilation[1]
         oy = torch.arange(self.ho, dtype=x.dtype) * stride[0] - padding[0]
         ox = torch.arange(self.wo, dtype=x.dtype) * stride[1] - padding[1]
-        self.base_y = (ky[:, None] + oy[None]).numpy()
-        self.base_x = (kx[:, None] + ox[None]).numpy()
-        self.offset = offset.detach().contiguous().view(self.n, -1, self.l).numpy()
+        base_y = (ky[:, None, None] + oy[None, :, None]).expand(self.k, self.ho, self.wo).reshape(self.k, self.l)
+        base_x = (kx[:, None, None] + ox[None, None, :]).expand(self.k, self.ho, self.wo).reshape(self.k, self.l)
+        off = offset.detach().view(self.n, self.g, self.k, 2, self.l)
+        self.ys = (off[:, :, :, 0] + base_y).reshape(self.n, self.g * self.k, self.l).numpy()
+        self.xs = (off[:, :, :, 1] + base_x).reshape(self.n, self.g * self.k, self.l).numpy()
         self.has_mask = mask is not None
-        self.mask = (mask.detach().contiguous().view(self.n, -1, self.l).numpy() if self.has_mask
-                     else np.zeros((self.n, 1, 1), self.base_y.dtype))
+        self.mask = (mask.detach().reshape(self.n, self.g * self.k, self.l).contiguous().numpy() if self.has_mask
+                     else np.zeros((self.n, 1, 1), self.one.dtype))
         self.weight_kc = weight.detach().permute(0, 2, 3, 1).reshape(self.c_out, self.k * self.c)
 
     def table(self, x: Tensor) -> np.ndarray:
         """Channels-last, 1-pixel zero-bordered input: (N, H+2, W+2, C)."""
         return F.pad(x.detach(), (1, 1, 1, 1)).permute(0, 2, 3, 1).contiguous().numpy()
 
+    @property
+    def n_tiles(self) -> int:
+        return -(-self.l // self.tile)
+
     def tiles(self):
         for lo in range(0, self.l, self.tile):
             yield lo, min(self.l, lo + self.tile)
 
     def geometry(self, b: int) -> tuple:
-        """The kernels' leading arguments for image ``b`` (after the table)."""
-        return (self.offset[b], self.mask[b], self.has_mask, self.base_y, self.base_x)
+        """The kernels' arguments for image ``b`` after the table, up to the tile."""
+        return (self.ys[b], self.xs[b], self.mask[b], self.has_mask, self.k)
 
 
 class NumbaDeformConv2d(torch.autograd.Function):
@@ -222,18 +270,21 @@ class NumbaDeformConv2d(torch.autograd.Function):
 
     @staticmethod
     def forward(ctx, x, offset, mask, weight, stride, padding, dilation):
-        _threads()
         plan = _Plan(x, offset, mask, weight, stride, padding, dilation)
         table = plan.table(x)
         out = x.new_empty(plan.n, plan.l, plan.c_out)
-        cols = x.new_empty(plan.tile, plan.k * plan.c)
-        cols_np = cols.numpy()
         weight_t = plan.weight_kc.t()
-        for b in range(plan.n):
-            for lo, hi in plan.tiles():
-                _columns_kernel(table[b], *plan.geometry(b), lo, hi, plan.wo, plan.h, plan.w,
-                                plan.one, cols_np)
+        tiles = iter([(b, lo, hi) for b in range(plan.n) for lo, hi in plan.tiles()])
+
+        def job(_):
+            # Tiles are taken in turn (list iterators are thread-safe): no reductions, any order.
+            cols = x.new_empty(plan.tile, plan.k * plan.c)
+            cols_np = cols.numpy()
+            for b, lo, hi in tiles:
+                _columns_kernel(table[b], *plan.geometry(b), lo, hi, plan.limits, plan.one, cols_np)
                 torch.mm(cols[:hi - lo], weight_t, out=out[b, lo:hi])
+
+        _workers.run(job, min(torch.get_num_threads(), plan.n * plan.n_tiles))
         ctx.save_for_backward(x, offset, mask, weight)
         ctx.conv_args = (stride, padding, dilation)
         return out.view(plan.n, plan.ho, plan.wo, plan.c_out).permute(0, 3, 1, 2).contiguous()
@@ -242,39 +293,51 @@ class NumbaDeformConv2d(torch.autograd.Function):
     @once_differentiable
     def backward(ctx, grad_out):
         x, offset, mask, weight = ctx.saved_tensors
-        n_chunks = _threads()
         plan = _Plan(x, offset, mask, weight, *ctx.conv_args)
         need_x, need_offset, need_mask, need_weight = ctx.needs_input_grad[:4]
         need_mask = need_mask and mask is not None
         table = plan.table(x)
         grad_rows = grad_out.permute(0, 2, 3, 1).reshape(plan.n, plan.l, plan.c_out)
-        kc = plan.k * plan.c
-        grad_cols = x.new_empty(plan.tile, kc)
-        cols = x.new_empty(plan.tile if need_weight else 1, kc)
-        grad_tables = x.new_zeros((n_chunks, *table.shape[1:]) if need_x else (1, 1, 1, 1))
         grad_x = x.new_empty(x.shape) if need_x else None
-        grad_offset = x.new_zeros(plan.offset.shape) if need_offset else x.new_zeros(1, 1, 1)
+        # Position gradients (N, 2, G·K, L): d/dy and d/dx of each sample, i.e. of its offset.
+        grad_pos = x.new_zeros((plan.n, 2, *plan.ys.shape[1:]) if need_offset else (1, 2, 1, 1))
         grad_mask = x.new_zeros(plan.mask.shape) if need_mask else x.new_zeros(1, 1, 1)
-        grad_weight_kc = torch.zeros_like(plan.weight_kc) if need_weight else None
-        grad_cols_np, cols_np, grad_tables_np = grad_cols.numpy(), cols.numpy(), grad_tables.numpy()
-        for b in range(plan.n):
-            if need_x and b:
-                grad_tables.zero_()
-            g_off = grad_offset[b].numpy() if need_offset else grad_offset[0].numpy()
-            g_mask = grad_mask[b].numpy() if need_mask else grad_mask[0].numpy()
-            for lo, hi in plan.tiles():
+        workers = min(torch.get_num_threads(), plan.n_tiles)
+        kc = plan.k * plan.c
+
+        def job(worker: int, b: int):
+            # Tiles worker, worker + workers, ... of image b: a fixed split, so that the per-worker
+            # sums (input and weight gradients) and hence the result do not depend on timing.
+            grad_cols = x.new_empty(plan.tile, kc)
+            cols = x.new_empty(plan.tile if need_weight else 1, kc)
+            grad_table = x.new_zeros(table.shape[1:] if need_x else (1, 1, 1))
+            grad_weight_kc = torch.zeros_like(plan.weight_kc) if need_weight else None
+            g_pos = grad_pos[b if need_offset else 0].numpy()
+            g_mask = grad_mask[b if need_mask else 0].numpy()
+            for lo, hi in list(plan.tiles())[worker::workers]:
                 g_out = grad_rows[b, lo:hi]
                 torch.mm(g_out, plan.weight_kc, out=grad_cols[:hi - lo])
-                _backward_kernel(table[b], *plan.geometry(b), lo, hi, plan.wo, plan.h, plan.w,
-                                 plan.one, grad_cols_np, cols_np, need_weight, grad_tables_np, need_x,
-                                 g_off, need_offset, g_mask, need_mask)
+                _backward_kernel(table[b], *plan.geometry(b), lo, hi, plan.limits, plan.one,
+                                 grad_cols.numpy(), cols.numpy(), need_weight, grad_table.numpy(), need_x,
+                                 g_pos[0], g_pos[1], need_offset, g_mask, need_mask)
                 if need_weight:
                     grad_weight_kc.addmm_(g_out.t(), cols[:hi - lo])
+            return grad_table, grad_weight_kc
+
+        grad_weight_kc = torch.zeros_like(plan.weight_kc) if need_weight else None
+        for b in range(plan.n):
+            parts = _workers.run(lambda worker: job(worker, b), workers)
             if need_x:
-                summed = grad_tables.sum(0) if n_chunks > 1 else grad_tables[0]
+                summed = parts[0][0] if workers == 1 else torch.stack([p[0] for p in parts]).sum(0)
                 grad_x[b] = summed[1:plan.h + 1, 1:plan.w + 1].permute(2, 0, 1)
+            if need_weight:
+                for part in parts:
+                    grad_weight_kc += part[1]
         grad_weight = None
         if need_weight:
             grad_weight = grad_weight_kc.view(plan.c_out, *weight.shape[2:], plan.c).permute(0, 3, 1, 2)
-        return (grad_x, grad_offset.view(offset.shape) if need_offset else None,
-                grad_mask.view(mask.shape) if need_mask else None, grad_weight, None, None, None)
+        grad_offset = None
+        if need_offset:  # (N, 2, G·K, L) -> (N, G·K, 2, L): the (dy, dx) pairs of the offset layout
+            grad_offset = grad_pos.transpose(1, 2).reshape(offset.shape)
+        return (grad_x, grad_offset, grad_mask.view(mask.shape) if need_mask else None, grad_weight,
+                None, None, None)
