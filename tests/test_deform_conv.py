@@ -261,6 +261,11 @@ def test_numba_backend_falls_back_where_it_does_not_apply(numba_calls):
     x, offset, weight, bias, mask = (t.to(torch.bfloat16) for t in tensors)
     assert deform_conv2d(x, offset, weight, bias, mask=mask, backend="numba", **kwargs).dtype == torch.bfloat16
     assert not numba_calls
+    from eventdc.ops.deform_conv_numba import supports
+
+    x32, x64 = torch.zeros(1, 4, 5, 5), torch.zeros(1, 4, 5, 5, dtype=torch.float64)
+    assert supports(x32, 1, x32, None, x32) and supports(x64, 1, x64)
+    assert not supports(x32, 2) and not supports(x64, 1, x32) and not supports(x32.half(), 1)
 
 
 def test_numba_backend_selection(numba_calls):

@@ -3,14 +3,16 @@
 Why: the pure-PyTorch tiled path (``deform_conv_tiled.py``) spends most of its time in separate
 memory passes (index arithmetic, gather, weighting, and above all PyTorch's row scatter in the
 backward). Here each of those is one numba loop over the samples of a tile of output pixels:
-- forward: a parallel kernel writes the tile's bilinear × mask im2col columns, a (tile, K·C)
-  matrix sized for L2, and one matmul with the (K·C, C_out) weights writes the tile's output;
+- forward: a kernel writes the tile's bilinear × mask im2col columns, a (tile, K·C) matrix sized
+  for L2, and one matmul with the (K·C, C_out) weights writes the tile's output rows;
 - backward: ``grad_cols = grad_out_tile @ W`` (matmul), then ONE kernel per tile that reads the 4
   corners of every sample once and from them scatters the input gradient, forms the offset and
   mask gradients (dot products of ``grad_cols`` with the corner differences) and recomputes the
-  tile's columns for ``grad_weight = grad_out_tileᵀ @ cols``.
-The input gradient is scattered into one private buffer per chunk of the tile (one chunk per
-thread), summed at the end of each image: no atomics, deterministic for a given thread count.
+  tile's columns for ``grad_weight += grad_out_tileᵀ @ cols``.
+Parallelism: ``torch.get_num_threads()`` worker threads each take whole tiles (see ``_Workers``).
+In the backward, tile t of an image goes to worker t mod T, which scatters into its own input- and
+weight-gradient buffers, summed once per image: no atomics, and the result does not depend on
+timing (only, at rounding level, on the thread count).
 
 Bilinear rule, as torchvision's: corners outside the image contribute 0, to the value and to
 every gradient. So a sample has no effect unless -1 <= y < H and -1 <= x < W (exactly on
@@ -27,6 +29,7 @@ cached on disk (``cache=True``), so later processes start at once.
 
 from __future__ import annotations
 
+import os
 import threading
 from concurrent.futures import ThreadPoolExecutor
 
@@ -42,9 +45,11 @@ from torch.autograd.function import once_differentiable
 TILE_BYTES = 1 << 20
 
 
-def supports(x: Tensor, groups: int) -> bool:
-    """Whether the numba kernels serve this call (else ``deform_conv2d`` uses the torch paths)."""
-    return x.device.type == "cpu" and groups == 1 and x.dtype in (torch.float32, torch.float64)
+def supports(x: Tensor, groups: int, *others: Tensor | None) -> bool:
+    """Whether the numba kernels serve this call (else ``deform_conv2d`` uses the torch paths):
+    CPU, conv groups == 1, float32 or float64, and ``others`` (offset, mask, weight) alike."""
+    return (x.device.type == "cpu" and groups == 1 and x.dtype in (torch.float32, torch.float64)
+            and all(t is None or (t.device == x.device and t.dtype == x.dtype) for t in others))
 
 
 class _Workers:
@@ -61,6 +66,11 @@ class _Workers:
         self.pool: ThreadPoolExecutor | None = None
         self.size = 0
         self.lock = threading.Lock()
+        # A forked child (e.g. a DataLoader worker) inherits the pool object but not its threads.
+        os.register_at_fork(after_in_child=self._forget)
+
+    def _forget(self) -> None:
+        self.pool, self.size, self.lock = None, 0, threading.Lock()
 
     def get(self, size: int) -> ThreadPoolExecutor:
         with self.lock:
@@ -328,7 +338,9 @@ class NumbaDeformConv2d(torch.autograd.Function):
         for b in range(plan.n):
             parts = _workers.run(lambda worker: job(worker, b), workers)
             if need_x:
-                summed = parts[0][0] if workers == 1 else torch.stack([p[0] for p in parts]).sum(0)
+                summed = parts[0][0]
+                for part in parts[1:]:
+                    summed += part[0]
                 grad_x[b] = summed[1:plan.h + 1, 1:plan.w + 1].permute(2, 0, 1)
             if need_weight:
                 for part in parts:
