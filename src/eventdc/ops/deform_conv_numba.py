@@ -3,12 +3,12 @@
 Why: the pure-PyTorch tiled path (``deform_conv_tiled.py``) spends most of its time in separate
 memory passes (index arithmetic, gather, weighting, and above all PyTorch's row scatter in the
 backward). Here each of those is one numba loop over the samples of a tile of output pixels:
-- forward: a kernel writes the tile's bilinear × mask im2col columns, a (tile, K·C) matrix sized
-  for L2, and one matmul with the (K·C, C_out) weights writes the tile's output rows;
-- backward: ``grad_cols = grad_out_tile @ W`` (matmul), then ONE kernel per tile that reads the 4
-  corners of every sample once and from them scatters the input gradient, forms the offset and
-  mask gradients (dot products of ``grad_cols`` with the corner differences) and recomputes the
-  tile's columns for ``grad_weight += grad_out_tileᵀ @ cols``.
+- forward: ``_tile_kernel`` writes the tile's bilinear × mask im2col columns, a (tile, K·C) matrix
+  sized for L2, and one matmul with the (K·C, C_out) weights writes the tile's output rows;
+- backward: ``grad_cols = grad_out_tile @ W`` (matmul), then ONE ``_tile_kernel`` pass per tile
+  that reads the 4 corners of every sample once and from them scatters the input gradient, forms
+  the offset and mask gradients (dot products of ``grad_cols`` with the corner differences) and
+  recomputes the tile's columns for ``grad_weight += grad_out_tileᵀ @ cols``.
 Parallelism: ``torch.get_num_threads()`` worker threads each take whole tiles (see ``_Workers``).
 In the backward, tile t of an image goes to worker t mod T, which scatters into its own input- and
 weight-gradient buffers, summed once per image: no atomics, and the result does not depend on
@@ -39,6 +39,8 @@ import torch
 import torch.nn.functional as F
 from torch import Tensor
 from torch.autograd.function import once_differentiable
+
+from eventdc.ops.deform_conv import _base_grid
 
 # Bytes of im2col columns per tile: the tile's columns, its grad_cols and a core's share of the
 # input stay in L2 (2 MiB per core on the reference machine) while the matmul reads them.
@@ -123,48 +125,20 @@ def _corners(ys, xs, mask, has_mask, ch, lo, hi, limits, wp, c_all, first_channe
         index[i] = corner if inside else -1
 
 
-@numba.njit(cache=True, nogil=True, fastmath={"contract"})
-def _columns_kernel(table, ys, xs, mask, has_mask, n_taps, lo, hi, limits, one, cols):
-    """cols[i, k·C + g·Cg + c] = mask · bilinear(table, y, x)[g·Cg + c] for output pixel lo + i.
-
-    table (Hp, Wp, C): zero-bordered channels-last input; ys, xs (G·K, L): sampling positions, plane
-    g·K + k for offset group g and tap k; mask (G·K, L); limits: (H, W) in the input dtype.
-    """
-    n_planes = ys.shape[0]
-    wp, c_all = table.shape[1], table.shape[2]
-    n_groups = n_planes // n_taps
-    cg = c_all // n_groups
-    tab = table.reshape(-1)
-    out = cols.reshape(-1)
-    n_c, right, down, row = np.uint64(cg), np.uint64(c_all), np.uint64(wp * c_all), np.uint64(cols.shape[1])
-    zero = one - one
-    count = hi - lo
-    index = np.empty(count, np.int64)
-    fy, fx, mw = np.empty(count, ys.dtype), np.empty(count, ys.dtype), np.empty(count, ys.dtype)
-    for ch in range(n_planes):
-        g, k = ch // n_taps, ch % n_taps
-        _corners(ys, xs, mask, has_mask, ch, lo, hi, limits, wp, c_all, g * cg, one, index, fy, fx, mw)
-        col0 = np.uint64(k * c_all + g * cg)
-        for i in range(count):
-            o = np.uint64(i) * row + col0
-            if index[i] < 0:
-                for c in range(n_c):
-                    out[o + c] = zero
-                continue
-            p = np.uint64(index[i])
-            hy, hx = one - fy[i], one - fx[i]
-            w00, w01, w10, w11 = hy * hx * mw[i], hy * fx[i] * mw[i], fy[i] * hx * mw[i], fy[i] * fx[i] * mw[i]
-            for c in range(n_c):
-                out[o + c] = (w00 * tab[p + c] + w01 * tab[p + right + c]
-                              + w10 * tab[p + down + c] + w11 * tab[p + down + right + c])
-
-
 @numba.njit(cache=True, nogil=True, fastmath={"reassoc", "contract"})
-def _backward_kernel(table, ys, xs, mask, has_mask, n_taps, lo, hi, limits, one, grad_cols, cols, need_cols,
-                     grad_table, need_x, grad_ys, grad_xs, need_offset, grad_mask, need_mask):
-    """One pass over a tile's samples: input gradient (added into ``grad_table``, laid out as
-    ``table``), position and mask gradients (into ``grad_ys``/``grad_xs``/``grad_mask``, laid out as
-    ``ys``) and, when ``need_cols``, the tile's columns as ``_columns_kernel``."""
+def _tile_kernel(table, ys, xs, mask, has_mask, n_taps, lo, hi, limits, one, grad_cols, cols, need_cols,
+                 grad_table, need_x, grad_ys, grad_xs, need_offset, grad_mask, need_mask):
+    """One pass over the samples of output pixels lo..hi, for the forward (only ``need_cols``) and
+    the backward pass:
+    - ``need_cols``: the im2col columns, cols[i, k·C + g·Cg + c] = mask · bilinear(y, x)[g·Cg + c];
+    - ``need_x``: the input gradient, added into ``grad_table`` (laid out as ``table``);
+    - ``need_offset``/``need_mask``: position and mask gradients (into ``grad_ys``/``grad_xs``/
+      ``grad_mask``, laid out as ``ys``).
+    table (Hp, Wp, C): zero-bordered channels-last input; ys, xs (G·K, L): sampling positions, plane
+    g·K + k for offset group g and tap k; mask (G·K, L); limits: (H, W) in the input dtype;
+    grad_cols (tile, K·C): the gradient of the columns (its shape sets the row length; only read
+    for the gradients).
+    """
     n_planes = ys.shape[0]
     wp, c_all = table.shape[1], table.shape[2]
     n_groups = n_planes // n_taps
@@ -230,6 +204,11 @@ def _backward_kernel(table, ys, xs, mask, has_mask, n_taps, lo, hi, limits, one,
                     gtab[p + down + right + c] += w11 * gcol[o + c]
 
 
+# The forward's unused gradient arguments of ``_tile_kernel``, per dtype.
+_NOTHING = {np.dtype(t): (np.zeros((1, 1, 1), t), False, np.zeros((1, 1), t), np.zeros((1, 1), t), False,
+                          np.zeros((1, 1), t), False) for t in (np.float32, np.float64)}
+
+
 class _Plan:
     """Shapes, sampling positions and numpy views shared by forward and backward."""
 
@@ -244,12 +223,8 @@ class _Plan:
         self.limits = (self.one * self.h, self.one * self.w)
         self.tile = max(1, TILE_BYTES // (x.element_size() * self.k * self.c))
         # Positions as torchvision forms them: integer base + offset, in the input dtype.
-        ky = torch.arange(kh, dtype=x.dtype).repeat_interleave(kw) * dilation[0]
-        kx = torch.arange(kw, dtype=x.dtype).repeat(kh) * dilation[1]
-        oy = torch.arange(self.ho, dtype=x.dtype) * stride[0] - padding[0]
-        ox = torch.arange(self.wo, dtype=x.dtype) * stride[1] - padding[1]
-        base_y = (ky[:, None, None] + oy[None, :, None]).expand(self.k, self.ho, self.wo).reshape(self.k, self.l)
-        base_x = (kx[:, None, None] + ox[None, None, :]).expand(self.k, self.ho, self.wo).reshape(self.k, self.l)
+        base_y, base_x = (b.expand(self.k, self.ho, self.wo).reshape(self.k, self.l) for b in _base_grid(
+            (self.ho, self.wo), (kh, kw), stride, padding, dilation, x.device, x.dtype))
         off = offset.detach().view(self.n, self.g, self.k, 2, self.l)
         self.ys = (off[:, :, :, 0] + base_y).reshape(self.n, self.g * self.k, self.l).numpy()
         self.xs = (off[:, :, :, 1] + base_x).reshape(self.n, self.g * self.k, self.l).numpy()
@@ -291,7 +266,8 @@ class NumbaDeformConv2d(torch.autograd.Function):
             cols = x.new_empty(plan.tile, plan.k * plan.c)
             cols_np = cols.numpy()
             for b, lo, hi in tiles:
-                _columns_kernel(table[b], *plan.geometry(b), lo, hi, plan.limits, plan.one, cols_np)
+                _tile_kernel(table[b], *plan.geometry(b), lo, hi, plan.limits, plan.one, cols_np, cols_np, True,
+                             *_NOTHING[plan.one.dtype])
                 torch.mm(cols[:hi - lo], weight_t, out=out[b, lo:hi])
 
         _workers.run(job, min(torch.get_num_threads(), plan.n * plan.n_tiles))
@@ -327,9 +303,9 @@ class NumbaDeformConv2d(torch.autograd.Function):
             for lo, hi in list(plan.tiles())[worker::workers]:
                 g_out = grad_rows[b, lo:hi]
                 torch.mm(g_out, plan.weight_kc, out=grad_cols[:hi - lo])
-                _backward_kernel(table[b], *plan.geometry(b), lo, hi, plan.limits, plan.one,
-                                 grad_cols.numpy(), cols.numpy(), need_weight, grad_table.numpy(), need_x,
-                                 g_pos[0], g_pos[1], need_offset, g_mask, need_mask)
+                _tile_kernel(table[b], *plan.geometry(b), lo, hi, plan.limits, plan.one,
+                             grad_cols.numpy(), cols.numpy(), need_weight, grad_table.numpy(), need_x,
+                             g_pos[0], g_pos[1], need_offset, g_mask, need_mask)
                 if need_weight:
                     grad_weight_kc.addmm_(g_out.t(), cols[:hi - lo])
             return grad_table, grad_weight_kc
