@@ -36,7 +36,6 @@ from concurrent.futures import ThreadPoolExecutor
 import numba
 import numpy as np
 import torch
-import torch.nn.functional as F
 from torch import Tensor
 from torch.autograd.function import once_differentiable
 
@@ -234,8 +233,12 @@ class _Plan:
         self.weight_kc = weight.detach().permute(0, 2, 3, 1).reshape(self.c_out, self.k * self.c)
 
     def table(self, x: Tensor) -> np.ndarray:
-        """Channels-last, 1-pixel zero-bordered input: (N, H+2, W+2, C)."""
-        return F.pad(x.detach(), (1, 1, 1, 1)).permute(0, 2, 3, 1).contiguous().numpy()
+        """Channels-last, 1-pixel zero-bordered input: (N, H+2, W+2, C), in one allocation and pass."""
+        table = x.new_empty(self.n, self.h + 2, self.w + 2, self.c)
+        for border in (table[:, 0], table[:, -1], table[:, :, 0], table[:, :, -1]):
+            border.zero_()
+        table[:, 1:-1, 1:-1].copy_(x.detach().permute(0, 2, 3, 1))
+        return table.numpy()
 
     @property
     def n_tiles(self) -> int:
@@ -257,8 +260,8 @@ class NumbaDeformConv2d(torch.autograd.Function):
     def forward(ctx, x, offset, mask, weight, stride, padding, dilation):
         plan = _Plan(x, offset, mask, weight, stride, padding, dilation)
         table = plan.table(x)
-        out = x.new_empty(plan.n, plan.l, plan.c_out)
-        weight_t = plan.weight_kc.t()
+        out = x.new_empty(plan.n, plan.c_out, plan.ho, plan.wo)
+        out_rows = out.view(plan.n, plan.c_out, plan.l)
         tiles = iter([(b, lo, hi) for b in range(plan.n) for lo, hi in plan.tiles()])
 
         def job(_):
@@ -268,12 +271,13 @@ class NumbaDeformConv2d(torch.autograd.Function):
             for b, lo, hi in tiles:
                 _tile_kernel(table[b], *plan.geometry(b), lo, hi, plan.limits, plan.one, cols_np, cols_np, True,
                              *_NOTHING[plan.one.dtype])
-                torch.mm(cols[:hi - lo], weight_t, out=out[b, lo:hi])
+                # (C_out, tile) in cache, then straight into the NCHW output: no channels-last copy.
+                out_rows[b, :, lo:hi] = plan.weight_kc @ cols[:hi - lo].t()
 
         _workers.run(job, min(torch.get_num_threads(), plan.n * plan.n_tiles))
         ctx.save_for_backward(x, offset, mask, weight)
         ctx.conv_args = (stride, padding, dilation)
-        return out.view(plan.n, plan.ho, plan.wo, plan.c_out).permute(0, 3, 1, 2).contiguous()
+        return out
 
     @staticmethod
     @once_differentiable
@@ -283,7 +287,7 @@ class NumbaDeformConv2d(torch.autograd.Function):
         need_x, need_offset, need_mask, need_weight = ctx.needs_input_grad[:4]
         need_mask = need_mask and mask is not None
         table = plan.table(x)
-        grad_rows = grad_out.permute(0, 2, 3, 1).reshape(plan.n, plan.l, plan.c_out)
+        grad_rows = grad_out.reshape(plan.n, plan.c_out, plan.l)  # tiles of it are (C_out, tile) views
         grad_x = x.new_empty(x.shape) if need_x else None
         # Position gradients (N, 2, G·K, L): d/dy and d/dx of each sample, i.e. of its offset.
         grad_pos = x.new_zeros((plan.n, 2, *plan.ys.shape[1:]) if need_offset else (1, 2, 1, 1))
@@ -301,13 +305,13 @@ class NumbaDeformConv2d(torch.autograd.Function):
             g_pos = grad_pos[b if need_offset else 0].numpy()
             g_mask = grad_mask[b if need_mask else 0].numpy()
             for lo, hi in list(plan.tiles())[worker::workers]:
-                g_out = grad_rows[b, lo:hi]
-                torch.mm(g_out, plan.weight_kc, out=grad_cols[:hi - lo])
+                g_out = grad_rows[b, :, lo:hi]
+                torch.mm(g_out.t(), plan.weight_kc, out=grad_cols[:hi - lo])
                 _tile_kernel(table[b], *plan.geometry(b), lo, hi, plan.limits, plan.one,
                              grad_cols.numpy(), cols.numpy(), need_weight, grad_table.numpy(), need_x,
                              g_pos[0], g_pos[1], need_offset, g_mask, need_mask)
                 if need_weight:
-                    grad_weight_kc.addmm_(g_out.t(), cols[:hi - lo])
+                    grad_weight_kc.addmm_(g_out, cols[:hi - lo])
             return grad_table, grad_weight_kc
 
         grad_weight_kc = torch.zeros_like(plan.weight_kc) if need_weight else None
