@@ -203,6 +203,26 @@ def _tile_kernel(table, ys, xs, mask, has_mask, n_taps, lo, hi, limits, one, gra
                     gtab[p + down + right + c] += w11 * gcol[o + c]
 
 
+@numba.njit(cache=True, nogil=True)
+def _channels_first_rows(src, dst, lo, hi):
+    """dst[:, lo:hi] = src[lo:hi] permuted (H, W, C) -> (C, H, W), in blocks of 16 pixels so that the
+    strided side stays in L1 (torch's permuted copy in this direction runs ~3x slower)."""
+    channels, width = dst.shape[0], dst.shape[2]
+    for y in range(lo, hi):
+        for x0 in range(0, width, 16):
+            x1 = min(width, x0 + 16)
+            for c in range(channels):
+                for x in range(x0, x1):
+                    dst[c, y, x] = src[y, x, c]
+
+
+def _channels_first(src: np.ndarray, dst: np.ndarray) -> None:
+    """``_channels_first_rows`` over all rows, split among the workers."""
+    rows = dst.shape[1]
+    count = max(1, min(torch.get_num_threads(), rows // 8))
+    _workers.run(lambda j: _channels_first_rows(src, dst, j * rows // count, (j + 1) * rows // count), count)
+
+
 # The forward's unused gradient arguments of ``_tile_kernel``, per dtype.
 _NOTHING = {np.dtype(t): (np.zeros((1, 1, 1), t), False, np.zeros((1, 1), t), np.zeros((1, 1), t), False,
                           np.zeros((1, 1), t), False) for t in (np.float32, np.float64)}
@@ -321,7 +341,7 @@ class NumbaDeformConv2d(torch.autograd.Function):
                 summed = parts[0][0]
                 for part in parts[1:]:
                     summed += part[0]
-                grad_x[b] = summed[1:plan.h + 1, 1:plan.w + 1].permute(2, 0, 1)
+                _channels_first(summed.numpy()[1:-1, 1:-1], grad_x[b].numpy())
             if need_weight:
                 for part in parts:
                     grad_weight_kc += part[1]
