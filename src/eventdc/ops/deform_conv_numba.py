@@ -172,25 +172,38 @@ def _tile_kernel(table, ys, xs, mask, has_mask, n_taps, lo, hi, limits, one, gra
                 s_val = zero
                 s_y = zero
                 s_x = zero
-                for c in range(n_c):
-                    a = tab[p + c]
-                    b = tab[p + right + c]
-                    d = tab[p + down + c]
-                    e = tab[p + down + right + c]
-                    gc = gcol[o + c]
-                    s_val += gc * (w00 * a + w01 * b + w10 * d + w11 * e)
-                    s_y += gc * (hx * (d - a) + lx * (e - b))
-                    s_x += gc * (hy * (b - a) + ly * (e - d))
+                if need_cols:  # the same loop, also storing the column (the corners are loaded once)
+                    for c in range(n_c):
+                        a = tab[p + c]
+                        b = tab[p + right + c]
+                        d = tab[p + down + c]
+                        e = tab[p + down + right + c]
+                        gc = gcol[o + c]
+                        v = w00 * a + w01 * b + w10 * d + w11 * e
+                        out[o + c] = m * v
+                        s_val += gc * v
+                        s_y += gc * (hx * (d - a) + lx * (e - b))
+                        s_x += gc * (hy * (b - a) + ly * (e - d))
+                else:
+                    for c in range(n_c):
+                        a = tab[p + c]
+                        b = tab[p + right + c]
+                        d = tab[p + down + c]
+                        e = tab[p + down + right + c]
+                        gc = gcol[o + c]
+                        s_val += gc * (w00 * a + w01 * b + w10 * d + w11 * e)
+                        s_y += gc * (hx * (d - a) + lx * (e - b))
+                        s_x += gc * (hy * (b - a) + ly * (e - d))
                 if need_offset:
                     grad_ys[ch, lo + i] = m * s_y
                     grad_xs[ch, lo + i] = m * s_x
                 if need_mask:
                     grad_mask[ch, lo + i] = s_val
-            w00, w01, w10, w11 = w00 * m, w01 * m, w10 * m, w11 * m
-            if need_cols:
+            elif need_cols:
                 for c in range(n_c):
-                    out[o + c] = (w00 * tab[p + c] + w01 * tab[p + right + c]
-                                  + w10 * tab[p + down + c] + w11 * tab[p + down + right + c])
+                    out[o + c] = m * (w00 * tab[p + c] + w01 * tab[p + right + c]
+                                      + w10 * tab[p + down + c] + w11 * tab[p + down + right + c])
+            w00, w01, w10, w11 = w00 * m, w01 * m, w10 * m, w11 * m
             if need_x:
                 # One loop per corner: each is a plain a += s·b that vectorises.
                 for c in range(n_c):
