@@ -283,6 +283,11 @@ def test_numba_backend_selection(numba_calls):
         assert torch.allclose(layer(x), expected(x), atol=1e-5) and len(numba_calls) == 2
     finally:
         set_default_backend("torch")
+    # .sum().backward() hands the kernel an expanded (stride-0) output gradient.
+    layer(x).sum().backward()
+    expected(x).sum().backward()
+    for ours, ref in zip(layer.parameters(), expected.parameters()):
+        assert torch.allclose(ours.grad, ref.grad, rtol=1e-4, atol=1e-5)
 
 
 def test_numba_backend_onnx_export_uses_grid_sample(tmp_path, numba_calls):

@@ -24,7 +24,7 @@ corners (and one-sided position gradient) as its kernel.
 
 Applies to CPU float32/float64 with conv groups == 1 (:func:`supports`); ``deform_conv2d`` falls
 back to the pure-PyTorch paths elsewhere. The kernels are compiled on first use per dtype and
-cached on disk (``cache=True``), so later processes start at once.
+cached on disk (``cache=True``), so later processes only load them (about a second).
 """
 
 from __future__ import annotations
