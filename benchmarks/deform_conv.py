@@ -16,6 +16,7 @@ import platform
 import statistics
 import time
 
+import numba
 import torch
 import torch.nn.functional as F
 import torchvision.ops
@@ -82,7 +83,8 @@ def main() -> None:
     parser.add_argument("--threads", type=int, default=torch.get_num_threads())
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
-    print(f"# torch {torch.__version__}, {args.threads} threads, {platform.processor() or platform.machine()}")
+    print(f"# torch {torch.__version__}, numba {numba.__version__}, {args.threads} threads (torch's and the numba "
+          f"backend's), {platform.processor() or platform.machine()}")
     print("| N,C,H,W | conv fwd ms | tv fwd ms | ours fwd ms | numba fwd ms | tv/conv | ours/conv | numba/conv | "
           "conv bwd ms | tv bwd ms | ours bwd ms | numba bwd ms | tv/conv bwd | ours/conv bwd | numba/conv bwd |")
     print("|---" * 15 + "|")
