@@ -7,6 +7,12 @@ Every timing is the median of ``--repeats`` runs after one warm-up, all four ker
 in one process on the same tensors (3x3 kernel, C->C channels, DCNv2 with a mask, offsets ~ N(0, 1)
 px). Backward is the time of ``out.backward(g)`` for all inputs that need grads: input and weight
 for the conv; input, offset, mask and weight for the deformable ones.
+
+``--threads`` sets torch's thread count; the numba backend runs that many worker threads too, so
+every column uses the same number of cores. Compare ratios only from one run (one machine, one
+thread count): on a machine busy with other jobs the 2-thread timings of every kernel suffer, and
+the conv (OpenMP, barrier-synchronised) most. The numba kernels compile on their first call on a
+machine (a few seconds, then cached on disk); the warm-up run absorbs that.
 """
 
 from __future__ import annotations
