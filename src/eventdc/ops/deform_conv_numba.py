@@ -32,6 +32,7 @@ from __future__ import annotations
 import os
 import threading
 from concurrent.futures import ThreadPoolExecutor
+from contextlib import contextmanager
 
 import numba
 import numpy as np
@@ -66,6 +67,7 @@ class _Workers:
     def __init__(self) -> None:
         self.pool: ThreadPoolExecutor | None = None
         self.size = 0
+        self.threads = 1
         self.lock = threading.Lock()
         # A forked child (e.g. a DataLoader worker) inherits the pool object but not its threads.
         os.register_at_fork(after_in_child=self._forget)
@@ -87,11 +89,27 @@ class _Workers:
                 torch.set_num_threads(threads)
             return self.pool
 
+    @contextmanager
+    def active(self):
+        """Around a whole forward or backward: the workers get the caller's thread count, and the
+        calling thread's own torch ops run single-threaded meanwhile, so that torch's OpenMP
+        threads (which spin a few ms after each parallel op) do not compete with the workers."""
+        self.threads = torch.get_num_threads()
+        if self.threads == 1:
+            yield
+            return
+        torch.set_num_threads(1)
+        try:
+            yield
+        finally:
+            torch.set_num_threads(self.threads)
+
     def run(self, job, count: int) -> list:
-        """``job(worker_index)`` for ``count`` workers in parallel; their results, in order."""
+        """Inside :meth:`active`: ``job(worker_index)`` for ``count`` (<= threads) workers in
+        parallel; their results, in order."""
         if count == 1:
             return [job(0)]
-        return list(self.get(torch.get_num_threads()).map(job, range(count)))
+        return list(self.get(self.threads).map(job, range(count)))
 
 
 _workers = _Workers()
@@ -217,23 +235,27 @@ def _tile_kernel(table, ys, xs, mask, has_mask, n_taps, lo, hi, limits, one, gra
 
 
 @numba.njit(cache=True, nogil=True)
-def _channels_first_rows(src, dst, lo, hi):
-    """dst[:, lo:hi] = src[lo:hi] permuted (H, W, C) -> (C, H, W), in blocks of 16 pixels so that the
-    strided side stays in L1 (torch's permuted copy in this direction runs ~3x slower)."""
+def _channels_first_rows(parts, dst, lo, hi):
+    """dst[:, y, x] = sum over parts p of parts[p, y + 1, x + 1, :] for rows y in lo..hi: the
+    per-worker input gradients (H+2, W+2, C), summed, cropped and permuted to (C, H, W) in one pass,
+    in blocks of 16 pixels so that the strided side stays in L1 (torch's permuted copy in this
+    direction runs ~3x slower)."""
     channels, width = dst.shape[0], dst.shape[2]
     for y in range(lo, hi):
         for x0 in range(0, width, 16):
             x1 = min(width, x0 + 16)
             for c in range(channels):
                 for x in range(x0, x1):
-                    dst[c, y, x] = src[y, x, c]
+                    total = parts[0, y + 1, x + 1, c]
+                    for p in range(1, parts.shape[0]):
+                        total += parts[p, y + 1, x + 1, c]
+                    dst[c, y, x] = total
 
 
-def _channels_first(src: np.ndarray, dst: np.ndarray) -> None:
-    """``_channels_first_rows`` over all rows, split among the workers."""
-    rows = dst.shape[1]
-    count = max(1, min(torch.get_num_threads(), rows // 8))
-    _workers.run(lambda j: _channels_first_rows(src, dst, j * rows // count, (j + 1) * rows // count), count)
+def _by_rows(rows: int, work) -> None:
+    """``work(lo, hi)`` over row ranges covering 0..rows, split among the workers."""
+    count = max(1, min(_workers.threads, rows // 8))
+    _workers.run(lambda j: work(j * rows // count, (j + 1) * rows // count), count)
 
 
 # The forward's unused gradient arguments of ``_tile_kernel``, per dtype.
@@ -270,7 +292,8 @@ class _Plan:
         table = x.new_empty(self.n, self.h + 2, self.w + 2, self.c)
         for border in (table[:, 0], table[:, -1], table[:, :, 0], table[:, :, -1]):
             border.zero_()
-        table[:, 1:-1, 1:-1].copy_(x.detach().permute(0, 2, 3, 1))
+        source = x.detach().permute(0, 2, 3, 1)
+        _by_rows(self.h, lambda lo, hi: table[:, 1 + lo:1 + hi, 1:-1].copy_(source[:, lo:hi]))
         return table.numpy()
 
     @property
@@ -291,7 +314,15 @@ class NumbaDeformConv2d(torch.autograd.Function):
 
     @staticmethod
     def forward(ctx, x, offset, mask, weight, stride, padding, dilation):
-        plan = _Plan(x, offset, mask, weight, stride, padding, dilation)
+        with _workers.active():
+            out = NumbaDeformConv2d._forward(x, offset, mask, weight, (stride, padding, dilation))
+        ctx.save_for_backward(x, offset, mask, weight)
+        ctx.conv_args = (stride, padding, dilation)
+        return out
+
+    @staticmethod
+    def _forward(x, offset, mask, weight, conv_args) -> Tensor:
+        plan = _Plan(x, offset, mask, weight, *conv_args)
         table = plan.table(x)
         out = x.new_empty(plan.n, plan.c_out, plan.ho, plan.wo)
         out_rows = out.view(plan.n, plan.c_out, plan.l)
@@ -307,17 +338,21 @@ class NumbaDeformConv2d(torch.autograd.Function):
                 # (C_out, tile) in cache, then straight into the NCHW output: no channels-last copy.
                 out_rows[b, :, lo:hi] = plan.weight_kc @ cols[:hi - lo].t()
 
-        _workers.run(job, min(torch.get_num_threads(), plan.n * plan.n_tiles))
-        ctx.save_for_backward(x, offset, mask, weight)
-        ctx.conv_args = (stride, padding, dilation)
+        _workers.run(job, min(_workers.threads, plan.n * plan.n_tiles))
         return out
 
     @staticmethod
     @once_differentiable
     def backward(ctx, grad_out):
         x, offset, mask, weight = ctx.saved_tensors
-        plan = _Plan(x, offset, mask, weight, *ctx.conv_args)
-        need_x, need_offset, need_mask, need_weight = ctx.needs_input_grad[:4]
+        with _workers.active():
+            return NumbaDeformConv2d._backward(grad_out, x, offset, mask, weight, ctx.conv_args,
+                                               ctx.needs_input_grad[:4]) + (None, None, None)
+
+    @staticmethod
+    def _backward(grad_out, x, offset, mask, weight, conv_args, needs) -> tuple:
+        plan = _Plan(x, offset, mask, weight, *conv_args)
+        need_x, need_offset, need_mask, need_weight = needs
         need_mask = need_mask and mask is not None
         table = plan.table(x)
         grad_rows = grad_out.reshape(plan.n, plan.c_out, plan.l)  # tiles of it are (C_out, tile) views
@@ -325,7 +360,7 @@ class NumbaDeformConv2d(torch.autograd.Function):
         # Position gradients (N, 2, G·K, L): d/dy and d/dx of each sample, i.e. of its offset.
         grad_pos = x.new_zeros((plan.n, 2, *plan.ys.shape[1:]) if need_offset else (1, 2, 1, 1))
         grad_mask = x.new_zeros(plan.mask.shape) if need_mask else x.new_zeros(1, 1, 1)
-        workers = min(torch.get_num_threads(), plan.n_tiles)
+        workers = min(_workers.threads, plan.n_tiles)
         kc = plan.k * plan.c
 
         def job(worker: int, b: int):
@@ -333,7 +368,9 @@ class NumbaDeformConv2d(torch.autograd.Function):
             # sums (input and weight gradients) and hence the result do not depend on timing.
             grad_cols = x.new_empty(plan.tile, kc)
             cols = x.new_empty(plan.tile if need_weight else 1, kc)
-            grad_table = x.new_zeros(table.shape[1:] if need_x else (1, 1, 1))
+            grad_table = grad_tables[worker]
+            if need_x and b:
+                grad_table.zero_()
             grad_weight_kc = torch.zeros_like(plan.weight_kc) if need_weight else None
             g_pos = grad_pos[b if need_offset else 0].numpy()
             g_mask = grad_mask[b if need_mask else 0].numpy()
@@ -345,24 +382,22 @@ class NumbaDeformConv2d(torch.autograd.Function):
                              g_pos[0], g_pos[1], need_offset, g_mask, need_mask)
                 if need_weight:
                     grad_weight_kc.addmm_(g_out, cols[:hi - lo])
-            return grad_table, grad_weight_kc
+            return grad_weight_kc
 
+        grad_tables = x.new_zeros((workers, *table.shape[1:]) if need_x else (workers, 1, 1, 1))
         grad_weight_kc = torch.zeros_like(plan.weight_kc) if need_weight else None
         for b in range(plan.n):
             parts = _workers.run(lambda worker: job(worker, b), workers)
             if need_x:
-                summed = parts[0][0]
-                for part in parts[1:]:
-                    summed += part[0]
-                _channels_first(summed.numpy()[1:-1, 1:-1], grad_x[b].numpy())
+                tables_np, grad_x_np = grad_tables.numpy(), grad_x[b].numpy()
+                _by_rows(plan.h, lambda lo, hi: _channels_first_rows(tables_np, grad_x_np, lo, hi))
             if need_weight:
                 for part in parts:
-                    grad_weight_kc += part[1]
+                    grad_weight_kc += part
         grad_weight = None
         if need_weight:
             grad_weight = grad_weight_kc.view(plan.c_out, *weight.shape[2:], plan.c).permute(0, 3, 1, 2)
         grad_offset = None
         if need_offset:  # (N, 2, G·K, L) -> (N, G·K, 2, L): the (dy, dx) pairs of the offset layout
             grad_offset = grad_pos.transpose(1, 2).reshape(offset.shape)
-        return (grad_x, grad_offset, grad_mask.view(mask.shape) if need_mask else None, grad_weight,
-                None, None, None)
+        return grad_x, grad_offset, grad_mask.view(mask.shape) if need_mask else None, grad_weight
