@@ -227,6 +227,7 @@ def test_numba_backend_thread_counts_agree(threads, numba_calls):
     torch.set_num_threads(threads)
     try:
         ours = _outputs_and_grads(_numba, tensors, kwargs)
+        assert torch.get_num_threads() == threads  # the op restores the caller's thread count
     finally:
         torch.set_num_threads(previous)
     _assert_close_relative(ours, ref, 1e-5)
