@@ -336,7 +336,7 @@ class NumbaDeformConv2d(torch.autograd.Function):
                 _tile_kernel(table[b], *plan.geometry(b), lo, hi, plan.limits, plan.one, cols_np, cols_np, True,
                              *_NOTHING[plan.one.dtype])
                 # (C_out, tile) in cache, then straight into the NCHW output: no channels-last copy.
-                out_rows[b, :, lo:hi] = plan.weight_kc @ cols[:hi - lo].t()
+                out_rows[b, :, lo:hi].copy_(plan.weight_kc @ cols[:hi - lo].t())
 
         _workers.run(job, min(_workers.threads, plan.n * plan.n_tiles))
         return out
