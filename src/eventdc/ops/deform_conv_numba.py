@@ -147,7 +147,8 @@ def _tile_kernel(table, ys, xs, mask, has_mask, n_taps, lo, hi, limits, one, gra
                  grad_table, need_x, grad_ys, grad_xs, need_offset, grad_mask, need_mask):
     """One pass over the samples of output pixels lo..hi, for the forward (only ``need_cols``) and
     the backward pass:
-    - ``need_cols``: the im2col columns, cols[i, k·C + g·Cg + c] = mask · bilinear(y, x)[g·Cg + c];
+    - ``need_cols``: the im2col columns, cols[i, k·C + g·Cg + c] = mask · bilinear(y, x)[g·Cg + c]
+      (needed, and then written, whenever ``need_offset`` or ``need_mask``);
     - ``need_x``: the input gradient, added into ``grad_table`` (laid out as ``table``);
     - ``need_offset``/``need_mask``: position and mask gradients (into ``grad_ys``/``grad_xs``/
       ``grad_mask``, laid out as ``ys``).
@@ -186,32 +187,21 @@ def _tile_kernel(table, ys, xs, mask, has_mask, n_taps, lo, hi, limits, one, gra
             ly, lx, m = fy[i], fx[i], mw[i]
             hy, hx = one - ly, one - lx
             w00, w01, w10, w11 = hy * hx, hy * lx, ly * hx, ly * lx
-            if need_dots:
+            if need_dots:  # (the backward always stores the columns: the corners are loaded once)
                 s_val = zero
                 s_y = zero
                 s_x = zero
-                if need_cols:  # the same loop, also storing the column (the corners are loaded once)
-                    for c in range(n_c):
-                        a = tab[p + c]
-                        b = tab[p + right + c]
-                        d = tab[p + down + c]
-                        e = tab[p + down + right + c]
-                        gc = gcol[o + c]
-                        v = w00 * a + w01 * b + w10 * d + w11 * e
-                        out[o + c] = m * v
-                        s_val += gc * v
-                        s_y += gc * (hx * (d - a) + lx * (e - b))
-                        s_x += gc * (hy * (b - a) + ly * (e - d))
-                else:
-                    for c in range(n_c):
-                        a = tab[p + c]
-                        b = tab[p + right + c]
-                        d = tab[p + down + c]
-                        e = tab[p + down + right + c]
-                        gc = gcol[o + c]
-                        s_val += gc * (w00 * a + w01 * b + w10 * d + w11 * e)
-                        s_y += gc * (hx * (d - a) + lx * (e - b))
-                        s_x += gc * (hy * (b - a) + ly * (e - d))
+                for c in range(n_c):
+                    a = tab[p + c]
+                    b = tab[p + right + c]
+                    d = tab[p + down + c]
+                    e = tab[p + down + right + c]
+                    gc = gcol[o + c]
+                    v = w00 * a + w01 * b + w10 * d + w11 * e
+                    out[o + c] = m * v
+                    s_val += gc * v
+                    s_y += gc * (hx * (d - a) + lx * (e - b))
+                    s_x += gc * (hy * (b - a) + ly * (e - d))
                 if need_offset:
                     grad_ys[ch, lo + i] = m * s_y
                     grad_xs[ch, lo + i] = m * s_x
@@ -367,7 +357,7 @@ class NumbaDeformConv2d(torch.autograd.Function):
             # Tiles worker, worker + workers, ... of image b: a fixed split, so that the per-worker
             # sums (input and weight gradients) and hence the result do not depend on timing.
             grad_cols = x.new_empty(plan.tile, kc)
-            cols = x.new_empty(plan.tile if need_weight else 1, kc)
+            cols = x.new_empty(plan.tile, kc)  # written even when grad_weight is not needed
             grad_table = grad_tables[worker]
             if need_x and b:
                 grad_table.zero_()
@@ -378,7 +368,7 @@ class NumbaDeformConv2d(torch.autograd.Function):
                 g_out = grad_rows[b, :, lo:hi]
                 torch.mm(g_out.t(), plan.weight_kc, out=grad_cols[:hi - lo])
                 _tile_kernel(table[b], *plan.geometry(b), lo, hi, plan.limits, plan.one,
-                             grad_cols.numpy(), cols.numpy(), need_weight, grad_table.numpy(), need_x,
+                             grad_cols.numpy(), cols.numpy(), True, grad_table.numpy(), need_x,
                              g_pos[0], g_pos[1], need_offset, g_mask, need_mask)
                 if need_weight:
                     grad_weight_kc.addmm_(g_out, cols[:hi - lo])
