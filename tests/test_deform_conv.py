@@ -182,6 +182,20 @@ def _snap_to_grid(offset: Tensor, seed: int) -> Tensor:
     return torch.where(snap, torch.round(offset * 2) / 2, offset)
 
 
+@pytest.mark.parametrize("seed", range(6))
+def test_tiled_path_matches_torchvision_on_the_pixel_grid(seed, monkeypatch):
+    """Zero offsets (every DCN at initialisation: the padded border taps sit exactly on -1) and
+    offsets snapped to whole and half pixels: torchvision's one-sided position gradient. (The
+    grid_sample path's position gradient may take the other side there: docs/model.md.)"""
+    monkeypatch.setattr(tiled, "MIN_CHANNELS", 1)
+    (x, offset, weight, bias, mask), kwargs = _random_case(seed, groups=1, with_mask=seed % 2 == 0)
+    offset = torch.zeros_like(offset) if seed < 2 else _snap_to_grid(offset, seed)
+    tensors = (x, offset, weight, bias, mask)
+    ref = _outputs_and_grads(torchvision.ops.deform_conv2d, tensors, kwargs)
+    ours = _outputs_and_grads(deform_conv2d, tensors, kwargs)
+    _assert_close_relative(ours, ref, 1e-5)
+
+
 @pytest.mark.parametrize("seed", range(12))
 def test_numba_backend_matches_torchvision(seed, numba_calls, monkeypatch):
     import eventdc.ops.deform_conv_numba as numba_path

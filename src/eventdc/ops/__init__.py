@@ -1,4 +1,4 @@
-"""Kernels: deformable convolution in pure PyTorch (torchvision's kernel selectable)."""
+"""Kernels: deformable convolution in pure PyTorch by default; optional numba backend, torchvision's kernel selectable."""
 from eventdc.ops.deform_conv import (BACKENDS, DeformConv2d, deform_conv2d, get_default_backend,
                                      set_default_backend)
 

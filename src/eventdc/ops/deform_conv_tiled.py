@@ -99,9 +99,10 @@ class _Plan:
         return index, top_left, weights, (fy, fx, hy, hx)
 
     def inside(self, b: int, rows: slice) -> tuple[Tensor, Tensor]:
-        # Where the clamp did not act, i.e. where the position gradient is not zero.
+        # Where the position gradient is not zero. torchvision keeps its one-sided derivative at
+        # exactly -1 (every border tap at zero offsets, i.e. at initialisation) and drops it at H, W.
         y, x = self.y[b, rows], self.x[b, rows]
-        return (y > -1) & (y < self.h), (x > -1) & (x < self.w)
+        return (y >= -1) & (y < self.h), (x >= -1) & (x < self.w)
 
 
 class TiledDeformConv2d(torch.autograd.Function):
