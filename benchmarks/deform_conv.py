@@ -3,7 +3,7 @@
 
 Run: ``.venv/bin/python benchmarks/deform_conv.py [--repeats 5] [--threads N]``
 
-Every timing is the median of ``--repeats`` runs after one warm-up, all four kernels interleaved
+Every timing is the median of ``--repeats`` rounds after a warm-up round; each round times the four kernels one after another (round-robin)
 in one process on the same tensors (3x3 kernel, C->C channels, DCNv2 with a mask, offsets ~ N(0, 1)
 px). Backward is the time of ``out.backward(g)`` for all inputs that need grads: input and weight
 for the conv; input, offset, mask and weight for the deformable ones.
@@ -32,14 +32,10 @@ from eventdc.ops import deform_conv2d
 SHAPES = [(1, 64, 64, 192), (1, 128, 32, 96), (1, 64, 128, 384), (1, 32, 256, 512)]
 
 
-def _time(fn, repeats: int) -> float:
+def _once(fn) -> float:
+    t0 = time.perf_counter()
     fn()
-    times = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t0)
-    return statistics.median(times) * 1e3
+    return (time.perf_counter() - t0) * 1e3
 
 
 def bench_shape(shape: tuple[int, int, int, int], repeats: int) -> dict[str, float]:
@@ -64,22 +60,33 @@ def bench_shape(shape: tuple[int, int, int, int], repeats: int) -> dict[str, flo
     def ours_numba(*args):
         return deform_conv2d(args[0], args[2], args[1], bias, padding=1, mask=args[3], backend="numba")
 
+    kernels = {"conv": (conv, (x, weight)), "torchvision": (tv, (x, weight, offset, mask)),
+               "ours": (ours, (x, weight, offset, mask)), "numba": (ours_numba, (x, weight, offset, mask))}
+    leaves = {name: [t.detach().requires_grad_() for t in inputs] for name, (_, inputs) in kernels.items()}
+
+    def fwd_bwd(fn, args):
+        fn(*args).backward(grad_out)
+        for t in args:
+            t.grad = None
+
+    # Round-robin: every round times each kernel once, so a burst of load on the shared machine
+    # hits all kernels of that round instead of one kernel's whole series. Round 0 is the warm-up.
+    samples: dict[str, list[float]] = {}
+    for round_index in range(repeats + 1):
+        for name, (fn, inputs) in kernels.items():
+            with torch.no_grad():
+                fwd = _once(lambda: fn(*inputs))
+            graph = _once(lambda: fn(*leaves[name]))
+            both = _once(lambda: fwd_bwd(fn, leaves[name]))
+            if round_index:
+                for key, value in (("fwd", fwd), ("graph", graph), ("both", both)):
+                    samples.setdefault(f"{name}_{key}", []).append(value)
     results = {}
-    for name, fn, inputs in (("conv", conv, (x, weight)), ("torchvision", tv, (x, weight, offset, mask)),
-                             ("ours", ours, (x, weight, offset, mask)),
-                             ("numba", ours_numba, (x, weight, offset, mask))):
-        with torch.no_grad():
-            results[f"{name}_fwd"] = _time(lambda: fn(*inputs), repeats)
-        leaves = [t.detach().requires_grad_() for t in inputs]
-
-        def fwd_bwd():
-            fn(*leaves).backward(grad_out)
-            for t in leaves:
-                t.grad = None
-
+    for name in kernels:
+        results[f"{name}_fwd"] = statistics.median(samples[f"{name}_fwd"])
         # Backward alone: the forward+backward time minus the forward (with graph) time.
-        fwd_graph = _time(lambda: fn(*leaves), repeats)
-        results[f"{name}_bwd"] = max(_time(fwd_bwd, repeats) - fwd_graph, 0.0)
+        results[f"{name}_bwd"] = max(statistics.median(samples[f"{name}_both"])
+                                     - statistics.median(samples[f"{name}_graph"]), 0.0)
     return results
 
 
