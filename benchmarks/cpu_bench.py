@@ -166,12 +166,6 @@ def _groups(methods: list[str], jobs: int) -> list[tuple[str, ...]]:
     return [tuple(g) for g in groups if g]
 
 
-def no_blur_methods() -> list[str]:
-    """What the no-blur set is scored for (time): every EventDC variant, the 3 best learned baselines
-    on the blur set, and the best non-learned one."""
-    return [*(m for m in TRAINED if m.startswith("eventdc")), *best_baselines(3), best_non_learned()]
-
-
 def best_non_learned() -> str:
     return min(NON_LEARNED, key=_blur_rmse)
 
@@ -192,13 +186,8 @@ def best_baselines(count: int) -> list[str]:
 def cmd_eval(args) -> None:
     RESULTS.mkdir(parents=True, exist_ok=True)
     methods = args.only or [*TRAINED, *NON_LEARNED]
-    if "blur" in args.sets:
-        _pool(args.jobs, _eval_group, [(g, "blur") for g in _groups(methods, args.jobs)])
-    if "no-blur" not in args.sets:
-        return
-    sharp = args.only or no_blur_methods()
-    _log("no-blur set: " + ", ".join(sharp))
-    _pool(args.jobs, _eval_group, [(g, "no-blur") for g in _groups(sharp, args.jobs)])
+    for test_set in args.sets:
+        _pool(args.jobs, _eval_group, [(g, test_set) for g in _groups(methods, args.jobs)])
 
 
 def _results(method: str, test_set: str) -> dict | None:
