@@ -41,6 +41,7 @@ from torch import Tensor
 from torch.autograd.function import once_differentiable
 
 from eventdc.ops.deform_conv import _base_grid
+from eventdc.ops.deform_conv_tiled import Shapes
 
 # Bytes of im2col columns per tile: the tile's columns, its grad_cols and a core's share of the
 # input stay in L2 (2 MiB per core on the reference machine) while the matmul reads them.
@@ -253,16 +254,12 @@ _NOTHING = {np.dtype(t): (np.zeros((1, 1, 1), t), False, np.zeros((1, 1), t), np
                           np.zeros((1, 1), t), False) for t in (np.float32, np.float64)}
 
 
-class _Plan:
+class _Plan(Shapes):
     """Shapes, sampling positions and numpy views shared by forward and backward."""
 
     def __init__(self, x: Tensor, offset: Tensor, mask: Tensor | None, weight: Tensor, stride, padding, dilation):
-        self.n, self.c, self.h, self.w = x.shape
-        self.c_out, _, kh, kw = weight.shape
-        self.k = kh * kw
-        self.ho, self.wo = offset.shape[2:]
-        self.l = self.ho * self.wo
-        self.g = offset.shape[1] // (2 * self.k)
+        super().__init__(x, offset, weight)
+        kh, kw = self.kh, self.kw
         self.one = np.float32(1) if x.dtype == torch.float32 else np.float64(1)
         self.limits = (self.one * self.h, self.one * self.w)
         self.tile = max(1, TILE_BYTES // (x.element_size() * self.k * self.c))

@@ -38,7 +38,20 @@ def supports(x: Tensor, offset_groups: int) -> bool:
             and x.shape[1] // offset_groups >= MIN_CHANNELS)
 
 
-class _Plan:
+class Shapes:
+    """The sizes of one deformable conv: input N, C, H, W; C_out and K taps (kh, kw); output Ho, Wo
+    and L = Ho·Wo pixels; G offset groups."""
+
+    def __init__(self, x: Tensor, offset: Tensor, weight: Tensor):
+        self.n, self.c, self.h, self.w = x.shape
+        self.c_out, _, self.kh, self.kw = weight.shape
+        self.k = self.kh * self.kw
+        self.ho, self.wo = offset.shape[2:]
+        self.l = self.ho * self.wo
+        self.g = offset.shape[1] // (2 * self.k)
+
+
+class _Plan(Shapes):
     """Shapes, padded input rows and per-sample position planes shared by forward and backward.
 
     A "sample" is one (output pixel l, tap k, offset group g); samples are ordered (l, k, g), which
@@ -46,12 +59,8 @@ class _Plan:
     """
 
     def __init__(self, x: Tensor, offset: Tensor, mask: Tensor | None, weight: Tensor, stride, padding, dilation):
-        self.n, self.c, self.h, self.w = x.shape
-        self.c_out, _, kh, kw = weight.shape
-        self.k = kh * kw
-        self.ho, self.wo = offset.shape[2:]
-        self.l = self.ho * self.wo
-        self.g = offset.shape[1] // (2 * self.k)
+        super().__init__(x, offset, weight)
+        kh, kw = self.kh, self.kw
         self.cg = self.c // self.g
         self.hp, self.wp = self.h + 3, self.w + 3
         self.samples_per_pixel = self.k * self.g
