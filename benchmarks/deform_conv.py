@@ -3,9 +3,9 @@
 
 Run: ``.venv/bin/python benchmarks/deform_conv.py [--repeats 5] [--threads N]``
 
-Every timing is the median of ``--repeats`` rounds after a warm-up round; each round times the four kernels one after another (round-robin)
-in one process on the same tensors (3x3 kernel, C->C channels, DCNv2 with a mask, offsets ~ N(0, 1)
-px). Backward is the time of ``out.backward(g)`` for all inputs that need grads: input and weight
+Every timing is the median of ``--repeats`` rounds after a warm-up round; each round times the four
+kernels one after another (round-robin), in one process on the same tensors (3x3 kernel, C->C
+channels, DCNv2 with a mask, offsets ~ N(0, 1) px). Backward is the time of ``out.backward(g)`` for all inputs that need grads: input and weight
 for the conv; input, offset, mask and weight for the deformable ones.
 
 ``--threads`` sets torch's thread count; the numba backend runs that many worker threads too, so
