@@ -233,6 +233,34 @@ def test_numba_backend_large_offsets_and_batch(numba_calls):
     assert len(numba_calls) == 1
 
 
+@pytest.mark.parametrize("keep_scratch", [True, False])
+def test_numba_backend_reuses_scratch_buffers_across_shapes(keep_scratch, numba_calls, monkeypatch):
+    """Scratch buffers (table, gradient tables, columns) outlive a call: a larger case, then a
+    smaller one with other channels (stale data beyond the new table's border), then the first
+    again must all match torchvision, whether the buffers are kept or (over the cap) not."""
+    import eventdc.ops.deform_conv_numba as numba_path
+
+    monkeypatch.setattr(numba_path, "_scratch", numba_path._Scratch())
+    if not keep_scratch:
+        monkeypatch.setattr(numba_path, "SCRATCH_BYTES", 0)
+    gen = torch.Generator().manual_seed(11)
+
+    def case(c, h, w):
+        tensors = (100 * torch.randn(2, c, h, w, generator=gen), 2 * torch.randn(2, 18, h, w, generator=gen),
+                   torch.randn(c, c, 3, 3, generator=gen), torch.randn(c, generator=gen),
+                   torch.rand(2, 9, h, w, generator=gen))
+        return tensors, dict(stride=1, padding=1, dilation=1)
+
+    for c, h, w in [(8, 12, 15), (5, 7, 9), (8, 12, 15)]:
+        tensors, kwargs = case(c, h, w)
+        ref = _outputs_and_grads(torchvision.ops.deform_conv2d, tensors, kwargs)
+        _assert_close_relative(_outputs_and_grads(_numba, tensors, kwargs), ref, 1e-5)
+    assert len(numba_calls) == 3
+    # (This thread's buffers; the tiles' columns live in the worker threads' own.)
+    kept = {name for name, _ in numba_path._scratch.buffers}
+    assert kept >= {"table", "grad_tables"} if keep_scratch else kept == set()
+
+
 @pytest.mark.parametrize("threads", [1, 2])
 def test_numba_backend_thread_counts_agree(threads, numba_calls):
     tensors, kwargs = _random_case(7, groups=1)

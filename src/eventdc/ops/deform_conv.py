@@ -112,9 +112,9 @@ def deform_conv2d(input: Tensor, offset: Tensor, weight: Tensor, bias: Tensor | 
     if backend == "numba" and not _tracing():
         from eventdc.ops import deform_conv_numba  # imported on first use: numba loads in ~1 s
 
-        if deform_conv_numba.supports(input, groups, offset, mask, weight):
-            out = deform_conv_numba.NumbaDeformConv2d.apply(input, offset, mask, weight, stride, padding, dilation)
-            return out if bias is None else out + bias.view(1, c_out, 1, 1)
+        if deform_conv_numba.supports(input, groups, offset, mask, weight, bias):
+            return deform_conv_numba.NumbaDeformConv2d.apply(input, offset, mask, weight, bias, stride, padding,
+                                                             dilation)
     if groups == 1 and input.device.type == "cpu" and supports(input, offset_groups) and not _tracing():
         out = TiledDeformConv2d.apply(input, offset, mask, weight, stride, padding, dilation)
         return out if bias is None else out + bias.view(1, c_out, 1, 1)

@@ -3,8 +3,9 @@
 Why: the pure-PyTorch tiled path (``deform_conv_tiled.py``) spends most of its time in separate
 memory passes (index arithmetic, gather, weighting, and above all PyTorch's row scatter in the
 backward). Here each of those is one numba loop over the samples of a tile of output pixels:
-- forward: ``_tile_kernel`` writes the tile's bilinear × mask im2col columns, a (tile, K·C) matrix
-  sized for L2, and one matmul with the (K·C, C_out) weights writes the tile's output rows;
+- forward: ``_columns_kernel`` writes the tile's bilinear × mask im2col columns, a (tile, K·C)
+  matrix sized for L2, pixel by pixel, and one matmul with the (C_out, K·C) weights writes the
+  tile's output (+ bias) into the NCHW output;
 - backward: ``grad_cols = grad_out_tile @ W`` (matmul), then ONE ``_tile_kernel`` pass per tile
   that reads the 4 corners of every sample once and from them scatters the input gradient, forms
   the offset and mask gradients (dot products of ``grad_cols`` with the corner differences) and
@@ -22,6 +23,12 @@ contiguous C-vectors and the inner loops need no bounds tests. Positions are for
 dtype (base + offset), as torchvision does, so samples on exact integer positions take the same
 corners (and one-sided position gradient) as its kernel.
 
+Memory: the sampling positions are formed inside the kernels from the offsets (no K×L position
+planes), and the large scratch buffers (the table, its per-worker gradients, the tiles' columns)
+are kept per thread and reused (:class:`_Scratch`): on the reference machine, writing a freshly
+allocated 17 MB buffer costs ~8 ms more than a reused one (page faults), about half a conv at
+(1, 32, 256, 512).
+
 Applies to CPU float32/float64 with conv groups == 1 (:func:`supports`); ``deform_conv2d`` falls
 back to the pure-PyTorch paths elsewhere. The kernels are compiled on first use per dtype and
 cached on disk (``cache=True``), so later processes only load them (about a second).
@@ -29,6 +36,7 @@ cached on disk (``cache=True``), so later processes only load them (about a seco
 
 from __future__ import annotations
 
+import math
 import os
 import threading
 from concurrent.futures import ThreadPoolExecutor
@@ -40,12 +48,14 @@ import torch
 from torch import Tensor
 from torch.autograd.function import once_differentiable
 
-from eventdc.ops.deform_conv import _base_grid
 from eventdc.ops.deform_conv_tiled import Shapes
 
 # Bytes of im2col columns per tile: the tile's columns, its grad_cols and a core's share of the
 # input stay in L2 (2 MiB per core on the reference machine) while the matmul reads them.
 TILE_BYTES = 1 << 20
+
+# Scratch buffers up to this size are kept (per thread) for the next call; larger ones are freed.
+SCRATCH_BYTES = 64 << 20
 
 
 def supports(x: Tensor, groups: int, *others: Tensor | None) -> bool:
@@ -116,6 +126,30 @@ class _Workers:
 _workers = _Workers()
 
 
+class _Scratch(threading.local):
+    """Reusable per-thread buffers, one per name and dtype, grown as needed up to SCRATCH_BYTES.
+
+    Only for memory that never leaves a call (the table, gradient accumulators, tile columns).
+    Thread-local, so concurrent calls from different threads and the workers never share one.
+    """
+
+    def __init__(self) -> None:
+        self.buffers: dict[tuple[str, torch.dtype], Tensor] = {}
+
+    def get(self, name: str, shape: tuple[int, ...], dtype: torch.dtype) -> Tensor:
+        numel = math.prod(shape)
+        if numel * dtype.itemsize > SCRATCH_BYTES:
+            self.buffers.pop((name, dtype), None)
+            return torch.empty(shape, dtype=dtype)
+        buffer = self.buffers.get((name, dtype))
+        if buffer is None or buffer.numel() < numel:
+            buffer = self.buffers[name, dtype] = torch.empty(numel, dtype=dtype)
+        return buffer[:numel].view(shape)
+
+
+_scratch = _Scratch()
+
+
 # Kernel layout. A tile's samples are visited tap by tap (and offset group): first one vectorised
 # pass over the tile's pixels turns positions into a corner index and fractions (``_corners``),
 # then one pass per sample does the C-long work. Per-sample scalar work (floor, tests, index) costs
@@ -124,13 +158,16 @@ _workers = _Workers()
 # costs reference counting) and no negative-index wraparound tests, so they vectorise too.
 
 @numba.njit(cache=True, nogil=True, inline="always")
-def _corners(ys, xs, mask, has_mask, ch, lo, hi, limits, wp, c_all, first_channel, one, index, fy, fx, mw):
-    """For pixels lo..hi of sample plane ``ch``: flat table index of the top-left corner (-1 where
-    all 4 corners are outside the image: -1 <= y < H and -1 <= x < W fails), fractions, mask."""
+def _corners(offset, mask, has_mask, ch, tap_y, tap_x, base_y, base_x, lo, limits, wp, c_all, first_channel, one,
+             index, fy, fx, mw):
+    """For the tile's pixels (from ``lo``) in sample plane ``ch``: flat table index of the top-left
+    corner (-1 where all 4 corners are outside the image: -1 <= y < H and -1 <= x < W fails),
+    fractions, mask. Positions as torchvision forms them: integer base + offset, in the input dtype
+    (base_y + tap_y is an exact integer)."""
     h_f, w_f = limits
-    for i in range(hi - lo):
-        y = ys[ch, lo + i]
-        x = xs[ch, lo + i]
+    for i in range(index.shape[0]):
+        y = (base_y[i] + tap_y) + offset[ch, 0, lo + i]
+        x = (base_x[i] + tap_x) + offset[ch, 1, lo + i]
         inside = (y >= -one) & (y < h_f) & (x >= -one) & (x < w_f)
         y = min(max(y, -one), h_f)  # keeps the index arithmetic finite where the sample is outside
         x = min(max(x, -one), w_f)
@@ -143,22 +180,88 @@ def _corners(ys, xs, mask, has_mask, ch, lo, hi, limits, wp, c_all, first_channe
         index[i] = corner if inside else -1
 
 
+@numba.njit(cache=True, nogil=True, inline="always")
+def _undeformed(geometry, lo, count, dtype):
+    """Undeformed positions, as exact integers in the input dtype: the rows and columns of output
+    pixels lo..lo+count at tap (0, 0), and each tap's shift from there."""
+    n_taps, kw, wo, stride_h, stride_w, pad_h, pad_w, dilation_h, dilation_w = geometry
+    base_y, base_x = np.empty(count, dtype), np.empty(count, dtype)
+    out_y, out_x = lo // wo, lo % wo
+    for i in range(count):
+        base_y[i] = out_y * stride_h - pad_h
+        base_x[i] = out_x * stride_w - pad_w
+        out_x += 1
+        if out_x == wo:
+            out_x, out_y = 0, out_y + 1
+    tap_y, tap_x = np.empty(n_taps, dtype), np.empty(n_taps, dtype)
+    for k in range(n_taps):
+        tap_y[k] = (k // kw) * dilation_h
+        tap_x[k] = (k % kw) * dilation_w
+    return base_y, base_x, tap_y, tap_x
+
+
 @numba.njit(cache=True, nogil=True, fastmath={"reassoc", "contract"})
-def _tile_kernel(table, ys, xs, mask, has_mask, n_taps, lo, hi, limits, one, grad_cols, cols, need_cols,
-                 grad_table, need_x, grad_ys, grad_xs, need_offset, grad_mask, need_mask):
-    """One pass over the samples of output pixels lo..hi, for the forward (only ``need_cols``) and
-    the backward pass:
-    - ``need_cols``: the im2col columns, cols[i, k·C + g·Cg + c] = mask · bilinear(y, x)[g·Cg + c]
-      (needed, and then written, whenever ``need_offset`` or ``need_mask``);
+def _columns_kernel(table, offset, mask, has_mask, geometry, lo, hi, limits, one, cols):
+    """The forward's im2col columns of output pixels lo..hi: cols[i, k·C + g·Cg + c] = mask ·
+    bilinear(y, x)[g·Cg + c], arguments as :func:`_tile_kernel`.
+
+    Unlike the backward, it visits the samples pixel by pixel (all taps of a pixel, then the next):
+    each column row is written in order and neighbouring pixels' taps read the same table rows, so
+    both stay in L1. Plane by plane, every tap streams the tile's table rows through L1 again
+    (measured 15-30 % slower for the forward; the backward's extra per-sample reads and scatters
+    make its order matter less).
+    """
+    n_taps = geometry[0]
+    n_planes = offset.shape[0]
+    wp, c_all = table.shape[1], table.shape[2]
+    cg = c_all // (n_planes // n_taps)
+    tab = table.reshape(-1)
+    out = cols.reshape(-1)
+    n_c, right, down, row = np.uint64(cg), np.uint64(c_all), np.uint64(wp * c_all), np.uint64(cols.shape[1])
+    zero = one - one
+    count = hi - lo
+    index = np.empty((n_planes, count), np.int64)
+    fy, fx, mw = (np.empty((n_planes, count), offset.dtype), np.empty((n_planes, count), offset.dtype),
+                  np.empty((n_planes, count), offset.dtype))
+    base_y, base_x, tap_y, tap_x = _undeformed(geometry, lo, count, offset.dtype)
+    column = np.empty(n_planes, np.uint64)
+    for ch in range(n_planes):
+        g, k = ch // n_taps, ch % n_taps
+        _corners(offset, mask, has_mask, ch, tap_y[k], tap_x[k], base_y, base_x, lo, limits, wp, c_all, g * cg,
+                 one, index[ch], fy[ch], fx[ch], mw[ch])
+        column[ch] = k * c_all + g * cg
+    for i in range(count):
+        for ch in range(n_planes):
+            o = np.uint64(i) * row + column[ch]
+            if index[ch, i] < 0:
+                for c in range(n_c):
+                    out[o + c] = zero
+                continue
+            p = np.uint64(index[ch, i])
+            ly, lx, m = fy[ch, i], fx[ch, i], mw[ch, i]
+            hy, hx = one - ly, one - lx
+            w00, w01, w10, w11 = m * hy * hx, m * hy * lx, m * ly * hx, m * ly * lx
+            for c in range(n_c):
+                out[o + c] = (w00 * tab[p + c] + w01 * tab[p + right + c]
+                              + w10 * tab[p + down + c] + w11 * tab[p + down + right + c])
+
+
+@numba.njit(cache=True, nogil=True, fastmath={"reassoc", "contract"})
+def _tile_kernel(table, offset, mask, has_mask, geometry, lo, hi, limits, one, grad_cols, cols,
+                 grad_table, need_x, grad_offset, need_offset, grad_mask, need_mask):
+    """The backward's one pass over the samples of output pixels lo..hi, plane by plane:
+    - the im2col columns, as :func:`_columns_kernel` writes them (for the weight gradient);
     - ``need_x``: the input gradient, added into ``grad_table`` (laid out as ``table``);
-    - ``need_offset``/``need_mask``: position and mask gradients (into ``grad_ys``/``grad_xs``/
-      ``grad_mask``, laid out as ``ys``).
-    table (Hp, Wp, C): zero-bordered channels-last input; ys, xs (G·K, L): sampling positions, plane
-    g·K + k for offset group g and tap k; mask (G·K, L); limits: (H, W) in the input dtype;
+    - ``need_offset``/``need_mask``: offset and mask gradients (into ``grad_offset``/``grad_mask``,
+      laid out as ``offset``/``mask``; every sample's entry is written).
+    table (Hp, Wp, C): zero-bordered channels-last input; offset (G·K, 2, L): the (dy, dx) of sample
+    plane g·K + k for offset group g and tap k; mask (G·K, L); geometry: (K, kw, Wo, stride_h,
+    stride_w, pad_h, pad_w, dilation_h, dilation_w); limits: (H, W) in the input dtype;
     grad_cols (tile, K·C): the gradient of the columns (its shape sets the row length; only read
     for the gradients).
     """
-    n_planes = ys.shape[0]
+    n_taps = geometry[0]
+    n_planes = offset.shape[0]
     wp, c_all = table.shape[1], table.shape[2]
     n_groups = n_planes // n_taps
     cg = c_all // n_groups
@@ -171,24 +274,30 @@ def _tile_kernel(table, ys, xs, mask, has_mask, n_taps, lo, hi, limits, one, gra
     need_dots = need_offset or need_mask
     count = hi - lo
     index = np.empty(count, np.int64)
-    fy, fx, mw = np.empty(count, ys.dtype), np.empty(count, ys.dtype), np.empty(count, ys.dtype)
+    fy, fx, mw = np.empty(count, offset.dtype), np.empty(count, offset.dtype), np.empty(count, offset.dtype)
+    base_y, base_x, tap_y, tap_x = _undeformed(geometry, lo, count, offset.dtype)
     for ch in range(n_planes):
         g, k = ch // n_taps, ch % n_taps
-        _corners(ys, xs, mask, has_mask, ch, lo, hi, limits, wp, c_all, g * cg, one, index, fy, fx, mw)
+        _corners(offset, mask, has_mask, ch, tap_y[k], tap_x[k], base_y, base_x, lo, limits, wp, c_all, g * cg,
+                 one, index, fy, fx, mw)
         col0 = np.uint64(k * c_all + g * cg)
         for i in range(count):
             o = np.uint64(i) * row + col0
             if index[i] < 0:
-                # No corner inside the image: zero value and gradients (the gradients start at zero).
-                if need_cols:
-                    for c in range(n_c):
-                        out[o + c] = zero
+                # No corner inside the image: zero value and gradients.
+                for c in range(n_c):
+                    out[o + c] = zero
+                if need_offset:
+                    grad_offset[ch, 0, lo + i] = zero
+                    grad_offset[ch, 1, lo + i] = zero
+                if need_mask:
+                    grad_mask[ch, lo + i] = zero
                 continue
             p = np.uint64(index[i])
             ly, lx, m = fy[i], fx[i], mw[i]
             hy, hx = one - ly, one - lx
             w00, w01, w10, w11 = hy * hx, hy * lx, ly * hx, ly * lx
-            if need_dots:  # (the backward always stores the columns: the corners are loaded once)
+            if need_dots:  # the columns and the dot products from one load of the corners
                 s_val = zero
                 s_y = zero
                 s_x = zero
@@ -204,11 +313,11 @@ def _tile_kernel(table, ys, xs, mask, has_mask, n_taps, lo, hi, limits, one, gra
                     s_y += gc * (hx * (d - a) + lx * (e - b))
                     s_x += gc * (hy * (b - a) + ly * (e - d))
                 if need_offset:
-                    grad_ys[ch, lo + i] = m * s_y
-                    grad_xs[ch, lo + i] = m * s_x
+                    grad_offset[ch, 0, lo + i] = m * s_y
+                    grad_offset[ch, 1, lo + i] = m * s_x
                 if need_mask:
                     grad_mask[ch, lo + i] = s_val
-            elif need_cols:
+            else:
                 for c in range(n_c):
                     out[o + c] = m * (w00 * tab[p + c] + w01 * tab[p + right + c]
                                       + w10 * tab[p + down + c] + w11 * tab[p + down + right + c])
@@ -249,34 +358,24 @@ def _by_rows(rows: int, work) -> None:
     _workers.run(lambda j: work(j * rows // count, (j + 1) * rows // count), count)
 
 
-# The forward's unused gradient arguments of ``_tile_kernel``, per dtype.
-_NOTHING = {np.dtype(t): (np.zeros((1, 1, 1), t), False, np.zeros((1, 1), t), np.zeros((1, 1), t), False,
-                          np.zeros((1, 1), t), False) for t in (np.float32, np.float64)}
-
-
 class _Plan(Shapes):
-    """Shapes, sampling positions and numpy views shared by forward and backward."""
+    """Shapes and numpy views shared by forward and backward."""
 
     def __init__(self, x: Tensor, offset: Tensor, mask: Tensor | None, weight: Tensor, stride, padding, dilation):
         super().__init__(x, offset, weight)
-        kh, kw = self.kh, self.kw
         self.one = np.float32(1) if x.dtype == torch.float32 else np.float64(1)
         self.limits = (self.one * self.h, self.one * self.w)
         self.tile = max(1, TILE_BYTES // (x.element_size() * self.k * self.c))
-        # Positions as torchvision forms them: integer base + offset, in the input dtype.
-        base_y, base_x = (b.expand(self.k, self.ho, self.wo).reshape(self.k, self.l) for b in _base_grid(
-            (self.ho, self.wo), (kh, kw), stride, padding, dilation, x.device, x.dtype))
-        off = offset.detach().view(self.n, self.g, self.k, 2, self.l)
-        self.ys = (off[:, :, :, 0] + base_y).reshape(self.n, self.g * self.k, self.l).numpy()
-        self.xs = (off[:, :, :, 1] + base_x).reshape(self.n, self.g * self.k, self.l).numpy()
+        self.conv_geometry = (self.k, self.kw, self.wo, *stride, *padding, *dilation)
+        self.offset = offset.detach().reshape(self.n, self.g * self.k, 2, self.l).numpy()
         self.has_mask = mask is not None
-        self.mask = (mask.detach().reshape(self.n, self.g * self.k, self.l).contiguous().numpy() if self.has_mask
+        self.mask = (mask.detach().reshape(self.n, self.g * self.k, self.l).numpy() if self.has_mask
                      else np.zeros((self.n, 1, 1), self.one.dtype))
         self.weight_kc = weight.detach().permute(0, 2, 3, 1).reshape(self.c_out, self.k * self.c)
 
-    def table(self, x: Tensor) -> np.ndarray:
-        """Channels-last, 1-pixel zero-bordered input: (N, H+2, W+2, C), in one allocation and pass."""
-        table = x.new_empty(self.n, self.h + 2, self.w + 2, self.c)
+    def table(self, x: Tensor, name: str = "table") -> np.ndarray:
+        """Channels-last, 1-pixel zero-bordered input (N, H+2, W+2, C) in a scratch buffer, one pass."""
+        table = _scratch.get(name, (self.n, self.h + 2, self.w + 2, self.c), x.dtype)
         for border in (table[:, 0], table[:, -1], table[:, :, 0], table[:, :, -1]):
             border.zero_()
         source = x.detach().permute(0, 2, 3, 1)
@@ -292,38 +391,43 @@ class _Plan(Shapes):
             yield lo, min(self.l, lo + self.tile)
 
     def geometry(self, b: int) -> tuple:
-        """The kernels' arguments for image ``b`` after the table, up to the tile."""
-        return (self.ys[b], self.xs[b], self.mask[b], self.has_mask, self.k)
+        """The kernels' arguments for image ``b`` after the table, up to the tile. (A per-image copy
+        only where the caller's offset or mask is not contiguous within an image.)"""
+        return (np.ascontiguousarray(self.offset[b]), np.ascontiguousarray(self.mask[b]), self.has_mask,
+                self.conv_geometry)
 
 
 class NumbaDeformConv2d(torch.autograd.Function):
-    """``deform_conv2d`` without bias, groups == 1; arguments as ``TiledDeformConv2d``."""
+    """``deform_conv2d`` with groups == 1; arguments as ``TiledDeformConv2d`` plus the bias (or None)."""
 
     @staticmethod
-    def forward(ctx, x, offset, mask, weight, stride, padding, dilation):
+    def forward(ctx, x, offset, mask, weight, bias, stride, padding, dilation):
         with _workers.active():
-            out = NumbaDeformConv2d._forward(x, offset, mask, weight, (stride, padding, dilation))
+            out = NumbaDeformConv2d._forward(x, offset, mask, weight, bias, (stride, padding, dilation))
         ctx.save_for_backward(x, offset, mask, weight)
         ctx.conv_args = (stride, padding, dilation)
         return out
 
     @staticmethod
-    def _forward(x, offset, mask, weight, conv_args) -> Tensor:
+    def _forward(x, offset, mask, weight, bias, conv_args) -> Tensor:
         plan = _Plan(x, offset, mask, weight, *conv_args)
         table = plan.table(x)
         out = x.new_empty(plan.n, plan.c_out, plan.ho, plan.wo)
         out_rows = out.view(plan.n, plan.c_out, plan.l)
+        bias_column = None if bias is None else bias.detach().view(-1, 1)
         tiles = iter([(b, lo, hi) for b in range(plan.n) for lo, hi in plan.tiles()])
 
         def job(_):
             # Tiles are taken in turn (list iterators are thread-safe): no reductions, any order.
-            cols = x.new_empty(plan.tile, plan.k * plan.c)
+            cols = _scratch.get("cols", (plan.tile, plan.k * plan.c), x.dtype)
             cols_np = cols.numpy()
             for b, lo, hi in tiles:
-                _tile_kernel(table[b], *plan.geometry(b), lo, hi, plan.limits, plan.one, cols_np, cols_np, True,
-                             *_NOTHING[plan.one.dtype])
-                # (C_out, tile) in cache, then straight into the NCHW output: no channels-last copy.
-                out_rows[b, :, lo:hi].copy_(plan.weight_kc @ cols[:hi - lo].t())
+                _columns_kernel(table[b], *plan.geometry(b), lo, hi, plan.limits, plan.one, cols_np)
+                # (C_out, tile) straight into the NCHW output (rows of stride L): no copy, no channels-last.
+                tile_out = out_rows[b, :, lo:hi]
+                torch.mm(plan.weight_kc, cols[:hi - lo].t(), out=tile_out)
+                if bias_column is not None:
+                    tile_out += bias_column  # while the tile is in cache
 
         _workers.run(job, min(_workers.threads, plan.n * plan.n_tiles))
         return out
@@ -332,9 +436,11 @@ class NumbaDeformConv2d(torch.autograd.Function):
     @once_differentiable
     def backward(ctx, grad_out):
         x, offset, mask, weight = ctx.saved_tensors
+        needs = ctx.needs_input_grad
         with _workers.active():
-            return NumbaDeformConv2d._backward(grad_out, x, offset, mask, weight, ctx.conv_args,
-                                               ctx.needs_input_grad[:4]) + (None, None, None)
+            grads = NumbaDeformConv2d._backward(grad_out, x, offset, mask, weight, ctx.conv_args, needs[:4])
+        grad_bias = grad_out.sum((0, 2, 3)) if needs[4] else None
+        return grads + (grad_bias, None, None, None)
 
     @staticmethod
     def _backward(grad_out, x, offset, mask, weight, conv_args, needs) -> tuple:
@@ -344,34 +450,37 @@ class NumbaDeformConv2d(torch.autograd.Function):
         table = plan.table(x)
         grad_rows = grad_out.reshape(plan.n, plan.c_out, plan.l)  # tiles of it are (C_out, tile) views
         grad_x = x.new_empty(x.shape) if need_x else None
-        # Position gradients (N, 2, G·K, L): d/dy and d/dx of each sample, i.e. of its offset.
-        grad_pos = x.new_zeros((plan.n, 2, *plan.ys.shape[1:]) if need_offset else (1, 2, 1, 1))
-        grad_mask = x.new_zeros(plan.mask.shape) if need_mask else x.new_zeros(1, 1, 1)
+        # Written at every sample by the kernel, in the offset and mask layouts.
+        grad_offset = x.new_empty(offset.shape) if need_offset else x.new_empty(1, 1, 1, 1)
+        grad_mask = x.new_empty(mask.shape) if need_mask else x.new_empty(1, 1, 1)
+        grad_offset_np = grad_offset.view(plan.offset.shape if need_offset else (1, 1, 1, 1)).numpy()
+        grad_mask_np = grad_mask.view(plan.mask.shape if need_mask else (1, 1, 1)).numpy()
         workers = min(_workers.threads, plan.n_tiles)
         kc = plan.k * plan.c
 
         def job(worker: int, b: int):
             # Tiles worker, worker + workers, ... of image b: a fixed split, so that the per-worker
             # sums (input and weight gradients) and hence the result do not depend on timing.
-            grad_cols = x.new_empty(plan.tile, kc)
-            cols = x.new_empty(plan.tile, kc)  # written even when grad_weight is not needed
+            grad_cols = _scratch.get("grad_cols", (plan.tile, kc), x.dtype)
+            cols = _scratch.get("cols", (plan.tile, kc), x.dtype)  # written even when grad_weight is not needed
             grad_table = grad_tables[worker]
-            if need_x and b:
+            if need_x:
                 grad_table.zero_()
             grad_weight_kc = torch.zeros_like(plan.weight_kc) if need_weight else None
-            g_pos = grad_pos[b if need_offset else 0].numpy()
-            g_mask = grad_mask[b if need_mask else 0].numpy()
+            g_offset = grad_offset_np[b if need_offset else 0]
+            g_mask = grad_mask_np[b if need_mask else 0]
             for lo, hi in list(plan.tiles())[worker::workers]:
                 g_out = grad_rows[b, :, lo:hi]
                 torch.mm(g_out.t(), plan.weight_kc, out=grad_cols[:hi - lo])
                 _tile_kernel(table[b], *plan.geometry(b), lo, hi, plan.limits, plan.one,
-                             grad_cols.numpy(), cols.numpy(), True, grad_table.numpy(), need_x,
-                             g_pos[0], g_pos[1], need_offset, g_mask, need_mask)
+                             grad_cols.numpy(), cols.numpy(), grad_table.numpy(), need_x,
+                             g_offset, need_offset, g_mask, need_mask)
                 if need_weight:
                     grad_weight_kc.addmm_(g_out, cols[:hi - lo])
             return grad_weight_kc
 
-        grad_tables = x.new_zeros((workers, *table.shape[1:]) if need_x else (workers, 1, 1, 1))
+        grad_tables = _scratch.get("grad_tables", (workers, *table.shape[1:]) if need_x else (workers, 1, 1, 1),
+                                   x.dtype)
         grad_weight_kc = torch.zeros_like(plan.weight_kc) if need_weight else None
         for b in range(plan.n):
             parts = _workers.run(lambda worker: job(worker, b), workers)
@@ -384,7 +493,4 @@ class NumbaDeformConv2d(torch.autograd.Function):
         grad_weight = None
         if need_weight:
             grad_weight = grad_weight_kc.view(plan.c_out, *weight.shape[2:], plan.c).permute(0, 3, 1, 2)
-        grad_offset = None
-        if need_offset:  # (N, 2, G·K, L) -> (N, G·K, 2, L): the (dy, dx) pairs of the offset layout
-            grad_offset = grad_pos.transpose(1, 2).reshape(offset.shape)
-        return grad_x, grad_offset, grad_mask.view(mask.shape) if need_mask else None, grad_weight
+        return (grad_x, grad_offset if need_offset else None, grad_mask if need_mask else None, grad_weight)
