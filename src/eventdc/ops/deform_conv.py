@@ -117,7 +117,7 @@ def deform_conv2d(input: Tensor, offset: Tensor, weight: Tensor, bias: Tensor | 
                                                              dilation)
     if groups == 1 and input.device.type == "cpu" and supports(input, offset_groups) and not _tracing():
         out = TiledDeformConv2d.apply(input, offset, mask, weight, stride, padding, dilation)
-        return out if bias is None else out + bias.view(1, c_out, 1, 1)
+        return out if bias is None else out.add_(bias.view(1, c_out, 1, 1))  # in place: no second output
     return _reference_deform_conv2d(input, offset, weight, bias, stride, padding, dilation, mask,
                                     (ho, wo), groups, offset_groups)
 

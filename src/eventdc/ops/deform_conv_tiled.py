@@ -120,15 +120,17 @@ class TiledDeformConv2d(torch.autograd.Function):
         plan = _Plan(x, offset, mask, weight, stride, padding, dilation)
         table = plan.table(x)
         weight_kc = weight.permute(0, 2, 3, 1).reshape(plan.c_out, plan.k * plan.c)
-        out = x.new_empty(plan.n, plan.l, plan.c_out)
+        out = x.new_empty(plan.n, plan.c_out, plan.ho, plan.wo)
+        out_rows = out.view(plan.n, plan.c_out, plan.l)
         for b in range(plan.n):
             for lo, hi, rows in plan.tiles():
                 index, _, weights, _ = plan.sampling(b, rows)
                 cols = F.embedding_bag(index, table[b], mode="sum", per_sample_weights=weights)
-                torch.matmul(cols.view(hi - lo, -1), weight_kc.t(), out=out[b, lo:hi])
+                # (C_out, tile) straight into the NCHW output: no channels-last output to permute.
+                torch.mm(weight_kc, cols.view(hi - lo, -1).t(), out=out_rows[b, :, lo:hi])
         ctx.save_for_backward(x, offset, mask, weight)
         ctx.conv_args = (stride, padding, dilation)
-        return out.view(plan.n, plan.ho, plan.wo, plan.c_out).permute(0, 3, 1, 2).contiguous()
+        return out
 
     @staticmethod
     def backward(ctx, grad_out):
