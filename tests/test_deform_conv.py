@@ -202,6 +202,8 @@ def test_numba_backend_matches_torchvision(seed, numba_calls, monkeypatch):
 
     if seed % 3 == 0:  # many tiles, some of a single output pixel, split over the thread chunks
         monkeypatch.setattr(numba_path, "TILE_BYTES", 64 if seed % 2 else 4096)
+    # The forward's two schedules: worker threads, or the calling thread (small convolutions).
+    monkeypatch.setattr(numba_path, "SERIAL_COLUMN_VALUES", 0 if seed % 4 < 2 else 1 << 62)
     (x, offset, weight, bias, mask), kwargs = _random_case(seed, groups=1, with_mask=seed % 4 != 1)
     if seed % 2:
         offset = _snap_to_grid(offset, seed)
@@ -219,8 +221,12 @@ def test_numba_backend_matches_torchvision(seed, numba_calls, monkeypatch):
     _assert_close_relative(ours, ref, 1e-5)
 
 
-def test_numba_backend_large_offsets_and_batch(numba_calls):
+@pytest.mark.parametrize("serial_forward", [False, True])
+def test_numba_backend_large_offsets_and_batch(serial_forward, numba_calls, monkeypatch):
     """Batch of 3, 32 channels, offsets up to ~8 px: many samples leave the image on every side."""
+    import eventdc.ops.deform_conv_numba as numba_path
+
+    monkeypatch.setattr(numba_path, "SERIAL_COLUMN_VALUES", 1 << 62 if serial_forward else 0)
     gen = torch.Generator().manual_seed(5)
     x = torch.randn(3, 32, 10, 14, generator=gen)
     offset = 4 * torch.randn(3, 18, 10, 14, generator=gen)
@@ -261,8 +267,27 @@ def test_numba_backend_reuses_scratch_buffers_across_shapes(keep_scratch, numba_
     assert kept >= {"table", "grad_tables"} if keep_scratch else kept == set()
 
 
+def test_numba_forward_schedule_rule():
+    """Single-threaded: always the calling thread; else by the values the workers would share."""
+    from eventdc.ops.deform_conv_numba import SERIAL_COLUMN_VALUES, _Plan
+
+    def plan(c, h, w):
+        x, weight = torch.zeros(1, c, h, w), torch.zeros(c, c, 3, 3)
+        return _Plan(x, torch.zeros(1, 18, h, w), None, weight, (1, 1), (1, 1), (1, 1))
+
+    small, large = plan(64, 64, 192), plan(32, 128, 256)  # 7.1 M and 9.4 M column values
+    assert SERIAL_COLUMN_VALUES == 8 << 20  # 8.4 M
+    assert small.serial_forward(1) and large.serial_forward(1)
+    assert small.serial_forward(2) and small.serial_forward(64)  # 3.5 M and 7.0 M to share
+    assert large.serial_forward(2) and not large.serial_forward(64)  # 4.7 M and 9.3 M
+
+
+@pytest.mark.parametrize("serial_forward", [False, True])
 @pytest.mark.parametrize("threads", [1, 2])
-def test_numba_backend_thread_counts_agree(threads, numba_calls):
+def test_numba_backend_thread_counts_agree(threads, serial_forward, numba_calls, monkeypatch):
+    import eventdc.ops.deform_conv_numba as numba_path
+
+    monkeypatch.setattr(numba_path, "SERIAL_COLUMN_VALUES", 1 << 62 if serial_forward else 0)
     tensors, kwargs = _random_case(7, groups=1)
     ref = _outputs_and_grads(torchvision.ops.deform_conv2d, tensors, kwargs)
     previous = torch.get_num_threads()

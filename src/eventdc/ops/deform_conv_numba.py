@@ -54,6 +54,15 @@ from eventdc.ops.deform_conv_tiled import Shapes
 # input stay in L2 (2 MiB per core on the reference machine) while the matmul reads them.
 TILE_BYTES = 1 << 20
 
+# A forward whose columns would save the workers less than this many values (N·L·K·C·(1 - 1/T)
+# with T threads) runs without them: the calling thread writes the columns, torch's own threads
+# run the matmuls. Why: after any parallel torch op, torch's OpenMP threads spin-wait (libgomp's
+# default, ~10 ms), so for that long the workers share the cores with them. Measured on the
+# reference machine right after a parallel torch op, 2 threads: (1, 64, 64, 192) [3.5 M values]
+# 15.3 ms serial vs 18.6 ms with workers, (1, 128, 32, 96) [1.8 M] 12.1 vs 15.5, but
+# (1, 64, 128, 384) [14 M] 88 vs 62.
+SERIAL_COLUMN_VALUES = 8 << 20
+
 # Scratch buffers up to this size are kept (per thread) for the next call; larger ones are freed.
 SCRATCH_BYTES = 64 << 20
 
@@ -373,13 +382,21 @@ class _Plan(Shapes):
                      else np.zeros((self.n, 1, 1), self.one.dtype))
         self.weight_kc = weight.detach().permute(0, 2, 3, 1).reshape(self.c_out, self.k * self.c)
 
-    def table(self, x: Tensor, name: str = "table") -> np.ndarray:
-        """Channels-last, 1-pixel zero-bordered input (N, H+2, W+2, C) in a scratch buffer, one pass."""
-        table = _scratch.get(name, (self.n, self.h + 2, self.w + 2, self.c), x.dtype)
+    def serial_forward(self, threads: int) -> bool:
+        """Whether the forward writes the columns on the calling thread (see SERIAL_COLUMN_VALUES)."""
+        return threads == 1 or self.n * self.l * self.k * self.c * (1 - 1 / threads) < SERIAL_COLUMN_VALUES
+
+    def table(self, x: Tensor, parallel: bool = True) -> np.ndarray:
+        """Channels-last, 1-pixel zero-bordered input (N, H+2, W+2, C) in a scratch buffer, one pass
+        (split among the workers when ``parallel``, else torch's own threads)."""
+        table = _scratch.get("table", (self.n, self.h + 2, self.w + 2, self.c), x.dtype)
         for border in (table[:, 0], table[:, -1], table[:, :, 0], table[:, :, -1]):
             border.zero_()
         source = x.detach().permute(0, 2, 3, 1)
-        _by_rows(self.h, lambda lo, hi: table[:, 1 + lo:1 + hi, 1:-1].copy_(source[:, lo:hi]))
+        if parallel:
+            _by_rows(self.h, lambda lo, hi: table[:, 1 + lo:1 + hi, 1:-1].copy_(source[:, lo:hi]))
+        else:
+            table[:, 1:-1, 1:-1].copy_(source)
         return table.numpy()
 
     @property
@@ -402,16 +419,21 @@ class NumbaDeformConv2d(torch.autograd.Function):
 
     @staticmethod
     def forward(ctx, x, offset, mask, weight, bias, stride, padding, dilation):
-        with _workers.active():
-            out = NumbaDeformConv2d._forward(x, offset, mask, weight, bias, (stride, padding, dilation))
+        plan = _Plan(x, offset, mask, weight, stride, padding, dilation)
+        if plan.serial_forward(torch.get_num_threads()):
+            out = NumbaDeformConv2d._forward(plan, x, bias, parallel=False)
+        else:
+            with _workers.active():
+                out = NumbaDeformConv2d._forward(plan, x, bias, parallel=True)
         ctx.save_for_backward(x, offset, mask, weight)
         ctx.conv_args = (stride, padding, dilation)
         return out
 
     @staticmethod
-    def _forward(x, offset, mask, weight, bias, conv_args) -> Tensor:
-        plan = _Plan(x, offset, mask, weight, *conv_args)
-        table = plan.table(x)
+    def _forward(plan: _Plan, x: Tensor, bias: Tensor | None, parallel: bool) -> Tensor:
+        """``parallel``: the worker threads take whole tiles (inside ``_workers.active()``); else this
+        thread writes every tile's columns and torch's own threads run the matmuls."""
+        table = plan.table(x, parallel)
         out = x.new_empty(plan.n, plan.c_out, plan.ho, plan.wo)
         out_rows = out.view(plan.n, plan.c_out, plan.l)
         bias_column = None if bias is None else bias.detach().view(-1, 1)
@@ -429,7 +451,10 @@ class NumbaDeformConv2d(torch.autograd.Function):
                 if bias_column is not None:
                     tile_out += bias_column  # while the tile is in cache
 
-        _workers.run(job, min(_workers.threads, plan.n * plan.n_tiles))
+        if parallel:
+            _workers.run(job, min(_workers.threads, plan.n * plan.n_tiles))
+        else:
+            job(0)
         return out
 
     @staticmethod
