@@ -5,19 +5,24 @@ Run: ``.venv/bin/python benchmarks/deform_conv.py [--repeats 5] [--threads N]``
 
 Every timing is the median of ``--repeats`` rounds after a warm-up round; each round times the four
 kernels one after another (round-robin), in one process on the same tensors (3x3 kernel, C->C
-channels, DCNv2 with a mask, offsets ~ N(0, 1) px). Backward is the time of ``out.backward(g)`` for all inputs that need grads: input and weight
-for the conv; input, offset, mask and weight for the deformable ones.
+channels, DCNv2 with a mask, offsets ~ N(0, 1) px). Backward is the time of ``out.backward(g)``
+for all inputs that need grads: input and weight for the conv; input, offset, mask and weight for
+the deformable ones.
 
 ``--threads`` sets torch's thread count; the numba backend runs that many worker threads too, so
 every column uses the same number of cores. Compare ratios only from one run (one machine, one
 thread count): on a machine busy with other jobs the 2-thread timings of every kernel suffer, and
-the conv (OpenMP, barrier-synchronised) most. The numba kernels compile on their first call on a
+the conv (OpenMP, barrier-synchronised) most. The numba backend's worker threads also share the
+cores with torch's OpenMP threads while those spin-wait after the previous kernel's parallel ops
+(libgomp's default; ``GOMP_SPINCOUNT=10000`` in the environment shortens it); the header line
+says which setting a run used. The numba kernels compile on their first call on a
 machine (a few seconds, then cached on disk); the warm-up run absorbs that.
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import platform
 import statistics
 import time
@@ -96,8 +101,12 @@ def main() -> None:
     parser.add_argument("--threads", type=int, default=torch.get_num_threads())
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
+    # torch's OpenMP threads spin-wait after each parallel op (libgomp: GOMP_SPINCOUNT, OMP_WAIT_POLICY),
+    # which changes how fast the numba backend's own threads run right after one: print the setting.
+    openmp = ", ".join(f"{name}={os.environ[name]}" for name in ("OMP_WAIT_POLICY", "GOMP_SPINCOUNT")
+                       if name in os.environ) or "OpenMP wait policy: default"
     print(f"# torch {torch.__version__}, numba {numba.__version__}, {args.threads} threads (torch's and the numba "
-          f"backend's), {platform.processor() or platform.machine()}")
+          f"backend's), {platform.processor() or platform.machine()}, {openmp}")
     print("| N,C,H,W | conv fwd ms | tv fwd ms | ours fwd ms | numba fwd ms | tv/conv | ours/conv | numba/conv | "
           "conv bwd ms | tv bwd ms | ours bwd ms | numba bwd ms | tv/conv bwd | ours/conv bwd | numba/conv bwd |")
     print("|---" * 15 + "|")

@@ -45,3 +45,18 @@ def test_onnx_backend_and_bad_sizes():
         with pytest.raises(EventDCError, match="size"):
             parse_size(bad)
     assert count_macs(trainkit.TrainkitNet(), synthetic_batch(32, 32)) > 0
+
+
+def test_dcn_backend_option_selects_the_kernel(capsys, monkeypatch):
+    """--dcn-backend numba: the model's deformable convs run the numba kernels, and the row says so."""
+    import eventdc.ops.deform_conv_numba as numba_path
+    from eventdc.ops import get_default_backend
+
+    calls = []
+    apply = numba_path.NumbaDeformConv2d.apply
+    monkeypatch.setattr(numba_path.NumbaDeformConv2d, "apply", lambda *a: calls.append(1) or apply(*a))
+    assert get_default_backend() == "torch"
+    assert main(["bench", "latency", "--model", "eventdc-tiny", "--size", "64x64", "--runs", "1",
+                 "--warmup", "0", "--no-isolate", "--dcn-backend", "numba"]) == 0
+    assert calls and "| eventdc-tiny | 64x64 | torch (numba DCN) |" in capsys.readouterr().out
+    assert get_default_backend() == "torch"  # restored after the in-process measurement

@@ -102,17 +102,31 @@ def export_for_bench(model_name: str, width: int, height: int, path: str | Path,
     export_onnx(build_model(model_name).eval(), synthetic_batch(width, height, event_channels, batch), path)
 
 
-def measure(model_name: str, width: int, height: int, *, backend: str = "torch", runs: int = 20,
-            warmup: int = 5, device: str = "cpu", threads: int = 0, batch: int = 1, event_channels: int = 5,
-            imports: tuple[str, ...] = (), isolated: bool = False, onnx_path: str | Path | None = None) -> dict:
+def measure(model_name: str, width: int, height: int, *, dcn_backend: str | None = None, **options) -> dict:
     """One row of the table: params, MACs, median latency (ms) and peak memory (MiB, or None).
 
-    The timed passes come first, so that the peak resident set they reach is not masked by the
-    extra forward that counts MACs. ``onnx_path`` (backend onnx): a file from ``export_for_bench``.
+    ``dcn_backend``: the deformable-conv kernel of the torch backend (``eventdc.ops``' default if
+    None), restored afterwards. ``options``: those of :func:`_measure`.
     """
+    from eventdc.ops import get_default_backend, set_default_backend
+
+    previous = get_default_backend()
+    set_default_backend(dcn_backend or previous)
+    try:
+        return _measure(model_name, width, height, **options)
+    finally:
+        set_default_backend(previous)
+
+
+def _measure(model_name: str, width: int, height: int, *, backend: str = "torch", runs: int = 20,
+             warmup: int = 5, device: str = "cpu", threads: int = 0, batch: int = 1, event_channels: int = 5,
+             imports: tuple[str, ...] = (), isolated: bool = False, onnx_path: str | Path | None = None) -> dict:
+    """The timed passes come first, so that the peak resident set they reach is not masked by the
+    extra forward that counts MACs. ``onnx_path`` (backend onnx): a file from ``export_for_bench``."""
     from eventdc.checkpoint import import_modules
     from eventdc.export import median_latency_ms, ort_feeds, ort_session
     from eventdc.models import build_model
+    from eventdc.ops import get_default_backend
 
     import_modules(list(imports))
     if threads:
@@ -121,7 +135,8 @@ def measure(model_name: str, width: int, height: int, *, backend: str = "torch",
         raise EventDCError(f"unknown backend {backend!r} (torch, onnx)")
     inputs = synthetic_batch(width, height, event_channels, batch)
     row = {"model": model_name, "size": f"{width}x{height}", "backend": backend, "device": device,
-           "batch": batch, "threads": torch.get_num_threads()}
+           "batch": batch, "threads": torch.get_num_threads(),
+           "dcn_backend": get_default_backend() if backend == "torch" else None}
     if backend == "onnx":
         import tempfile
 
@@ -195,7 +210,8 @@ def format_table(rows: list[dict]) -> str:
              "× first row | peak memory (MiB) |", "|" + "---|" * 9]
     for r in rows:
         mem = "n/a" if r["peak_mem_mib"] is None else f"{r['peak_mem_mib']:.0f}"
-        lines.append(f"| {r['model']} | {r['size']} | {r['backend']} | {r['params'] / 1e6:.2f} | "
+        backend = r["backend"] + (f" ({r['dcn_backend']} DCN)" if r.get("dcn_backend") not in (None, "torch") else "")
+        lines.append(f"| {r['model']} | {r['size']} | {backend} | {r['params'] / 1e6:.2f} | "
                      f"{r['macs'] / 1e9:.2f} | {r['latency_ms']:.1f} | {1000.0 / r['latency_ms']:.1f} | "
                      f"{r['latency_ms'] / ref:.2f} | {mem} |")
     return "\n".join(lines)
@@ -210,7 +226,7 @@ def _cmd_latency(args) -> int:
     backends = ["torch", "onnx"] if args.backend == "both" else [args.backend]
     sizes = [parse_size(s) for s in args.size]
     options = dict(runs=args.runs, warmup=args.warmup, device=device, threads=args.threads, batch=args.batch,
-                   event_channels=args.event_channels, imports=tuple(args.imports))
+                   event_channels=args.event_channels, imports=tuple(args.imports), dcn_backend=args.dcn_backend)
     # CUDA measures its own peak memory; a fresh process per row is needed only for CPU memory.
     rows = run_all(args.model, sizes, backends, isolate=not args.no_isolate and device == "cpu", **options)
     cpu = os.cpu_count()
@@ -240,6 +256,8 @@ def add_parser(subparsers) -> None:
     lat.add_argument("--device", default="cpu", help="cpu, cuda or auto")
     lat.add_argument("--threads", type=int, default=0, help="torch/onnxruntime threads (0 = default)")
     lat.add_argument("--backend", default="torch", choices=["torch", "onnx", "both"])
+    lat.add_argument("--dcn-backend", choices=["torch", "numba", "torchvision"],
+                     help="deformable-conv kernel for --backend torch (default: eventdc.ops' default, torch)")
     lat.add_argument("--event-channels", type=int, default=5, help="event tensor channels (5 = voxel grid)")
     lat.add_argument("--imports", nargs="*", default=[], help="modules that register extra models")
     lat.add_argument("--json", help="write the rows here")
