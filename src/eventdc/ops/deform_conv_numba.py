@@ -159,9 +159,9 @@ class _Scratch(threading.local):
 _scratch = _Scratch()
 
 
-# Kernel layout. A tile's samples are visited tap by tap (and offset group): first one vectorised
-# pass over the tile's pixels turns positions into a corner index and fractions (``_corners``),
-# then one pass per sample does the C-long work. Per-sample scalar work (floor, tests, index) costs
+# Kernel layout. For each tap (and offset group), one vectorised pass over the tile's pixels first
+# turns positions into a corner index and fractions (``_corners``); then the per-sample C-long work
+# runs, tap by tap in the backward, pixel by pixel in the forward (``_columns_kernel``). Per-sample scalar work (floor, tests, index) costs
 # as much as the channel loop when C is 32-64, and this way it runs 8-16 samples per instruction.
 # The channel loops index flat 1-D views with unsigned integers: no slice objects per sample (each
 # costs reference counting) and no negative-index wraparound tests, so they vectorise too.
@@ -381,6 +381,7 @@ class _Plan(Shapes):
         self.mask = (mask.detach().reshape(self.n, self.g * self.k, self.l).numpy() if self.has_mask
                      else np.zeros((self.n, 1, 1), self.one.dtype))
         self.weight_kc = weight.detach().permute(0, 2, 3, 1).reshape(self.c_out, self.k * self.c)
+        self._images: dict[int, tuple] = {}
 
     def serial_forward(self, threads: int) -> bool:
         """Whether the forward writes the columns on the calling thread (see SERIAL_COLUMN_VALUES)."""
@@ -408,10 +409,12 @@ class _Plan(Shapes):
             yield lo, min(self.l, lo + self.tile)
 
     def geometry(self, b: int) -> tuple:
-        """The kernels' arguments for image ``b`` after the table, up to the tile. (A per-image copy
-        only where the caller's offset or mask is not contiguous within an image.)"""
-        return (np.ascontiguousarray(self.offset[b]), np.ascontiguousarray(self.mask[b]), self.has_mask,
-                self.conv_geometry)
+        """The kernels' arguments for image ``b`` after the table, up to the tile. (Copied, once per
+        image, only where the caller's offset or mask is not contiguous within an image.)"""
+        if b not in self._images:  # (workers may race here: both compute the same tuple)
+            self._images[b] = (np.ascontiguousarray(self.offset[b]), np.ascontiguousarray(self.mask[b]),
+                               self.has_mask, self.conv_geometry)
+        return self._images[b]
 
 
 class NumbaDeformConv2d(torch.autograd.Function):
