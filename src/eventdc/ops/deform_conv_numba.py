@@ -161,8 +161,9 @@ _scratch = _Scratch()
 
 # Kernel layout. For each tap (and offset group), one vectorised pass over the tile's pixels first
 # turns positions into a corner index and fractions (``_corners``); then the per-sample C-long work
-# runs, tap by tap in the backward, pixel by pixel in the forward (``_columns_kernel``). Per-sample scalar work (floor, tests, index) costs
-# as much as the channel loop when C is 32-64, and this way it runs 8-16 samples per instruction.
+# runs, tap by tap in the backward, pixel by pixel in the forward (``_columns_kernel``). Per-sample
+# scalar work (floor, tests, index) costs as much as the channel loop when C is 32-64, and this way
+# it runs 8-16 samples per instruction.
 # The channel loops index flat 1-D views with unsigned integers: no slice objects per sample (each
 # costs reference counting) and no negative-index wraparound tests, so they vectorise too.
 
