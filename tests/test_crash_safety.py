@@ -277,3 +277,34 @@ def test_atomic_writes_get_the_usual_permissions(tmp_path):
     os.umask(umask)
     write_text(tmp_path / "a.txt", "x")
     assert (tmp_path / "a.txt").stat().st_mode & 0o777 == 0o666 & ~umask
+
+
+def test_stale_temporary_files_are_removed_on_resume(tmp_path):
+    """A SIGKILL leaves atomic_path's hidden temporary file behind. Resuming a synth dataset deletes
+    the ones not touched for an hour and keeps everything else, including younger temporary files
+    (a writer may still be running) and names that only look similar."""
+    import re
+
+    from eventdc.io import STALE_TEMP_S, atomic_path, remove_stale_temps
+
+    out = tmp_path / "data"
+    assert main(["synth", "--out", str(out), *SYNTH_ARGS]) == 0
+    sequence = next(out.glob("seq_*")) / "rgb"
+    with atomic_path(sequence / "x.png") as live:  # the kind of name a killed writer leaves
+        stale = live.with_name(re.sub(r"\.[a-z0-9_]{8}\.tmp", ".k1ll3d_0.tmp", live.name))
+    (sequence / "x.png").unlink()
+    stale.write_bytes(b"half a png")
+    young = stale.with_name(".000001.png.y0ung_00.tmp.png")
+    young.write_bytes(b"being written")
+    lookalikes = [sequence / ".gitkeep", sequence / ".000002.png.tmp", sequence / "000003.abcdefgh.tmp"]
+    for path in lookalikes:
+        path.write_bytes(b"keep")
+    old = time.time() - STALE_TEMP_S - 60
+    for path in [stale, *lookalikes]:
+        os.utime(path, (old, old))
+    files_before = sorted(p.relative_to(out) for p in out.rglob("*") if p != stale)
+
+    assert main(["synth", "--out", str(out), *SYNTH_ARGS]) == 0  # the resume: nothing left to render
+    assert sorted(p.relative_to(out) for p in out.rglob("*")) == files_before
+    assert remove_stale_temps(out, max_age_s=0) == 1 and not young.exists()
+    assert remove_stale_temps(tmp_path / "missing") == 0

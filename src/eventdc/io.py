@@ -7,7 +7,9 @@ from __future__ import annotations
 
 import contextlib
 import os
+import re
 import tempfile
+import time
 from pathlib import Path
 from typing import Any, Iterator
 
@@ -41,6 +43,32 @@ def atomic_path(path: str | os.PathLike) -> Iterator[Path]:
     finally:
         if tmp_path.exists():
             tmp_path.unlink()
+
+
+# The temporary names atomic_path makes: ".NAME." + mkstemp's 8 random characters + ".tmp" + suffix.
+_TEMP_NAME = re.compile(r"^\..+\.[a-z0-9_]{8}\.tmp(\.[^.]*)?$")
+
+# A temporary file this old has no live writer: every atomic write here takes seconds at most.
+STALE_TEMP_S = 3600
+
+
+def remove_stale_temps(root: str | os.PathLike, max_age_s: float = STALE_TEMP_S) -> int:
+    """Delete the temporary files that :func:`atomic_path` left anywhere under ``root`` when its
+    process was killed (SIGKILL skips the cleanup), if not modified for ``max_age_s``: younger ones
+    may belong to a writer still running, e.g. another shard writing the same dataset. They are
+    hidden and never read, so this only frees their disk space. Returns how many were deleted."""
+    root = Path(root)
+    if not root.is_dir():
+        return 0
+    cutoff, removed = time.time() - max_age_s, 0
+    for path in root.rglob(".*.tmp*"):
+        try:
+            if _TEMP_NAME.match(path.name) and path.is_file() and path.stat().st_mtime < cutoff:
+                path.unlink()
+                removed += 1
+        except FileNotFoundError:  # removed meanwhile by its writer or another cleaner
+            pass
+    return removed
 
 
 def write_text(path: str | os.PathLike, text: str) -> None:

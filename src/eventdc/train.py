@@ -302,6 +302,9 @@ class Trainer:
         self.ckpt_dir = self.out / "checkpoints"
         self.resume_state = None
         if resume is not None:
+            from eventdc.io import remove_stale_temps
+
+            remove_stale_temps(self.out)  # a killed run's half-written checkpoints, logs, predictions
             self.resume_state = load_checkpoint(resume)
             check_resume_config(self.resume_state["config"], cfg, str(resume))
             if "optimizer" not in self.resume_state:

@@ -27,7 +27,7 @@ from tqdm import tqdm
 from eventdc.datasets.layout import DatasetWriter, SequenceWriter, _read_timestamps, frame_name, make_meta
 from eventdc.errors import EventDCError
 from eventdc.events.stream import EventStream
-from eventdc.io import atomic_path, read_yaml, write_yaml
+from eventdc.io import atomic_path, read_yaml, remove_stale_temps, write_yaml
 from eventdc.synth.config import ENGINE_VERSION, SynthConfig, make_config
 from eventdc.synth.engine import SequenceEngine
 from eventdc.synth.sensors import LIDAR_MODELS
@@ -221,6 +221,7 @@ def generate_dataset(out: str | os.PathLike, preset: str = "fullsyn-cpu", overri
     params = generator_params(preset, cfg, seed, sequences, frames_per_seq, first_sequence, val_sequences, test_sequences)
     root = Path(out)
     claim_folder(root, params)
+    remove_stale_temps(root)  # left by a killed earlier run (only those an hour old: shards may be writing)
     mine = [s for s in sequence_indices(params) if s % shard_n == shard_i]
     tasks, skipped = [], 0
     for s in mine:

@@ -19,7 +19,7 @@ from eventdc.datasets.layout import SPLITS, DatasetWriter, SequenceWriter, frame
 from eventdc.errors import EventDCError
 from eventdc.events.formats.text import iter_npz, write_npz
 from eventdc.events.stream import EventStream
-from eventdc.io import read_yaml, write_yaml
+from eventdc.io import read_yaml, remove_stale_temps, write_yaml
 
 WINDOWS_DIR = ".event_windows"
 BUILD_FILE = ".build.yaml"
@@ -73,9 +73,11 @@ def sequence_done(writer: SequenceWriter) -> bool:
 
 
 def check_resume(sequence_dir: Path, params: dict) -> None:
-    """Refuse to resume a sequence that was started with other parameters (it would mix two builds)."""
+    """Refuse to resume a sequence that was started with other parameters (it would mix two builds);
+    on a resume, delete the temporary files a killed run left in it."""
     path = Path(sequence_dir) / BUILD_FILE
     if path.is_file():
+        remove_stale_temps(sequence_dir)
         old = read_yaml(path)
         if old != params:
             diff = sorted(k for k in set(old or {}) | set(params) if (old or {}).get(k) != params.get(k))
