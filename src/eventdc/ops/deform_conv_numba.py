@@ -57,10 +57,10 @@ TILE_BYTES = 1 << 20
 # A forward whose columns would save the workers less than this many values (N·L·K·C·(1 - 1/T)
 # with T threads) runs without them: the calling thread writes the columns, torch's own threads
 # run the matmuls. Why: after any parallel torch op, torch's OpenMP threads spin-wait (libgomp's
-# default, ~10 ms), so for that long the workers share the cores with them. Measured on the
-# reference machine right after a parallel torch op, 2 threads: (1, 64, 64, 192) [3.5 M values]
-# 15.3 ms serial vs 18.6 ms with workers, (1, 128, 32, 96) [1.8 M] 12.1 vs 15.5, but
-# (1, 64, 128, 384) [14 M] 88 vs 62.
+# default), so for that long the workers share the cores with them. benchmarks/deform_conv_schedules.py
+# measures both schedules right after a conv; on the 2-core reference machine (BENCHMARKS.md):
+# (1, 64, 64, 192) [3.5 M values] 18.1 ms on the calling thread vs 20.2 ms with workers,
+# (1, 128, 32, 96) [1.8 M] 15.2 vs 18.1, but (1, 64, 128, 384) [14 M] 78.9 vs 58.1.
 SERIAL_COLUMN_VALUES = 8 << 20
 
 # Scratch buffers up to this size are kept (per thread) for the next call; larger ones are freed.
@@ -111,7 +111,7 @@ class _Workers:
 
     @contextmanager
     def active(self):
-        """Around a whole forward or backward: the workers get the caller's thread count, and the
+        """Around a whole parallel forward or a backward: the workers get the caller's thread count, and the
         calling thread's own torch ops run single-threaded meanwhile, so that torch's OpenMP
         threads (which spin a few ms after each parallel op) do not compete with the workers."""
         self.threads = torch.get_num_threads()
