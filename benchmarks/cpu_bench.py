@@ -169,7 +169,7 @@ def _eval_group(item: tuple[tuple[str, ...], str]) -> str:
 
 
 def cmd_eval_worker(args) -> None:
-    """Every run of ``args.runs`` on ``args.test_set`` through ``eventdc eval``'s ``evaluate``, at each cap.
+    """Every run of ``args.runs`` on ``args.test_set`` at each cap, from one inference pass per run.
 
     The samples are decoded once and kept in memory (400 samples of 256x128 are ~0.6 GB), so the
     methods do not each pay for PNG decoding and event voxelisation; the numbers are those of
@@ -177,7 +177,7 @@ def cmd_eval_worker(args) -> None:
     against the other)."""
     import torch
 
-    from eventdc.evaluate import build_eval_dataset, evaluate, load_method
+    from eventdc.evaluate import build_eval_dataset, evaluate_at_caps, load_method
     from eventdc.metrics import write_json
 
     torch.set_num_threads(1)
@@ -190,9 +190,9 @@ def cmd_eval_worker(args) -> None:
         key = json.dumps(method.data_config, sort_keys=True, default=str)
         if key not in cache:
             cache[key] = CachedDataset(build_eval_dataset(str(DATA[args.test_set]), "test", method.data_config))
-        for cap, max_depth in CAPS.items():
-            results = evaluate(method.model, cache[key], event_channels=method.event_channels, max_depth=max_depth,
-                               progress=False)
+        by_cap = evaluate_at_caps(method.model, cache[key], CAPS, event_channels=method.event_channels,
+                                  batch_size=4, progress=False)
+        for cap, results in by_cap.items():
             write_json(result_path(run, args.test_set, cap), results)
             region = "lidar_fov" if cap == "80m" else "all"
             lines.append(f"{run} [{args.test_set}, {cap}]: {region} {results[region]['rmse_mm']:.0f} mm")

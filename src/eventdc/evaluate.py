@@ -46,6 +46,17 @@ def evaluate(model: nn.Module, dataset, *, device: torch.device | str = "cpu", b
     each as ``SEQUENCE/NNNNNN.png``: ``eventdc metrics --pred D/pred --gt D/gt --sparse D/sparse
     --motion D/motion`` re-scores them. An empty selection (no valid GT pixel) is an error.
     """
+    return evaluate_at_caps(model, dataset, {"": max_depth}, device=device, batch_size=batch_size,
+                            num_workers=num_workers, max_samples=max_samples, save_dir=save_dir,
+                            min_depth=min_depth, progress=progress, event_channels=event_channels)[""]
+
+
+def evaluate_at_caps(model: nn.Module, dataset, caps: dict[str, float | None], *, device: torch.device | str = "cpu",
+                     batch_size: int = 1, num_workers: int = 0, max_samples: int = 0,
+                     save_dir: str | Path | None = None, min_depth: float | None = None, progress: bool = True,
+                     event_channels: int | None = None) -> dict[str, dict]:
+    """``evaluate`` at each ``max_depth`` of ``caps`` (name -> cap in m, ``None``: no cap), from one
+    inference pass: ``{name: results}``, each equal to ``evaluate(..., max_depth=cap)``."""
     from tqdm import tqdm
 
     from eventdc.datasets.layout import frame_name
@@ -58,7 +69,8 @@ def evaluate(model: nn.Module, dataset, *, device: torch.device | str = "cpu", b
         raise EventDCError("the split has no samples", root)
     if max_samples < 0:
         raise EventDCError(f"empty selection: --max-samples must be 0 (the whole split) or more, got {max_samples}")
-    acc = MetricAccumulator(min_depth=min_depth, max_depth=max_depth)  # a bad range fails before any inference
+    # A bad range fails before any inference.
+    accumulators = {name: MetricAccumulator(min_depth=min_depth, max_depth=cap) for name, cap in caps.items()}
     subset = Subset(dataset, range(min(max_samples, len(dataset)))) if max_samples else dataset
     loader = make_loader(subset, batch_size, num_workers)
     save_dir = Path(save_dir) if save_dir else None
@@ -73,7 +85,8 @@ def evaluate(model: nn.Module, dataset, *, device: torch.device | str = "cpu", b
             gt = batch["gt"][b, 0].numpy()
             sparse = quantize_depth(batch["sparse"][b, 0].numpy())
             motion = batch["motion"][b, 0].numpy() > 0 if _motion_is_real(dataset, seq, idx) else None
-            acc.add(depth, gt, motion, sparse)
+            for acc in accumulators.values():
+                acc.add(depth, gt, motion, sparse)
             if save_dir is not None:
                 name = f"{seq}/{frame_name(idx)}.png"
                 write_depth(save_dir / "pred" / name, depth)
@@ -81,7 +94,7 @@ def evaluate(model: nn.Module, dataset, *, device: torch.device | str = "cpu", b
                 write_depth(save_dir / "sparse" / name, sparse)
                 if motion is not None:
                     write_mask(save_dir / "motion" / name, motion)
-    return acc.require_result(root)
+    return {name: acc.require_result(root) for name, acc in accumulators.items()}
 
 
 def build_eval_dataset(root: str, split: str, data_config: dict | None = None):
