@@ -1,5 +1,7 @@
 """``eventdc build rosbag`` end to end on tiny ROS1 and ROS2 bags of a known synthetic scene."""
 
+import re
+
 import numpy as np
 import pytest
 import yaml
@@ -29,7 +31,10 @@ def scene_points():
     return np.array(wall + post, np.float64)
 
 
-def write_bag(path, ros2, compressed, with_ring=True, scan_shift_us=0, event_shift_us=0, rng=None):
+def write_bag(path, ros2, compressed, with_ring=True, scan_shift_us=0, event_shift_us=0, rng=None,
+              image_jitter_us=None, trigger_us=None):
+    """``image_jitter_us``: added to each image's header stamp (a host's receive delay);
+    ``trigger_us``: times (us after T0) of sensor_msgs/TimeReference messages on /cam/trigger."""
     from rosbags.typesys.stores.ros1_noetic import builtin_interfaces__msg__Time as Time
 
     store = dvs_typestore(ros2)
@@ -53,15 +58,19 @@ def write_bag(path, ros2, compressed, with_ring=True, scan_shift_us=0, event_shi
     rgb = np.stack([ramp, ramp, np.full_like(ramp, 7)], axis=-1)
     events_written = []
     msgs = []
-    for t in IMAGE_US:
+    for t, jitter in zip(IMAGE_US, image_jitter_us or [0] * len(IMAGE_US)):
         if compressed:
             import cv2
             ok, png = cv2.imencode(".png", rgb[..., ::-1])
-            msg = T[img_type](header=header(t), format="png", data=png.ravel())
+            msg = T[img_type](header=header(t + jitter), format="png", data=png.ravel())
         else:
-            msg = T[img_type](header=header(t), height=48, width=64, encoding="rgb8", is_bigendian=0, step=64 * 3,
-                              data=rgb.ravel())
+            msg = T[img_type](header=header(t + jitter), height=48, width=64, encoding="rgb8", is_bigendian=0,
+                              step=64 * 3, data=rgb.ravel())
         msgs.append((t, "/cam/image", img_type, msg))
+    for t in trigger_us or []:
+        # The message is stamped on arrival (later); time_ref is the exposure's trigger.
+        msg = T["sensor_msgs/msg/TimeReference"](header=header(t + 9000), time_ref=header(t).stamp, source="cam")
+        msgs.append((t, "/cam/trigger", "sensor_msgs/msg/TimeReference", msg))
     pts = scene_points()
     fields = [("x", 0, 7), ("y", 4, 7), ("z", 8, 7), ("intensity", 12, 7)] + ([("ring", 16, 4)] if with_ring else [])
     fields.append(("t", 20, 6))
@@ -97,7 +106,7 @@ def write_bag(path, ros2, compressed, with_ring=True, scan_shift_us=0, event_shi
     return np.array(events_written, np.int64)
 
 
-def write_rig(path, **output):
+def write_rig(path, triggers=None, **output):
     rig = {
         "name": "testrig",
         "topics": {"image": "/cam/image", "events": "/dvs/events", "lidar": "/lidar/points"},
@@ -107,6 +116,8 @@ def write_rig(path, **output):
         "lidar": {"beams": RINGS, "sparse_beam_step": STEP, "ring_field": "ring", "time_field": "t"},
         "output": {"view": "event", "occlusion_window": 3, **output},
     }
+    if triggers is not None:
+        rig["triggers"] = triggers
     path.write_text(yaml.safe_dump(rig))
     return path
 
@@ -404,3 +415,90 @@ def test_rgb_plane_depth_shifts_the_image_by_the_baseline(tmp_path):
     np.testing.assert_allclose(rgb[16, 8:32, 0], 2 * x_cam + 20, atol=0.75)
     with pytest.raises(EventDCError, match="rgb_plane_depth_m must be a positive"):
         load_rig(write_rig(tmp_path / "bad.yaml", rgb_plane_depth_m=-2))
+
+
+# Header stamps that lag or lead the exposure by a few ms, as a host's receive time does.
+JITTER_US = [4000, -3000, 6000, 2500, -1500, 5000]
+
+
+def window_events(written, t):
+    """(x, y) of the written events in [t - 15 ms, t + 15 ms), sorted."""
+    sel = written[(written[:, 2] >= t - 15000) & (written[:, 2] < t + 15000)]
+    return sorted((int(x), int(y)) for x, y, _ in sel)
+
+
+def sample_times_and_events(out):
+    layout = EventDCLayout(out)
+    samples = {r.index: layout.read_sample(r) for r in layout.split("train")}
+    return {i: s["timestamp_us"] for i, s in samples.items()}, {
+        i: sorted(zip(s["events"].x.tolist(), s["events"].y.tolist())) for i, s in samples.items()}
+
+
+def test_trigger_topic_gives_the_image_times(tmp_path):
+    bag = tmp_path / "rec.bag"
+    # Image 3's trigger is lost; a spurious one at 150 ms is nearer no image than that image's own.
+    triggers = [t for k, t in enumerate(IMAGE_US) if k != 3] + [150_000]
+    written = write_bag(bag, False, False, image_jitter_us=JITTER_US, trigger_us=triggers)
+    plain = build_rosbag(bag, write_rig(tmp_path / "a.yaml"), tmp_path / "a")
+    times, _ = sample_times_and_events(tmp_path / "a")
+    assert plain["untriggered"] == 0 and times[2] == T0 + IMAGE_US[2] + JITTER_US[2]
+    stats = build_rosbag(bag, write_rig(tmp_path / "b.yaml", triggers={"topic": "/cam/trigger"}), tmp_path / "b")
+    assert stats["untriggered"] == 1 and stats["samples"] == 4  # image 5 still lacks a complete event window
+    times, events = sample_times_and_events(tmp_path / "b")
+    assert times == {k: T0 + IMAGE_US[k] for k in (0, 1, 2, 4)}
+    for k, t in times.items():
+        assert events[k] == window_events(written, t) != []
+
+
+def test_trigger_file_of_the_event_camera_aligns_the_frames(tmp_path, capsys):
+    from eventdc.cli import main
+    from eventdc.events.formats import write_raw
+    from eventdc.events.stream import EventStream, TriggerStream
+
+    bag = tmp_path / "rec.bag"
+    written = write_bag(bag, False, False, image_jitter_us=JITTER_US)
+    # The event camera's clock starts 1 ms before the first image; channel 1 carries the exposures
+    # (rising at the trigger, falling 500 us later), channel 0 something else.
+    device = np.array(IMAGE_US) - IMAGE_US[0] + 1000
+    t = np.concatenate([device, device + 500, [3000, 90_000]])
+    channel = np.array([1] * 12 + [0, 0])
+    polarity = np.array([1] * 6 + [0] * 6 + [1, 1])
+    order = np.argsort(t, kind="stable")
+    raw = tmp_path / "cam.raw"
+    events = EventStream(np.array([1, 2]), np.array([1, 2]), np.array([0, 200_000]), np.array([1, 0]), 40, 32)
+    write_raw(raw, events, "3.0", triggers=TriggerStream(t[order], channel[order], polarity[order]))
+    offset = T0 + IMAGE_US[0] - 1000
+    rig = write_rig(tmp_path / "rig.yaml", triggers={"file": "cam.raw", "channel": 1, "clock_offset_us": offset})
+    assert main(["build", "rosbag", "--bag", str(bag), "--rig", str(rig), "--out", str(tmp_path / "out")]) == 0
+    assert "5 samples" in capsys.readouterr().out
+    times, events = sample_times_and_events(tmp_path / "out")
+    assert times == {k: T0 + IMAGE_US[k] for k in range(5)}
+    assert all(events[k] == window_events(written, times[k]) for k in times)
+    # Falling edges are the exposure ends: 500 us later.
+    rig = write_rig(tmp_path / "fall.yaml", triggers={"file": str(raw), "channel": 1, "edge": "falling",
+                                                      "clock_offset_us": offset})
+    build_rosbag(bag, rig, tmp_path / "fall")
+    assert sample_times_and_events(tmp_path / "fall")[0] == {k: T0 + IMAGE_US[k] + 500 for k in range(5)}
+
+
+@pytest.mark.parametrize("triggers,message", [
+    ({"file": "cam.raw", "channel": 5}, "no rising trigger on channel 5 (triggers per channel: 1: 1)"),
+    ({"file": "cam.raw", "channel": 1}, "no image stamp lies within triggers.max_dt_us=20000 of a trigger"),
+    ({"file": "missing.raw"}, "trigger file not found"),
+    ({"topic": "/nope"}, "no trigger topic '/nope' in the bag"),
+    ({"topic": "/cam/image", "file": "cam.raw"}, "triggers takes a topic or a file, not both"),
+    ({"file": "cam.raw", "edge": "up"}, "triggers.edge must be one of rising, falling, both"),
+    ({"file": "cam.raw", "max_dt_us": 0}, "triggers.max_dt_us must be an integer >= 1"),
+    ({"file": "cam.raw", "clock_offset_us": 1.5}, "triggers.clock_offset_us must be an integer"),
+    ({"fiel": "cam.raw"}, "triggers has unknown keys ['fiel']"),
+])
+def test_bad_trigger_settings_are_named(tmp_path, triggers, message):
+    from eventdc.events.formats import write_raw
+    from eventdc.events.stream import EventStream, TriggerStream
+
+    bag = tmp_path / "rec.bag"
+    write_bag(bag, False, False)
+    events = EventStream(np.array([1]), np.array([1]), np.array([0]), np.array([1]), 40, 32)
+    write_raw(tmp_path / "cam.raw", events, "3.0", triggers=TriggerStream(np.array([5]), np.array([1]), np.array([1])))
+    with pytest.raises(EventDCError, match=re.escape(message)):
+        build_rosbag(bag, write_rig(tmp_path / "rig.yaml", triggers=triggers), tmp_path / "out")

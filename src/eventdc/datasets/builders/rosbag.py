@@ -30,8 +30,9 @@ from eventdc.datasets.builders.common import (EventWindowStore, check_resume, fi
                                               sequence_done)
 from eventdc.datasets.external import centered_crop_box, remap_events
 from eventdc.datasets.layout import DatasetWriter, make_meta
-from eventdc.datasets.rigs import Rig, load_rig, presets
+from eventdc.datasets.rigs import TRIGGER_EDGES, Rig, load_rig, presets
 from eventdc.errors import EventDCError
+from eventdc.events.formats import read_triggers
 from eventdc.events.formats.rosbag import EVENT_ARRAY_TYPES, dvs_typestore, iter_rosbag
 from eventdc.events.stream import EventStream, concatenate
 from eventdc.geometry import project_points, transform_points
@@ -39,14 +40,74 @@ from eventdc.geometry import project_points, transform_points
 IMAGE_TYPES = ("sensor_msgs/msg/Image", "sensor_msgs/Image")
 COMPRESSED_TYPES = ("sensor_msgs/msg/CompressedImage", "sensor_msgs/CompressedImage")
 CLOUD_TYPES = ("sensor_msgs/msg/PointCloud2", "sensor_msgs/PointCloud2")
+TIME_REFERENCE_TYPES = ("sensor_msgs/msg/TimeReference", "sensor_msgs/TimeReference")
 _FIELD_DTYPES = {1: "i1", 2: "u1", 3: "i2", 4: "u2", 5: "i4", 6: "u4", 7: "f4", 8: "f8"}
 _BAYER = {"bayer_rggb8": cv2.COLOR_BayerBG2RGB, "bayer_bggr8": cv2.COLOR_BayerRG2RGB,
           "bayer_gbrg8": cv2.COLOR_BayerGR2RGB, "bayer_grbg8": cv2.COLOR_BayerGB2RGB}
 
 
 def stamp_us(msg) -> int:
-    s = msg.header.stamp
-    return int(s.sec) * 1_000_000 + int(s.nanosec) // 1000
+    return _time_us(msg.header.stamp)
+
+
+def _time_us(stamp) -> int:
+    return int(stamp.sec) * 1_000_000 + int(stamp.nanosec) // 1000
+
+
+def trigger_time_us(msg, msgtype: str, source: str = "") -> int:
+    """A trigger message's time: ``time_ref`` of a sensor_msgs/TimeReference, else its header stamp."""
+    if msgtype in TIME_REFERENCE_TYPES:
+        return _time_us(msg.time_ref)
+    if not hasattr(msg, "header"):
+        raise EventDCError(f"trigger messages of type {msgtype} have no header stamp (use sensor_msgs/TimeReference "
+                           "or a message with a header)", source)
+    return stamp_us(msg)
+
+
+def align_to_triggers(image_stamps: list[int], trigger_us: np.ndarray, max_dt_us: int) -> list[int | None]:
+    """Each image's trigger time: the trigger nearest its stamp within ``max_dt_us``, else None.
+
+    A trigger nearest to two images goes to the closer one (a dropped frame leaves its trigger unused,
+    a spurious trigger is never nearest to any image)."""
+    trigger_us = np.sort(np.asarray(trigger_us, np.int64))
+    aligned: list[int | None] = [None] * len(image_stamps)
+    if not len(trigger_us):
+        return aligned
+    stamps = np.asarray(image_stamps, np.int64)
+    right = np.minimum(np.searchsorted(trigger_us, stamps), len(trigger_us) - 1)
+    left = np.maximum(right - 1, 0)
+    nearest = np.where(np.abs(trigger_us[left] - stamps) <= np.abs(trigger_us[right] - stamps), left, right)
+    dt = np.abs(trigger_us[nearest] - stamps)
+    claimed: dict[int, int] = {}  # trigger -> image
+    for i in np.flatnonzero(dt <= max_dt_us):
+        j = int(nearest[i])
+        if j not in claimed or dt[i] < dt[claimed[j]]:
+            claimed[j] = int(i)
+    for j, i in claimed.items():
+        aligned[i] = int(trigger_us[j])
+    return aligned
+
+
+def load_triggers(rig: Rig, bag: Path, trigger_stamps: list[int]) -> np.ndarray | None:
+    """The rig's trigger times on the bag's clock (``clock_offset_us`` added), or None without triggers."""
+    cfg = rig.triggers
+    if cfg["file"]:
+        path = Path(cfg["file"])
+        if not path.is_file():
+            raise EventDCError("trigger file not found (rig triggers.file)", path)
+        stream = read_triggers(path)
+        times = stream.channel_events(int(cfg["channel"]), TRIGGER_EDGES[cfg["edge"]])
+        if not len(times):
+            have = ", ".join(f"{c}: {v['count']}" for c, v in stream.summary()["channels"].items()) or "none"
+            raise EventDCError(f"no {cfg['edge']} trigger on channel {cfg['channel']} (triggers per channel: {have})",
+                               path)
+    elif cfg["topic"]:
+        times = np.asarray(trigger_stamps, np.int64)
+        if not len(times):
+            raise EventDCError(f"trigger topic {cfg['topic']} has no messages", bag)
+    else:
+        return None
+    return np.asarray(times, np.int64) + int(cfg["clock_offset_us"])
 
 
 # -- message decoding --------------------------------------------------------------------------
@@ -203,6 +264,11 @@ def _connections(reader, rig: Rig, bag: Path) -> dict:
             raise EventDCError(f"{role} topic {topic} has type {have[topic].msgtype}, expected "
                                f"{' or '.join(types[::2])}", bag)
         conns[role] = [c for c in reader.connections if c.topic == topic]
+    topic = rig.triggers["topic"]
+    if topic:
+        if topic not in have:
+            raise EventDCError(f"no trigger topic {topic!r} in the bag (rig {rig.source}); the bag has: {listing}", bag)
+        conns["triggers"] = [c for c in reader.connections if c.topic == topic]
     return conns
 
 
@@ -220,20 +286,38 @@ def _open(bag: Path):
 
 
 def _span(ts) -> str:
+    ts = [t for t in ts if t is not None]
     return f"[{min(ts)}, {max(ts)}] us" if len(ts) else "none"
 
 
-def plan_samples(image_stamps: list[int], lidar_stamps: list[int], rig: Rig, bag: Path,
+def _image_times(image_stamps: list[int], rig: Rig, bag: Path, trigger_stamps: list[int]) -> tuple[list, int]:
+    """The image times (trigger times when the rig has triggers; None: no trigger) and how many
+    images have no trigger."""
+    triggers = load_triggers(rig, bag, trigger_stamps)
+    if triggers is None:
+        return list(image_stamps), 0
+    times = align_to_triggers(image_stamps, triggers, int(rig.triggers["max_dt_us"]))
+    missing = sum(t is None for t in times)
+    if missing == len(times):
+        raise EventDCError(f"no image stamp lies within triggers.max_dt_us={rig.triggers['max_dt_us']} of a trigger: "
+                           f"images {_span(image_stamps)}, triggers {_span(triggers.tolist())} (after "
+                           f"clock_offset_us={rig.triggers['clock_offset_us']}); set triggers.clock_offset_us to "
+                           "the bag clock minus the trigger clock", bag)
+    return times, missing
+
+
+def plan_samples(image_stamps: list[int | None], lidar_stamps: list[int], rig: Rig, bag: Path,
                  event_range: tuple[int, int] | None = None) -> dict[int, tuple[int, int]]:
     """image index -> (image time, scan index) for every image with a scan within max_sync_us
-    (and, when ``event_range`` is given, an event window inside the recorded events)."""
+    (and, when ``event_range`` is given, an event window inside the recorded events). An image time
+    of None (no trigger) gives no sample."""
     out = rig.output
     every, max_sync = max(1, int(out["every"])), int(out["max_sync_us"])
     lo, hi = (int(v) for v in out["event_window_us"])
     lidar_t = np.asarray(lidar_stamps, np.int64) + int(rig.lidar.get("time_offset_us") or 0)
     plan = {}
     for i, t in enumerate(image_stamps):
-        if i % every or not len(lidar_t):
+        if i % every or t is None or not len(lidar_t):
             continue
         t = int(t) + int(out["image_time_offset_us"])
         j = int(np.argmin(np.abs(lidar_t - t)))
@@ -302,20 +386,27 @@ def build_rosbag(bag: str | os.PathLike, rig: Rig | str | os.PathLike, out: str 
     reader = _open(bag)
     try:
         conns = _connections(reader, rig, bag)
-        image_stamps, lidar_stamps = [], []
-        for conn, _, raw in tqdm(reader.messages(connections=conns["image"] + conns["lidar"]), desc="index bag",
-                                 unit=" msgs", leave=False):
+        image_stamps, lidar_stamps, trigger_stamps = [], [], []
+        for conn, _, raw in tqdm(reader.messages(connections=conns["image"] + conns["lidar"] + conns.get("triggers", [])),
+                                 desc="index bag", unit=" msgs", leave=False):
             msg = reader.deserialize(raw, conn.msgtype)
-            (image_stamps if conn.topic == rig.topics["image"] else lidar_stamps).append(stamp_us(msg))
+            if conn.topic == rig.topics["image"]:
+                image_stamps.append(stamp_us(msg))
+            elif conn.topic == rig.topics["lidar"]:
+                lidar_stamps.append(stamp_us(msg))
+            else:
+                trigger_stamps.append(trigger_time_us(msg, conn.msgtype, f"{bag}:{conn.topic}"))
     finally:
         reader.close()
-    plan = plan_samples(image_stamps, lidar_stamps, rig, bag)
+    image_times, untriggered = _image_times(image_stamps, rig, bag, trigger_stamps)
+    plan = plan_samples(image_times, lidar_stamps, rig, bag)
     if max_samples is not None:
         plan = dict(list(plan.items())[:max_samples])
     if sequence_done(writer):
         done = [i for i in plan if writer.has_sample(i)]
         finish_dataset(out, meta, sequence, split, frame_keys(sequence, done))
-        return {"sequence": sequence, "samples": len(done), "written": 0, "skipped_events": 0}
+        return {"sequence": sequence, "samples": len(done), "written": 0, "skipped_events": 0,
+                "untriggered": untriggered}
 
     # Pass 2: event windows.
     store = EventWindowStore(writer.dir)
@@ -328,7 +419,7 @@ def build_rosbag(bag: str | os.PathLike, rig: Rig | str | os.PathLike, out: str 
     plan = {i: v for i, v in plan.items() if store.has(i)}
     skipped_events = len(todo) - sum(1 for _, i in todo if store.has(i))
     if not plan:
-        plan_samples(image_stamps, lidar_stamps, rig, bag, (first_t, last_t) if first_t is not None else None)
+        plan_samples(image_times, lidar_stamps, rig, bag, (first_t, last_t) if first_t is not None else None)
         raise EventDCError("no image has a complete event window", bag)
 
     # Pass 3: images and scans.
@@ -401,7 +492,7 @@ def build_rosbag(bag: str | os.PathLike, rig: Rig | str | os.PathLike, out: str 
     store.finish(writer, view.width, view.height)
     finish_dataset(out, meta, sequence, split, frame_keys(sequence, plan))
     return {"sequence": sequence, "samples": len(plan), "written": written, "skipped_events": skipped_events,
-            "elevation_beams": decode_scan.used_elevation}
+            "untriggered": untriggered, "elevation_beams": decode_scan.used_elevation}
 
 
 def add_parser(subparsers) -> None:
@@ -418,6 +509,7 @@ def add_parser(subparsers) -> None:
 
 def _cmd(args) -> int:
     stats = build_rosbag(args.bag, args.rig, args.out, args.sequence, args.split, args.max_samples)
+    untriggered = f", {stats['untriggered']} images without a trigger" if stats["untriggered"] else ""
     print(f"{stats['sequence']}: {stats['samples']} samples ({stats['written']} written now, "
-          f"{stats['skipped_events']} images without a complete event window) in {args.out}")
+          f"{stats['skipped_events']} images without a complete event window{untriggered}) in {args.out}")
     return 0

@@ -25,7 +25,12 @@ DEFAULTS = {
     "output": {"view": "event", "crop": None, "event_window_us": [-15000, 15000], "occlusion_window": 7,
                "max_sync_us": 50000, "image_time_offset_us": 0, "every": 1,
                "max_point_dt_us": 0, "rgb_plane_depth_m": None},
+    # Hardware triggers of the colour camera's exposures, recorded by the event camera: a bag topic or
+    # the event camera's own file. None of them: the image header stamps are the image times.
+    "triggers": {"topic": None, "file": None, "channel": 0, "edge": "rising", "clock_offset_us": 0,
+                 "max_dt_us": 20000},
 }
+TRIGGER_EDGES = {"rising": True, "falling": False, "both": None}
 
 
 def presets() -> list[str]:
@@ -69,6 +74,30 @@ def _camera(node, name: str, path: Path) -> Camera:
         raise EventDCError(f"{name} needs intrinsics [fx, fy, cx, cy] and resolution [w, h] ({exc})", path) from None
 
 
+def _triggers(node, path: Path) -> dict:
+    """The checked ``triggers`` section; a relative ``file`` is relative to the rig file's folder."""
+    node = {} if node is None else node
+    if not isinstance(node, dict):
+        raise EventDCError(f"triggers must be a mapping (topic or file, channel, edge, ...), got {node!r}", path)
+    unknown = sorted(set(node) - set(DEFAULTS["triggers"]))
+    if unknown:
+        raise EventDCError(f"triggers has unknown keys {unknown} (known: {', '.join(DEFAULTS['triggers'])})", path)
+    out = {**DEFAULTS["triggers"], **node}
+    if out["topic"] and out["file"]:
+        raise EventDCError("triggers takes a topic or a file, not both", path)
+    if out["edge"] not in TRIGGER_EDGES:
+        raise EventDCError(f"triggers.edge must be one of {', '.join(TRIGGER_EDGES)}, got {out['edge']!r}", path)
+    for key, low in (("channel", 0), ("max_dt_us", 1)):
+        if not isinstance(out[key], int) or isinstance(out[key], bool) or out[key] < low:
+            raise EventDCError(f"triggers.{key} must be an integer >= {low}, got {out[key]!r}", path)
+    if not isinstance(out["clock_offset_us"], int) or isinstance(out["clock_offset_us"], bool):
+        raise EventDCError(f"triggers.clock_offset_us must be an integer (us), got {out['clock_offset_us']!r}", path)
+    if out["file"]:
+        file = Path(out["file"]).expanduser()
+        out["file"] = str(file if file.is_absolute() else (path.parent / file).resolve())
+    return out
+
+
 @dataclass
 class Rig:
     name: str
@@ -80,6 +109,7 @@ class Rig:
     lidar: dict = field(default_factory=dict)
     output: dict = field(default_factory=dict)
     source: str = ""
+    triggers: dict = field(default_factory=lambda: dict(DEFAULTS["triggers"]))
 
     def describe(self) -> dict:
         """Everything about the rig, as plain data (stored in meta.yaml and calib.yaml)."""
@@ -87,7 +117,8 @@ class Rig:
                          "distortion_model": c.model}
         return {"name": self.name, "topics": dict(self.topics), "camera": cam(self.camera),
                 "event_camera": cam(self.event_camera), "T_cam_lidar": self.T_cam_lidar.tolist(),
-                "T_event_cam": self.T_event_cam.tolist(), "lidar": dict(self.lidar), "output": dict(self.output)}
+                "T_event_cam": self.T_event_cam.tolist(), "lidar": dict(self.lidar), "output": dict(self.output),
+                "triggers": dict(self.triggers)}
 
 
 def load_rig(path: str | os.PathLike) -> Rig:
@@ -128,7 +159,8 @@ def load_rig(path: str | os.PathLike) -> Rig:
         raise EventDCError("lidar.beams and lidar.sparse_beam_step must be >= 1", path)
     if out["crop"] is not None and (len(out["crop"]) != 2 or min(int(v) for v in out["crop"]) <= 0):
         raise EventDCError(f"output.crop must be [width, height], got {out['crop']}", path)
-    return Rig(name=str(cfg.get("name") or name or path.stem), topics=topics,
+    triggers = _triggers(cfg["triggers"], path)
+    return Rig(name=str(cfg.get("name") or name or path.stem), topics=topics, triggers=triggers,
                camera=_camera(cfg.get("camera"), "camera", path),
                event_camera=_camera(cfg.get("event_camera"), "event_camera", path),
                T_cam_lidar=_pose(ext["T_cam_lidar"], "T_cam_lidar", path),
