@@ -375,15 +375,16 @@ def cmd_report(args) -> None:
             lines.append(f"| {suffix or 'common'} | " + " | ".join(_paired(tiny, twin, reg, t) for t in TEST_SETS
                                                                 for reg in ("lidar_fov_dynamic", "dynamic")) + " |")
         lines += ["", "### eventdc-tiny against the best RGB-D baseline of each region at the same budget "
-                  "(RMSE, mm; positive = eventdc-tiny is better)", "",
+                  "(RMSE, mm; positive = eventdc-tiny is better; the baselines have seed 0 only)", "",
                   "| budget | test set | " + " | ".join(("lidar_fov", "lidar_fov_dynamic", "dynamic")) + " |", "|---|---|---|---|---|"]
         for suffix in pairs:
+            budget = suffix.split(".seed")[0]
             for t in TEST_SETS:
                 cells = []
                 for reg in ("lidar_fov", "lidar_fov_dynamic", "dynamic"):
-                    best = min(BASELINES, key=lambda m: _rmse(m + suffix, reg, t))
-                    cells.append(f"{best}: " + _paired("eventdc-tiny" + suffix, best + suffix, reg, t)
-                                 if _rmse(best + suffix, reg, t) < float("inf") else "-")
+                    best = min(BASELINES, key=lambda m: _rmse(m + budget, reg, t))
+                    cells.append(f"{best}: " + _paired("eventdc-tiny" + suffix, best + budget, reg, t)
+                                 if _rmse(best + budget, reg, t) < float("inf") else "-")
                 lines.append(f"| {suffix or 'common'} | {t} | " + " | ".join(cells) + " |")
         lines.append("")
     text = "\n".join(lines) + "\n"
