@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-from eventdc.cli import load_frames
+from eventdc.events.frames import load_frames
 from eventdc.events import EventSimulator, concatenate, interpolate_frames, simulator_config
 from eventdc.io import write_rgb
 from eventdc.viz import compose_panel, event_frame_image

@@ -79,11 +79,15 @@ def test_eval_errors(base, tmp_path, capsys):
 def test_eval_refuses_empty_selections(base, tmp_path, capsys):
     data = trainkit.toy_dataset(base / "trainkit_toy")
     args = ["eval", "--data", str(data), "--model", "nearest", "--json", str(tmp_path / "m.json")]
-    cases = [(["--min-depth", "100", "--max-depth", "1"], "above max depth"), (["--min-depth", "nan"], "nan"),
-             (["--max-samples", "-1"], "--max-samples"), (["--min-depth", "1e6"], "no valid GT pixel")]
+    cases = [(["--min-depth", "100", "--max-depth", "1"], "above max depth"),
+             (["--min-depth", "1e6"], "no valid GT pixel")]
     for extra, message in cases:
         assert main(args + extra) == 2
         lines = [ln for ln in capsys.readouterr().err.replace("\r", "\n").splitlines() if ln.strip()]
         errors = [ln for ln in lines if ln.startswith("error: ")]  # the rest: the erased progress bar
         assert errors == lines[-1:] and "empty selection" in errors[0] and message in errors[0], lines
+    for extra in (["--min-depth", "nan"], ["--max-samples", "-1"]):  # refused as they are parsed
+        assert main(args + extra) == 2
+        err = capsys.readouterr().err.strip()
+        assert len(err.splitlines()) == 1 and err.startswith(f"error: argument {extra[0]}: ") and extra[1] in err
     assert not (tmp_path / "m.json").exists()

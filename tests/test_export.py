@@ -55,11 +55,15 @@ def test_dynamic_export_runs_at_another_size(base, tmp_path):
     np.testing.assert_allclose(got, predict(model, batch).numpy(), atol=1e-3)
 
 
-def test_failed_parity_writes_no_file(base, tmp_path, capsys):
+def test_failed_parity_writes_no_file(base, tmp_path, capsys, monkeypatch):
+    import eventdc.infer
+
     ckpt = trainkit.tiny_checkpoint(base)
     out = tmp_path / "model.onnx"
-    assert main(["export", "--checkpoint", str(ckpt), "--out", str(out), "--data", str(base / "trainkit_toy"),
-                 "--tolerance", "-1"]) == 2
+    real = eventdc.infer.predict
+    monkeypatch.setattr(eventdc.infer, "predict", lambda model, batch: real(model, batch) + 1.0)  # 1 m off
+    assert main(["export", "--checkpoint", str(ckpt), "--out", str(out), "--data", str(base / "trainkit_toy")]) == 2
+    monkeypatch.undo()
     assert "parity check failed" in capsys.readouterr().err
     assert not out.exists() and not list(tmp_path.iterdir())
     assert main(["export", "--checkpoint", str(ckpt), "--out", str(out), "--format", "tflite"]) == 2

@@ -64,7 +64,7 @@ def test_file_inputs_equal_the_dataset_sample(odd, ckpt, tmp_path):
                  "--timestamp-us", str(t_us), "--out", str(out_files)]) == 0
     assert main(["infer", "--checkpoint", str(ckpt), "--sample", str(seq), "--index", "0",
                  "--out", str(out_dir)]) == 0
-    np.testing.assert_array_equal(read_depth(out_files / "depth" / "prediction.png"),
+    np.testing.assert_array_equal(read_depth(out_files / "depth" / "000000.png"),  # named after --rgb
                                   read_depth(out_dir / "depth" / "toy_000" / "000000.png"))
 
 

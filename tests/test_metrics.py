@@ -221,6 +221,6 @@ def test_metrics_cli_refuses_empty_selections(tmp_path, rng, capsys):
     _write_pairs(tmp_path, rng)  # GT in 1-50 m
     args = ["metrics", "--pred", str(tmp_path / "pred"), "--gt", str(tmp_path / "gt")]
     _one_line_error(capsys, args + ["--min-depth", "100", "--max-depth", "1"], "empty selection", "above max depth")
-    _one_line_error(capsys, args + ["--min-depth", "nan"], "empty selection", "nan")
+    _one_line_error(capsys, args + ["--min-depth", "nan"], "--min-depth", "finite", "nan")  # refused when parsed
     _one_line_error(capsys, args + ["--min-depth", "60"], str(tmp_path / "gt"), "empty selection: no valid GT pixel")
     assert main(args + ["--min-depth", "10", "--max-depth", "20"]) == 0  # a real selection still scores

@@ -76,7 +76,7 @@ def test_simulator_on_real_slider_depth_frames_with_interpolation(tmp_path, caps
     assert 10_000 < len(ev) and ev.t[0] > 0 and ev.t[-1] <= round(float(lines[-1][0]) * 1e6)
     # The interpolated samples move by about a pixel at most: DIS flow between consecutive samples.
     import cv2
-    from eventdc.cli import load_frames
+    from eventdc.events.frames import load_frames
     from eventdc.events import interpolate_frames
     imgs, ts = load_frames(str(frames), str(stamps), 0)
     samples = list(interpolate_frames(imgs[:3], ts[:3]))

@@ -1,6 +1,16 @@
-"""eventdc: event-camera-guided depth completion in dynamic scenes."""
+"""eventdc: event-camera-guided depth completion in dynamic scenes.
 
-from eventdc.errors import EventDCError
+The Python API (``eventdc.api``; nothing heavy is imported until it is used)::
+
+    model = eventdc.load("eventdc-tiny")          # shipped weights or a checkpoint path
+    depth = model.complete(rgb, sparse, events)   # numpy or torch in; metres out; any size
+    events = eventdc.read_events("rec.raw")       # any supported format
+"""
 
 __version__ = "0.1.0"
-__all__ = ["EventDCError", "__version__"]
+
+from eventdc.errors import EventDCError  # noqa: E402
+from eventdc.api import DepthCompleter, load, read_depth, read_events, read_rgb, write_depth  # noqa: E402
+
+__all__ = ["DepthCompleter", "EventDCError", "__version__", "load", "read_depth", "read_events", "read_rgb",
+           "write_depth"]

@@ -30,14 +30,13 @@ from eventdc.errors import EventDCError
 
 
 def parse_size(text: str) -> tuple[int, int]:
-    """``"320x256"`` -> (width, height)."""
+    """``"320x256"`` -> (width, height); a bad size is an EventDCError."""
+    from eventdc.checks import size_wxh
+
     try:
-        w, h = (int(v) for v in text.lower().split("x"))
-    except ValueError:
-        raise EventDCError(f"size {text!r} is not WIDTHxHEIGHT (e.g. 320x256)") from None
-    if w <= 0 or h <= 0:
-        raise EventDCError(f"size {text!r} must be positive")
-    return w, h
+        return size_wxh(text)
+    except argparse.ArgumentTypeError as exc:
+        raise EventDCError(str(exc)) from None
 
 
 def synthetic_batch(width: int, height: int, event_channels: int = 5, batch: int = 1, seed: int = 0) -> dict:
@@ -220,11 +219,15 @@ def format_table(rows: list[dict]) -> str:
 def _cmd_latency(args) -> int:
     from eventdc.train import resolve_device
 
+    if args.json:
+        from eventdc.io import check_output
+
+        check_output(args.json, "--json", suffixes=(".json",))
     device = str(resolve_device(args.device))
     if device.startswith("cuda") and args.backend != "torch":
         raise EventDCError("--backend onnx times onnxruntime on CPU; use --device cpu")
     backends = ["torch", "onnx"] if args.backend == "both" else [args.backend]
-    sizes = [parse_size(s) for s in args.size]
+    sizes = list(args.size)
     options = dict(runs=args.runs, warmup=args.warmup, device=device, threads=args.threads, batch=args.batch,
                    event_channels=args.event_channels, imports=tuple(args.imports), dcn_backend=args.dcn_backend)
     # CUDA measures its own peak memory; a fresh process per row is needed only for CPU memory.
@@ -244,22 +247,28 @@ def _cmd_latency(args) -> int:
 
 
 def add_parser(subparsers) -> None:
-    p = subparsers.add_parser("bench", help="parameters, MACs, latency and memory of models")
-    sub = p.add_subparsers(dest="bench_command", required=True)
+    from eventdc.checks import nonneg_int, positive_int, size_wxh
+
+    p = subparsers.add_parser("bench")
+    sub = p.add_subparsers(dest="bench_command", required=True, metavar="SUBCOMMAND")
     lat = sub.add_parser("latency", help="median latency after warm-up, params, MACs, peak memory",
+                         description="Median latency (ms) after warm-up, parameters, MACs and peak memory "
+                                     "(MiB) of models, one row per model, size and backend.",
                          formatter_class=argparse.ArgumentDefaultsHelpFormatter)
     lat.add_argument("--model", nargs="+", required=True, help="registered model name(s)")
-    lat.add_argument("--size", nargs="+", default=["320x256"], help="WIDTHxHEIGHT, one or more")
-    lat.add_argument("--runs", type=int, default=20)
-    lat.add_argument("--warmup", type=int, default=5)
-    lat.add_argument("--batch", type=int, default=1)
+    lat.add_argument("--size", nargs="+", type=size_wxh, default=[(320, 256)],
+                     help="input WIDTHxHEIGHT in pixels, one or more")
+    lat.add_argument("--runs", type=positive_int, default=20, help="timed forward passes")
+    lat.add_argument("--warmup", type=nonneg_int, default=5, help="untimed forward passes first")
+    lat.add_argument("--batch", type=positive_int, default=1, help="batch size")
     lat.add_argument("--device", default="cpu", help="cpu, cuda or auto")
-    lat.add_argument("--threads", type=int, default=0, help="torch/onnxruntime threads (0 = default)")
-    lat.add_argument("--backend", default="torch", choices=["torch", "onnx", "both"])
+    lat.add_argument("--threads", type=nonneg_int, default=0, help="torch/onnxruntime threads (0 = default)")
+    lat.add_argument("--backend", default="torch", choices=["torch", "onnx", "both"],
+                     help="time PyTorch, onnxruntime (CPU) or both")
     lat.add_argument("--dcn-backend", choices=["torch", "numba", "torchvision"],
                      help="deformable-conv kernel for --backend torch (default: eventdc.ops' default, torch)")
-    lat.add_argument("--event-channels", type=int, default=5, help="event tensor channels (5 = voxel grid)")
+    lat.add_argument("--event-channels", type=positive_int, default=5, help="event tensor channels (5 = voxel grid)")
     lat.add_argument("--imports", nargs="*", default=[], help="modules that register extra models")
-    lat.add_argument("--json", help="write the rows here")
+    lat.add_argument("--json", help="write the rows here (.json)")
     lat.add_argument("--no-isolate", action="store_true", help="measure in this process (no CPU memory)")
     lat.set_defaults(func=_cmd_latency)

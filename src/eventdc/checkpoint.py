@@ -52,8 +52,9 @@ def load_checkpoint(path: str | os.PathLike) -> dict[str, Any]:
     try:
         state = torch.load(path, map_location="cpu", weights_only=True)
     except Exception as exc:  # torch raises many types for truncated or foreign files
-        raise EventDCError(f"not a readable checkpoint (truncated or not a torch file: "
-                           f"{str(exc).splitlines()[0][:120]})", path) from None
+        first = (str(exc).splitlines() or [type(exc).__name__])[0][:120]  # some have no message
+        what = "an empty file" if path.stat().st_size == 0 else f"truncated or not a torch file: {first}"
+        raise EventDCError(f"not a readable checkpoint ({what})", path) from None
     if not isinstance(state, dict) or state.get("format") != FORMAT:
         raise EventDCError("not an eventdc checkpoint (no 'format: eventdc-checkpoint' entry)", path)
     for key in ("model_spec", "model", "config"):

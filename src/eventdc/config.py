@@ -1,7 +1,9 @@
 """Run configuration: YAML files with ``base:`` inheritance, ``key=value`` overrides, strict keys.
 
 A config is a nested dict. ``DEFAULTS`` lists every key the trainer reads; a file or override naming a
-key that is not there is refused, so a typo never silently falls back to a default. Sections whose
+key that is not there is refused, so a typo never silently falls back to a default. ``SCHEMA`` gives
+each key's type and range: a value outside it (``train.batch_size=0``, ``optim.lr=.nan``) is refused
+by name when the config is read, and the resolved config holds values of those types. Sections whose
 content belongs to another component (``model.overrides``, ``loss``, ``data.representation``) are
 passed through and checked by that component (``build_model``, ``build_loss``, ``make_representation``).
 
@@ -14,10 +16,11 @@ from __future__ import annotations
 import copy
 import os
 from pathlib import Path
-from typing import Any
+from typing import Any, Callable
 
 import yaml
 
+from eventdc.checks import check_number
 from eventdc.errors import EventDCError
 from eventdc.io import read_yaml
 
@@ -66,6 +69,62 @@ DEFAULTS: dict[str, Any] = {
     # Validation: ``metric`` of ``region`` (all, lidar_fov, dynamic, ...) picks best.pt.
     "val": {"max_samples": 0, "batch_size": 1, "metric": "rmse_mm", "region": "all", "min_depth": None,
             "max_depth": None},
+}
+
+
+Check = Callable[[str, Any], Any]  # (dotted key, value) -> the value as its type, or ValueError
+
+
+def _num(kind: type, low: float | None = None, high: float | None = None, **bounds) -> Check:
+    return lambda key, value: check_number(value, key, kind, low, high, **bounds)
+
+
+def _typed(kind: type, what: str) -> Check:
+    def check(key: str, value: Any) -> Any:
+        if not isinstance(value, kind):
+            raise ValueError(f"{key} must be {what}, got {value!r}")
+        return value
+    return check
+
+
+def _optional(check: Check) -> Check:
+    return lambda key, value: None if value is None else check(key, value)
+
+
+def _pair(check: Check) -> Check:
+    def pair(key: str, value: Any) -> list:
+        if not isinstance(value, (list, tuple)) or len(value) != 2:
+            raise ValueError(f"{key} must be a list of two values, got {value!r}")
+        return [check(f"{key}[{i}]", v) for i, v in enumerate(value)]
+    return pair
+
+
+def _str_list(key: str, value: Any) -> list[str]:
+    if not isinstance(value, list) or not all(isinstance(v, str) for v in value):
+        raise ValueError(f"{key} must be a list of names, got {value!r}")
+    return value
+
+
+_str, _bool = _typed(str, "a string"), _typed(bool, "true or false")
+_positive, _nonneg, _count, _every = _num(float, 0, low_open=True), _num(float, 0), _num(int, 0), _num(int, 1)
+
+# The type and range of every key of DEFAULTS outside FREE_FORM (a test checks that none is missing).
+SCHEMA: dict[str, Check] = {
+    "name": _str, "seed": _count, "out_dir": _str, "device": _str, "threads": _count, "imports": _str_list,
+    "deterministic": _bool, "dcn_backend": _optional(_str),
+    "model.name": _str,
+    "data.dataset": _str, "data.root": _str, "data.train_split": _str, "data.val_split": _str,
+    "data.crop": _optional(_pair(_every)), "data.hflip": _bool, "data.color_jitter": _nonneg,
+    "data.num_workers": _count,
+    "optim.lr": _positive, "optim.weight_decay": _nonneg, "optim.betas": _pair(_num(float, 0, 1, high_open=True)),
+    "optim.eps": _positive, "optim.grad_clip": _nonneg,  # grad_clip 0: no clipping
+    "schedule.warmup_fraction": _num(float, 0, 1), "schedule.initial_lr": _nonneg, "schedule.final_lr": _nonneg,
+    "train.steps": _every, "train.batch_size": _every, "train.amp": _bool,
+    "train.ema_decay": _num(float, 0, 1, high_open=True), "train.sync_bn": _bool,
+    "train.find_unused_parameters": _bool, "train.log_every": _every, "train.ckpt_every": _every,
+    "train.val_every": _every, "train.image_every": _every,
+    "val.max_samples": _count, "val.batch_size": _every, "val.metric": _str, "val.region": _str,
+    "val.min_depth": _optional(_nonneg), "val.max_depth": _optional(_positive),
 }
 
 
@@ -124,7 +183,8 @@ def _set(config: dict, keys: list[str], value: Any) -> None:
 
 
 def validate(config: dict, source: str | os.PathLike | None = None) -> None:
-    """Refuse keys that ``DEFAULTS`` does not know, naming the key and listing the known ones."""
+    """Refuse keys that ``DEFAULTS`` does not know (naming the key and listing the known ones) and
+    values outside ``SCHEMA``; values are converted to their key's type in place (e.g. 1 -> 1.0)."""
     def walk(node: dict, defaults: dict, prefix: str) -> None:
         for key, value in node.items():
             dotted = f"{prefix}{key}"
@@ -139,6 +199,11 @@ def validate(config: dict, source: str | os.PathLike | None = None) -> None:
                 if not isinstance(value, dict):
                     raise EventDCError(f"config key {dotted!r} must be a mapping, got {value!r}", source)
                 walk(value, defaults[key], dotted + ".")
+            elif dotted in SCHEMA:
+                try:
+                    node[key] = SCHEMA[dotted](dotted, value)
+                except ValueError as exc:
+                    raise EventDCError(str(exc), source) from None
     walk(config, DEFAULTS, "")
 
 
@@ -168,4 +233,5 @@ def load_config(path: str | os.PathLike | None, overrides: list[str] = ()) -> di
             node_user, node_cfg = node_user.get(k, {}), node_cfg[k]
         if keys[-1] in node_user:
             node_cfg[keys[-1]] = copy.deepcopy(node_user[keys[-1]] or {})
+    validate(config, path)  # the defaults' types too (an int where a float is meant becomes a float)
     return config

@@ -161,22 +161,25 @@ def run_demo(out: str | Path = "demo_out", seed: int = DEFAULT_SEED, frames: int
 
 
 def _cmd_demo(args) -> int:
-    from eventdc.bench import parse_size
+    from eventdc.io import check_output
 
-    run_demo(args.out, args.seed, args.frames, parse_size(args.size) if args.size else None,
-             args.weights_dir, use_ema=not args.no_ema, progress=not args.no_progress)
+    check_output(args.out, "--out", folder=True, inputs={"--weights-dir": args.weights_dir}, force=args.force)
+    run_demo(args.out, args.seed, args.frames, args.size, args.weights_dir, use_ema=not args.no_ema,
+             progress=not args.no_progress)
     return 0
 
 
 def add_parser(subparsers) -> None:
-    p = subparsers.add_parser("demo", help="shipped models and baselines on a fresh dynamic scene: "
-                                           "metrics table, metrics.json, panel.png",
-                              formatter_class=argparse.ArgumentDefaultsHelpFormatter)
-    p.add_argument("--out", default="demo_out")
-    p.add_argument("--seed", type=int, default=DEFAULT_SEED, help="scene seed of the data engine")
-    p.add_argument("--frames", type=int, default=DEFAULT_FRAMES)
-    p.add_argument("--size", help=f"WIDTHxHEIGHT (default: the {PRESET} preset's 256x128)")
+    from eventdc.checks import nonneg_int, positive_int, size_wxh
+
+    p = subparsers.add_parser("demo", formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    p.add_argument("--out", default="demo_out", help="output folder (a rerun with the same options reuses "
+                                                     "its rendered scene)")
+    p.add_argument("--seed", type=nonneg_int, default=DEFAULT_SEED, help="scene seed of the data engine")
+    p.add_argument("--frames", type=positive_int, default=DEFAULT_FRAMES, help="frames of the scene")
+    p.add_argument("--size", type=size_wxh, help=f"WIDTHxHEIGHT in pixels (default: the {PRESET} preset's 256x128)")
     p.add_argument("--weights-dir", help="weights folder (default: $EVENTDC_WEIGHTS_DIR, else the package's)")
     p.add_argument("--no-ema", action="store_true", help="raw weights even where EMA weights exist")
-    p.add_argument("--no-progress", action="store_true")
+    p.add_argument("--force", action="store_true", help="write into --out even if it is an eventdc dataset")
+    p.add_argument("--no-progress", action="store_true", help="no progress bars (the step lines are still printed)")
     p.set_defaults(func=_cmd_demo)

@@ -146,9 +146,16 @@ def evaluate_method(method: Method, root: str | Path, split: str = "test", *, de
 
 
 def _cmd_eval(args) -> int:
+    from eventdc.io import check_output
     from eventdc.metrics import markdown_table, write_json
     from eventdc.train import resolve_device
 
+    inputs = {"--checkpoint": args.checkpoint}
+    if args.json:
+        check_output(args.json, "--json", suffixes=(".json",), inputs=inputs, datasets={"--data": args.data})
+    if args.save_pred:
+        check_output(args.save_pred, "--save-pred", folder=True, inputs=inputs, datasets={"--data": args.data},
+                     force=args.force)
     method = load_method(args.checkpoint, args.model, use_ema=not args.no_ema)
     device = resolve_device(args.device)
     results = evaluate_method(method, args.data, args.split, device=device, batch_size=args.batch_size,
@@ -168,21 +175,23 @@ def _cmd_eval(args) -> int:
 
 
 def add_parser(subparsers) -> None:
-    p = subparsers.add_parser("eval", help="metrics (all / dynamic / static / lidar_fov) of a checkpoint or a method",
-                              formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    from eventdc.checks import nonneg_int, positive_int
+    from eventdc.metrics import add_depth_range_arguments
+
+    p = subparsers.add_parser("eval", formatter_class=argparse.ArgumentDefaultsHelpFormatter)
     p.add_argument("--data", required=True, help="dataset folder (eventdc layout)")
     p.add_argument("--split", default="test", choices=["train", "val", "test", "all"])
     p.add_argument("--checkpoint", help="a checkpoint written by `eventdc train`, or the name of shipped "
                                         "weights (`eventdc pretrained list`)")
     p.add_argument("--model", help="a non-learned method by name (e.g. nearest), or the model the "
                                    "checkpoint must be of")
-    p.add_argument("--json", help="write the metrics here (the `eventdc metrics` format)")
+    p.add_argument("--json", help="write the metrics here (.json, the `eventdc metrics` format)")
     p.add_argument("--save-pred", help="write pred/, gt/, sparse/ and motion/ PNG folders here")
-    p.add_argument("--batch-size", type=int, default=1)
-    p.add_argument("--workers", type=int, default=0)
-    p.add_argument("--max-samples", type=int, default=0, help="0 = the whole split")
-    p.add_argument("--min-depth", type=float, help="score only GT at or beyond this depth (m)")
-    p.add_argument("--max-depth", type=float, help="score only GT up to this depth (m); KITTI: 80")
-    p.add_argument("--device", default="auto")
+    p.add_argument("--batch-size", type=positive_int, default=1, help="samples per forward pass")
+    p.add_argument("--workers", type=nonneg_int, default=0, help="data-loader processes (0 = in this process)")
+    p.add_argument("--max-samples", type=nonneg_int, default=0, help="score the first N samples; 0 = the whole split")
+    add_depth_range_arguments(p)
+    p.add_argument("--device", default="auto", help="cpu, cuda, cuda:N or auto")
     p.add_argument("--no-ema", action="store_true", help="use the raw weights even if EMA weights exist")
+    p.add_argument("--force", action="store_true", help="write --save-pred even into an eventdc dataset")
     p.set_defaults(func=_cmd_eval)

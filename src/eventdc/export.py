@@ -99,8 +99,12 @@ def _cmd_export(args) -> int:
     from eventdc.evaluate import build_eval_dataset
     from eventdc.infer import as_batch, check_inputs, event_channels_of, pad_inputs, predict
 
+    from eventdc.io import check_output
+
     if args.format != "onnx":
         raise EventDCError(f"unknown format {args.format!r} (supported: onnx)")
+    out = check_output(args.out, "--out", suffixes=(".onnx",), inputs={"--checkpoint": args.checkpoint},
+                       datasets={"--data": args.data}, force=args.force)
     state = load_checkpoint(resolve_checkpoint(args.checkpoint))
     model = model_from_checkpoint(state, use_ema=not args.no_ema)
     cfg = state["config"]
@@ -113,7 +117,6 @@ def _cmd_export(args) -> int:
     metadata = {"eventdc_model_spec": state["model_spec"], "representation": cfg["data"]["representation"],
                 "event_window_us": state.get("event_window_us"), "size_multiple": multiple,
                 "export_size_hw": list(padded["rgb"].shape[-2:]), "checkpoint_step": state.get("step")}
-    out = Path(args.out)
     staging = out.with_name(f".{out.name}.unchecked")
     export_onnx(model, padded, staging, args.opset, args.dynamic, metadata)
     try:
@@ -141,19 +144,21 @@ def _cmd_export(args) -> int:
 
 
 def add_parser(subparsers) -> None:
-    p = subparsers.add_parser("export", help="export a checkpoint to ONNX, with a parity check",
-                              formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    from eventdc.checks import nonneg_float, nonneg_int, number, positive_int
+
+    p = subparsers.add_parser("export", formatter_class=argparse.ArgumentDefaultsHelpFormatter)
     p.add_argument("--checkpoint", required=True, help="a checkpoint file, or the name of shipped weights "
                                                       "(`eventdc pretrained list`)")
-    p.add_argument("--format", default="onnx", help="onnx")
-    p.add_argument("--out", required=True)
+    p.add_argument("--format", default="onnx", help="onnx (the only one; --out must end in .onnx)")
+    p.add_argument("--out", required=True, help="the .onnx file to write (only if the parity check passes)")
     p.add_argument("--data", help="dataset for the parity sample (default: the checkpoint's data.root)")
-    p.add_argument("--split", default="val")
-    p.add_argument("--opset", type=int, default=17)
+    p.add_argument("--split", default="val", help="split of --data the parity sample comes from")
+    p.add_argument("--opset", type=number(int, 17), default=17, help="ONNX opset, 17 or newer")
     p.add_argument("--dynamic", action="store_true", help="dynamic batch, height and width axes")
-    p.add_argument("--tolerance", type=float, default=1e-3, help="parity tolerance in metres")
-    p.add_argument("--runs", type=int, default=20)
-    p.add_argument("--warmup", type=int, default=3)
-    p.add_argument("--threads", type=int, default=0, help="onnxruntime intra-op threads (0 = default)")
-    p.add_argument("--no-ema", action="store_true")
+    p.add_argument("--tolerance", type=nonneg_float, default=1e-3, help="parity tolerance in metres")
+    p.add_argument("--runs", type=positive_int, default=20, help="timed runs of the latency comparison")
+    p.add_argument("--warmup", type=nonneg_int, default=3, help="untimed runs before them")
+    p.add_argument("--threads", type=nonneg_int, default=0, help="onnxruntime intra-op threads (0 = default)")
+    p.add_argument("--no-ema", action="store_true", help="export the raw weights even if EMA weights exist")
+    p.add_argument("--force", action="store_true", help="overwrite --out even if it is a checkpoint")
     p.set_defaults(func=_cmd_export)

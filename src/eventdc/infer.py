@@ -95,40 +95,101 @@ def samples_from_dir(path: Path, representation, split: str, index: int | None) 
         yield dataset.samples[i].key, as_batch(dataset[i])
 
 
+def rgb_tensor(rgb, source=None) -> torch.Tensor:
+    """3 x H x W float32 in [0, 1] from a numpy H x W x 3 or a torch 3 x H x W image, uint8 (0-255,
+    divided by 255 as the datasets do) or float in [0, 1]."""
+    if torch.is_tensor(rgb):
+        t = rgb.detach().cpu()
+        t = t[0] if t.ndim == 4 and t.shape[0] == 1 else t
+        if t.ndim != 3 or t.shape[0] != 3:
+            raise EventDCError(f"an rgb tensor must be 3 x H x W, got shape {tuple(rgb.shape)}", source)
+    else:
+        a = np.asarray(rgb)
+        if a.ndim != 3 or a.shape[2] != 3:
+            raise EventDCError(f"an rgb array must be H x W x 3, got shape {a.shape}", source)
+        t = torch.from_numpy(np.ascontiguousarray(a.transpose(2, 0, 1)))
+    if t.dtype == torch.uint8:
+        return t.float() / 255.0
+    t = t.float()
+    if not torch.isfinite(t).all() or t.min() < 0 or t.max() > 1:
+        raise EventDCError("a float rgb image must hold values in [0, 1] (uint8 images: 0-255)", source)
+    return t
+
+
+def plane_tensor(value, name: str, channels: bool = False, source=None) -> torch.Tensor:
+    """1 x H x W (or C x H x W with ``channels``) float32 from numpy or torch; H x W is one channel."""
+    t = value.detach().cpu() if torch.is_tensor(value) else torch.from_numpy(np.asarray(value))
+    t = t[0] if t.ndim == 4 and t.shape[0] == 1 else t
+    t = t[None] if t.ndim == 2 and not channels else t
+    if t.ndim != 3 or (not channels and t.shape[0] != 1):
+        raise EventDCError(f"{name} must be {'C x H x W' if channels else 'H x W'}, got shape "
+                           f"{tuple(value.shape)}", source)
+    return t.float().contiguous()
+
+
+def events_tensor(stream, representation, height: int, width: int, timestamp_us: int | None,
+                  window_us: tuple[int, int], source=None) -> torch.Tensor:
+    """``representation`` of ``stream`` on the H x W grid: the events in ``window_us`` (relative, µs)
+    around ``timestamp_us``, or every event when it is None (as the datasets' ``to_tensors`` does)."""
+    if (stream.width, stream.height) != (width, height):
+        raise EventDCError(f"events are {stream.width}x{stream.height} but the RGB image is {width}x{height}",
+                           source)
+    window = None
+    if timestamp_us is not None:
+        window = (int(timestamp_us) + int(window_us[0]), int(timestamp_us) + int(window_us[1]))
+        stream = stream.slice_time(*window)
+    if len(stream) == 0:
+        raise EventDCError("no events in the window" + ("" if window is None else
+                           f" [{window[0]}, {window[1]}) us"), source)
+    return representation(stream, height, width, window=window)
+
+
+def make_batch(rgb, sparse, events, representation, *, K=None, timestamp_us: int | None = None,
+               window_us: tuple[int, int] = (-15000, 15000), sources: dict | None = None) -> dict:
+    """A batch of one from arrays (numpy or torch): ``rgb`` (:func:`rgb_tensor`), ``sparse`` H x W
+    metres, ``events`` an EventStream (:func:`events_tensor`) or an already represented C x H x W
+    array, ``K`` 3 x 3 or None. ``sources`` names the file of each input in errors."""
+    from eventdc.events.stream import EventStream
+
+    src = sources or {}
+    image = rgb_tensor(rgb, src.get("rgb"))
+    H, W = image.shape[-2:]
+    depth = plane_tensor(sparse, "sparse depth", source=src.get("sparse"))
+    if tuple(depth.shape[-2:]) != (H, W):
+        raise EventDCError(f"sparse depth is {depth.shape[-1]}x{depth.shape[-2]} but the RGB image is {W}x{H}",
+                           src.get("sparse"))
+    if not torch.isfinite(depth).all() or (depth < 0).any():
+        raise EventDCError("sparse depth must be finite metres >= 0 (0 = no measurement)", src.get("sparse"))
+    if isinstance(events, EventStream):
+        grid = events_tensor(events, representation, H, W, timestamp_us, window_us, src.get("events"))
+    elif timestamp_us is not None:
+        raise EventDCError("timestamp_us selects events from an EventStream, not from a represented array")
+    else:
+        grid = plane_tensor(events, "events", channels=True, source=src.get("events"))
+    batch = {"rgb": image[None], "sparse": depth[None], "events": grid[None]}
+    if K is not None:  # no made-up intrinsics: a model that needs K asks for them
+        K = torch.as_tensor(np.asarray(K, dtype=np.float32))
+        if K.shape != (3, 3):
+            raise EventDCError(f"K must be a 3x3 matrix, got shape {tuple(K.shape)}", src.get("K"))
+        batch["K"] = K[None]
+    check_inputs(batch, source=src.get("events"))
+    return batch
+
+
 def sample_from_files(rgb: str, sparse: str, events: str, representation, calib: str | None,
                       timestamp_us: int | None, window_us: tuple[int, int]) -> dict:
     """A batch of one from an RGB PNG, a uint16 sparse-depth PNG and an event file (any format)."""
-    from eventdc.datasets.eventdc_dataset import to_tensors
     from eventdc.events import read_events
     from eventdc.io import read_depth, read_rgb, read_yaml
 
-    image = read_rgb(rgb)
-    depth = read_depth(sparse)
-    H, W = image.shape[:2]
-    if depth.shape != (H, W):
-        raise EventDCError(f"sparse depth is {depth.shape[1]}x{depth.shape[0]} but the RGB image is {W}x{H}", sparse)
-    stream = read_events(events)
-    if (stream.width, stream.height) != (W, H):
-        raise EventDCError(f"events are {stream.width}x{stream.height} but the RGB image is {W}x{H}", events)
-    if timestamp_us is not None:
-        stream = stream.slice_time(timestamp_us + window_us[0], timestamp_us + window_us[1])
-    if len(stream) == 0:
-        raise EventDCError("no events in the window" + ("" if timestamp_us is None else
-                           f" [{timestamp_us + window_us[0]}, {timestamp_us + window_us[1]}) us"), events)
     K = None
     if calib:
         K = np.asarray((read_yaml(calib) or {}).get("K", []), dtype=np.float64)
         if K.shape != (3, 3):
             raise EventDCError(f"K must be a 3x3 matrix, got shape {K.shape}", calib)
-    raw = {"rgb": image, "sparse": depth, "gt": np.zeros_like(depth), "motion": None, "events": stream,
-           "event_window_us": (None if timestamp_us is None else
-                               (timestamp_us + window_us[0], timestamp_us + window_us[1])),
-           "K": np.eye(3) if K is None else K, "sequence": "", "index": 0,
-           "timestamp_us": -1 if timestamp_us is None else timestamp_us}
-    batch = as_batch(to_tensors(raw, representation))
-    if K is None:
-        del batch["K"]  # no made-up intrinsics: a model that needs K asks for --calib
-    return batch
+    return make_batch(read_rgb(rgb), read_depth(sparse), read_events(events), representation, K=K,
+                      timestamp_us=timestamp_us, window_us=window_us,
+                      sources={"rgb": rgb, "sparse": sparse, "events": events, "K": calib})
 
 
 # -- command ------------------------------------------------------------------------------------
@@ -145,8 +206,12 @@ def _cmd_infer(args) -> int:
 
     from eventdc.checkpoint import load_checkpoint, model_from_checkpoint, resolve_checkpoint
     from eventdc.events.representations import make_representation
+    from eventdc.io import check_output
     from eventdc.train import resolve_device, to_device
 
+    out = check_output(args.out, "--out", folder=True, force=args.force,
+                       inputs={f"--{n}": getattr(args, n) for n in ("checkpoint", "rgb", "sparse", "events", "calib")},
+                       datasets={"--sample": args.sample})
     state = load_checkpoint(resolve_checkpoint(args.checkpoint))
     model = model_from_checkpoint(state, use_ema=not args.no_ema)
     device = resolve_device(args.device)
@@ -162,11 +227,11 @@ def _cmd_infer(args) -> int:
                                f"(missing: {', '.join('--' + m for m in missing)})")
         # The training data's window; PAPER.md's +-15 ms when the checkpoint does not record one.
         window = tuple(args.window_us or state.get("event_window_us") or (-15000, 15000))
-        items = iter([("prediction", sample_from_files(args.rgb, args.sparse, args.events, representation,
-                                                       args.calib, args.timestamp_us, window))])
-    out = Path(args.out)
+        # Named after the RGB image: several inferences can share one --out.
+        items = iter([(Path(args.rgb).stem, sample_from_files(args.rgb, args.sparse, args.events, representation,
+                                                              args.calib, args.timestamp_us, window))])
     count = 0
-    for key, batch in tqdm(items, desc="infer", unit=" samples"):
+    for key, batch in tqdm(items, desc="infer", unit=" samples", disable=args.no_progress):
         check_inputs(batch, event_channels_of(state), args.sample or args.rgb)
         depth = predict(model, to_device(batch, device))[0, 0].cpu().numpy()
         write_prediction(out, key, depth)
@@ -176,22 +241,25 @@ def _cmd_infer(args) -> int:
 
 
 def add_parser(subparsers) -> None:
-    p = subparsers.add_parser("infer", help="dense depth from a checkpoint, at any resolution",
-                              formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    from eventdc.checks import add_window_argument, any_int, nonneg_int
+
+    p = subparsers.add_parser("infer", formatter_class=argparse.ArgumentDefaultsHelpFormatter)
     p.add_argument("--checkpoint", required=True, help="a checkpoint file, or the name of shipped weights "
                                                       "(`eventdc pretrained list`)")
     p.add_argument("--sample", help="an eventdc dataset folder, or one sequence folder inside it")
     p.add_argument("--split", default="all", help="with --sample: train, val, test or all")
-    p.add_argument("--index", type=int, help="with --sample: only the sample with this frame index")
-    p.add_argument("--rgb", help="8-bit RGB PNG")
+    p.add_argument("--index", type=nonneg_int, help="with --sample: only the sample with this frame index")
+    p.add_argument("--rgb", help="8-bit RGB PNG; the outputs are named after it (--out/depth/NAME.png)")
     p.add_argument("--sparse", help="uint16 sparse-depth PNG (m x 256)")
     p.add_argument("--events", help="event file, any supported format")
-    p.add_argument("--timestamp-us", type=int, help="image time; events in the window around it are used "
-                                                     "(default: every event in the file)")
-    p.add_argument("--window-us", type=int, nargs=2, metavar=("START", "END"),
-                   help="event window relative to --timestamp-us (default: the training data's)")
+    p.add_argument("--timestamp-us", type=any_int, help="image time in µs, on the event file's clock; events in "
+                                                         "the window around it are used (default: every event "
+                                                         "in the file)")
+    add_window_argument(p, None, "--timestamp-us (default: the training data's)")
     p.add_argument("--calib", help="calib.yaml with K, for models that use intrinsics")
-    p.add_argument("--out", required=True)
-    p.add_argument("--device", default="auto")
+    p.add_argument("--out", required=True, help="output folder: depth/ (uint16 PNG, m x 256) and color/")
+    p.add_argument("--device", default="auto", help="cpu, cuda, cuda:N or auto")
     p.add_argument("--no-ema", action="store_true", help="use the raw weights even if EMA weights exist")
+    p.add_argument("--force", action="store_true", help="write --out even into an eventdc dataset")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar (the result line is still printed)")
     p.set_defaults(func=_cmd_infer)

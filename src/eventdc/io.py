@@ -32,17 +32,125 @@ def atomic_path(path: str | os.PathLike) -> Iterator[Path]:
     A reader never sees a half-written file: either the old file, or the complete new one.
     """
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp" + path.suffix, dir=path.parent)
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp" + path.suffix, dir=path.parent)
+    except OSError as exc:
+        raise EventDCError(f"cannot write here ({exc.strerror or exc})", path) from None
     os.close(fd)
     tmp_path = Path(tmp)
     try:
         yield tmp_path
         os.chmod(tmp_path, 0o666 & ~_UMASK)
-        os.replace(tmp_path, path)
+        try:
+            os.replace(tmp_path, path)
+        except OSError as exc:  # e.g. the target is a folder
+            raise EventDCError(f"cannot write here ({exc.strerror or exc})", path) from None
     finally:
         if tmp_path.exists():
             tmp_path.unlink()
+
+
+# -- outputs ------------------------------------------------------------------------------------
+# What an output may not replace without --force: files of these kinds, and eventdc datasets.
+CHECKPOINT_SUFFIXES = (".pt", ".pth", ".ckpt")
+EVENT_FILE_SUFFIXES = (".h5", ".hdf5", ".raw", ".dat", ".aedat4", ".bag")
+
+PathArg = str | os.PathLike | None
+
+
+def _is_checkpoint(path: Path) -> bool:
+    if path.suffix.lower() in CHECKPOINT_SUFFIXES:
+        return True
+    import zipfile  # torch.save writes a zip whose members sit under one folder with data.pkl
+
+    try:
+        with zipfile.ZipFile(path) as z:
+            return any(n.endswith("/data.pkl") for n in z.namelist()[:64])
+    except (OSError, zipfile.BadZipFile):
+        return False
+
+
+def _dataset_around(path: Path) -> Path | None:
+    """The eventdc dataset (a folder with meta.yaml) that is ``path`` or holds it, if any."""
+    for folder in (path, *path.parents):
+        if (folder / "meta.yaml").is_file():
+            return folder
+    return None
+
+
+def _same(a: Path, b: Path) -> bool:
+    try:
+        return os.path.samefile(a, b)
+    except OSError:  # one of them does not exist (yet)
+        return a.resolve() == b.resolve()
+
+
+def check_output(path: str | os.PathLike, flag: str, *, folder: bool = False, suffixes: tuple[str, ...] = (),
+                 inputs: dict[str, PathArg] | None = None, datasets: dict[str, PathArg] | None = None,
+                 protect: bool = True, force: bool = False) -> Path:
+    """Check an output before any work is done, and create the folder it goes in.
+
+    Refused, each with a one-line :class:`EventDCError` naming the path: an extension not in
+    ``suffixes`` (the extension decides the format); the same file or folder as any of ``inputs`` or
+    ``datasets`` (``{flag: path}``); a path inside one of the ``datasets`` folders (it would change
+    that input); with ``protect`` and without ``force``, replacing a checkpoint, an event recording,
+    or anything in an eventdc dataset (``meta.yaml``); a file where a folder is needed or the
+    reverse; a place that cannot be created or written (the ``OSError``'s reason).
+    """
+    out = Path(path)
+    if suffixes and out.suffix.lower() not in suffixes:
+        raise EventDCError(f"{flag} must end in {' or '.join(suffixes)} (the extension decides the format), "
+                           f"got {out.suffix or 'no extension'!r}", out)
+    for kind, named in (("input", inputs or {}), ("dataset", datasets or {})):
+        for in_flag, ref in named.items():
+            if ref is not None and _same(out, Path(ref)):
+                raise EventDCError(f"{flag} is the same path as the {kind} of {in_flag}: the output would "
+                                   "replace it; write it elsewhere", out)
+    for in_flag, ref in (datasets or {}).items():
+        if ref is not None and Path(ref).is_dir() and out.resolve().is_relative_to(Path(ref).resolve()):
+            raise EventDCError(f"{flag} lies inside the folder of {in_flag} ({ref}), which this command "
+                               "reads: the output would change it; write it elsewhere", out)
+    if folder and out.exists() and not out.is_dir():
+        raise EventDCError(f"{flag} must be a folder, but this is a file", out)
+    if not folder and out.is_dir():
+        raise EventDCError(f"{flag} must be a file, but this is a folder", out)
+    if protect and not force:
+        what = None
+        if not folder and out.is_file():
+            what = ("a checkpoint" if _is_checkpoint(out) else
+                    "an event recording" if out.suffix.lower() in EVENT_FILE_SUFFIXES else None)
+        if what is None and (folder or out.exists()):
+            dataset = _dataset_around(out)
+            what = None if dataset is None else ("an eventdc dataset" if dataset == out else
+                                                 f"inside the eventdc dataset {dataset}")
+        if what:
+            raise EventDCError(f"{flag} exists and is {what}: pass --force to overwrite it", out)
+    _probe_writable(out if folder else out.parent, flag, out)
+    return out
+
+
+def _probe_writable(folder: Path, flag: str, out: Path) -> None:
+    """Create ``folder`` (and what is missing above it) and a file in it, then remove what was made:
+    a refused command leaves nothing behind, and the writer later creates the folders itself."""
+    existing = next(p for p in (folder, *folder.parents) if p.exists())
+    if not existing.is_dir():
+        raise EventDCError(f"cannot create {flag}: {existing} is a file, not a folder", out)
+    made = [p for p in (folder, *folder.parents) if not p.exists()]
+    try:
+        for p in reversed(made):
+            p.mkdir()
+        fd, probe = tempfile.mkstemp(prefix=".eventdc-write-test.", dir=folder)
+        os.close(fd)
+        os.unlink(probe)
+    except OSError as exc:
+        raise EventDCError(f"cannot write {flag} here ({exc.strerror or exc})", out) from None
+    finally:
+        for p in made:
+            try:
+                p.rmdir()
+            except OSError:
+                pass
 
 
 # The temporary names atomic_path makes: ".NAME." + mkstemp's 8 random characters + ".tmp" + suffix.

@@ -278,3 +278,38 @@ def write_json(path: str | os.PathLike, results: dict) -> None:
     from eventdc.io import write_text
 
     write_text(path, json.dumps(results, indent=2) + "\n")
+
+
+# -- command ------------------------------------------------------------------------------------
+def _cmd_metrics(args) -> int:
+    from eventdc.io import check_output
+
+    if args.json:
+        check_output(args.json, "--json", suffixes=(".json",),
+                     inputs={"--pred": args.pred, "--gt": args.gt, "--motion": args.motion, "--sparse": args.sparse})
+    results = score_folders(args.pred, args.gt, args.motion, args.sparse, min_depth=args.min_depth,
+                            max_depth=args.max_depth)
+    print(markdown_table(results))
+    if args.json:
+        write_json(args.json, results)
+        print(f"wrote {args.json}")
+    return 0
+
+
+def add_depth_range_arguments(p) -> None:
+    """``--min-depth`` / ``--max-depth`` (m), shared by ``eventdc metrics`` and ``eventdc eval``."""
+    from eventdc.checks import nonneg_float, positive_float
+
+    p.add_argument("--min-depth", type=nonneg_float, help="score only GT at or beyond this depth, in metres")
+    p.add_argument("--max-depth", type=positive_float, help="score only GT up to this depth, in metres (KITTI: 80)")
+
+
+def add_parser(subparsers) -> None:
+    m = subparsers.add_parser("metrics")
+    m.add_argument("--pred", required=True, help="folder of uint16 depth PNGs (metres x 256)")
+    m.add_argument("--gt", required=True, help="folder of uint16 GT PNGs, paired with --pred by relative path")
+    m.add_argument("--motion", help="folder of motion masks (dynamic/static regions)")
+    m.add_argument("--sparse", help="folder of uint16 sparse-depth PNGs (lidar_fov regions)")
+    m.add_argument("--json", help="write the results here (.json)")
+    add_depth_range_arguments(m)
+    m.set_defaults(func=_cmd_metrics)

@@ -199,7 +199,12 @@ def add_pretrained(name: str, source: PathLike, *, notes: str = "", command: str
 
     if not _NAME.match(name):
         raise EventDCError(f"pretrained name {name!r}: use lower case letters, digits, '.', '_' and '-'")
+    from eventdc.io import check_output
+
     folder = weights_folder(weights_dir)
+    # Before any work: not onto its own source, and a folder that can be written.
+    check_output(folder / f"{name}.pt", "the weights file", inputs={"--from": source, "--metrics": metrics},
+                 protect=False)
     test_metrics = _test_metrics(metrics, metrics_command) if metrics else None
     with _locked(folder):
         entries = read_index(folder)
@@ -286,14 +291,17 @@ def _cmd_add(args) -> int:
 
 
 def _cmd_remove(args) -> int:
+    from eventdc.io import check_output
+
+    check_output(index_path(weights_folder(args.weights_dir)), "--weights-dir", protect=False)
     remove_pretrained(args.name, args.weights_dir)
     print(f"removed {args.name} from {weights_folder(args.weights_dir)}")
     return 0
 
 
 def add_parser(subparsers) -> None:
-    p = subparsers.add_parser("pretrained", help="the shipped trained weights: list, add, remove")
-    sub = p.add_subparsers(dest="pretrained_command", required=True)
+    p = subparsers.add_parser("pretrained")
+    sub = p.add_subparsers(dest="pretrained_command", required=True, metavar="SUBCOMMAND")
     folder_help = f"weights folder (default: ${WEIGHTS_ENV}, else the package's weights/)"
     ls = sub.add_parser("list", help="name, model, params, size and test RMSE of each")
     ls.add_argument("--weights-dir", help=folder_help)
@@ -311,6 +319,6 @@ def add_parser(subparsers) -> None:
     add.add_argument("--weights-dir", help=folder_help)
     add.set_defaults(func=_cmd_add)
     rm = sub.add_parser("remove", help="drop an entry and its file")
-    rm.add_argument("name")
+    rm.add_argument("name", help="the entry to drop (`eventdc pretrained list`)")
     rm.add_argument("--weights-dir", help=folder_help)
     rm.set_defaults(func=_cmd_remove)

@@ -440,6 +440,11 @@ class Trainer:
         self._ema_model.load_state_dict(self.ema.state)
         return self._ema_model
 
+    def _log(self, line: str) -> None:
+        """A log line on rank 0 when the progress bar is off (with the bar, its postfix shows the loss)."""
+        if not self.progress and self.dist.main:
+            print(line, flush=True)
+
     def _validate(self, writer) -> None:
         from eventdc.evaluate import evaluate
         from eventdc.io import write_text
@@ -462,7 +467,9 @@ class Trainer:
         for name, m in results.items():
             for k in ("rmse_mm", "mae_mm", "rel", "delta_1_05"):
                 writer.add_scalar(f"val_{name}/{k}", m[k], self.step)
-        if _better(metric, value, None if self.best is None else self.best["value"]):
+        better = _better(metric, value, None if self.best is None else self.best["value"])
+        self._log(f"step {self.step}: val {region} {metric} {value:.1f}" + (" (best so far)" if better else ""))
+        if better:
             self.best = {"step": self.step, "metric": metric, "region": region, "value": value}
             self._save("best.pt", [rng_state()], training_state=False)
         write_text(self.out / "val_history.json", json.dumps(self.history, indent=1) + "\n")
@@ -573,6 +580,8 @@ class Trainer:
                             writer.add_scalar("train/lr", lr, self.step)
                             writer.add_scalar("train/grad_norm", grad_norm, self.step)
                             writer.add_scalar("train/samples_per_s", seen / (time.perf_counter() - tic), self.step)
+                            self._log(f"step {self.step}/{total}: loss {loss:.4f}, lr {lr:.2e}, epoch {epoch}, "
+                                      f"{seen / (time.perf_counter() - tic):.1f} samples/s")
                     done = self.step == total
                     # Validation first, so that last.pt records the best-so-far it produced.
                     if main and self.val_set is not None and (self.step % int(t["val_every"]) == 0 or done):
@@ -616,6 +625,20 @@ class _Stopped(Exception):
 
 
 # -- command ------------------------------------------------------------------------------------
+def _check_out_dir(cfg: dict, args, resume: Path | None) -> None:
+    """``out_dir`` can be written, is no input, and a fresh run does not replace an earlier run's
+    checkpoints unless ``--force``."""
+    from eventdc.io import check_output
+
+    out = check_output(cfg["out_dir"], "out_dir", folder=True, protect=False,
+                       inputs={"--config": args.config, "--resume-from": args.resume_from},
+                       datasets={"data.root": cfg["data"]["root"]})
+    old = [p.name for p in (out / "checkpoints" / "last.pt", out / "checkpoints" / "best.pt") if p.is_file()]
+    if resume is None and old and not args.force:
+        raise EventDCError(f"out_dir holds an earlier run's checkpoints ({', '.join(old)}): continue it with "
+                           "--resume, or pass --force to start again (they are replaced)", out)
+
+
 def _cmd_train(args) -> int:
     from eventdc.checkpoint import load_checkpoint
     from eventdc.config import apply_overrides, load_config, validate
@@ -635,6 +658,7 @@ def _cmd_train(args) -> int:
         cfg = load_config(args.config, args.overrides)
     else:
         raise EventDCError("give --config FILE (see configs/), or --resume-from CHECKPOINT")
+    _check_out_dir(cfg, args, resume)
     trainer = Trainer(cfg, resume=resume, progress=not args.no_progress)
     state = trainer.run()
     if trainer.dist.main:
@@ -647,14 +671,17 @@ def _cmd_train(args) -> int:
 
 
 def add_parser(subparsers) -> None:
-    p = subparsers.add_parser("train", help="train a model from a config (torchrun for DDP)",
-                              formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    p = subparsers.add_parser("train", formatter_class=argparse.ArgumentDefaultsHelpFormatter)
     p.add_argument("--config", help="YAML config (configs/MODEL/DATASET-cpu.yaml, ...)")
-    p.add_argument("overrides", nargs="*", metavar="key=value", help="config overrides, e.g. train.steps=200")
+    p.add_argument("overrides", nargs="*", metavar="key=value",
+                   help="config overrides, anywhere after 'train', e.g. train.steps=200 optim.lr=5e-4 "
+                        "(docs/training.md lists the keys)")
     p.add_argument("--resume", action="store_true", help="continue from out_dir/checkpoints/last.pt")
     p.add_argument("--resume-from", metavar="CKPT", help="continue from this checkpoint (its config is used "
                                                          "unless --config is given)")
-    p.add_argument("--no-progress", action="store_true", help="no progress bar (logs only)")
+    p.add_argument("--force", action="store_true", help="start afresh in an out_dir that holds checkpoints")
+    p.add_argument("--no-progress", action="store_true",
+                   help="no progress bar: a log line every train.log_every steps and after each validation")
     p.set_defaults(func=_cmd_train)
 
 

@@ -37,7 +37,9 @@ def interpolate_frames(frames: np.ndarray, timestamps_us: np.ndarray, max_px: fl
     if frames.ndim != 3 or len(frames) != len(timestamps_us):
         raise EventDCError(f"need T x H x W frames and T timestamps, got {frames.shape} and {len(timestamps_us)}")
     if np.any(np.diff(timestamps_us) <= 0):
-        raise EventDCError("frame timestamps must increase strictly")
+        i = int(np.flatnonzero(np.diff(timestamps_us) <= 0)[0]) + 1
+        raise EventDCError(f"frame timestamps must increase strictly: frame {i} is at {timestamps_us[i]} us, "
+                           f"frame {i - 1} at {timestamps_us[i - 1]} us")
     dis = cv2.DISOpticalFlow_create(cv2.DISOPTICAL_FLOW_PRESET_MEDIUM)
     h, w = frames.shape[1:]
     grid = np.meshgrid(np.arange(w, dtype=np.float32), np.arange(h, dtype=np.float32))

@@ -44,14 +44,13 @@ class SimulatorConfig:
     min_threshold: float = 0.01
 
     def validate(self) -> "SimulatorConfig":
-        for name in ("pos_threshold", "neg_threshold"):
-            if getattr(self, name) <= 0:
-                raise EventDCError(f"{name} must be positive, got {getattr(self, name)}")
+        # "not (x > 0)" rather than "x <= 0": NaN fails every comparison and must be refused too.
+        for name in ("pos_threshold", "neg_threshold", "log_eps", "min_threshold"):
+            if not (math.isfinite(getattr(self, name)) and getattr(self, name) > 0):
+                raise EventDCError(f"{name} must be a finite number > 0, got {getattr(self, name)}")
         for name in ("sigma", "jitter", "refractory_us", "lowpass_hz", "leak_rate_hz", "shot_noise_hz"):
-            if getattr(self, name) < 0:
-                raise EventDCError(f"{name} must be >= 0, got {getattr(self, name)}")
-        if self.log_eps <= 0:
-            raise EventDCError(f"log_eps must be positive, got {self.log_eps}")
+            if not (math.isfinite(getattr(self, name)) and getattr(self, name) >= 0):
+                raise EventDCError(f"{name} must be a finite number >= 0, got {getattr(self, name)}")
         return self
 
 

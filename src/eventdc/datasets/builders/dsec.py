@@ -12,6 +12,7 @@ from pathlib import Path
 
 from tqdm import tqdm
 
+from eventdc.checks import add_window_argument, nonneg_int, positive_int
 from eventdc.datasets.builders.common import (EventWindowStore, check_resume, finish_dataset, frame_keys,
                                               sequence_done)
 from eventdc.datasets.dsec import DsecSequence, dsec_sequences
@@ -74,22 +75,28 @@ def build_dsec(root: str | os.PathLike, out: str | os.PathLike, split: str = "tr
 
 
 def add_parser(subparsers) -> None:
-    p = subparsers.add_parser("dsec", help="DSEC (events, images, disparity GT) -> eventdc layout")
+    p = subparsers.add_parser("dsec", help="DSEC (events, images, disparity GT) -> eventdc layout",
+                              description="DSEC (events, images, disparity GT) -> an eventdc-layout dataset.")
     p.add_argument("--root", required=True, help="DSEC root (holding train/SEQ/... or SEQ/...)")
-    p.add_argument("--out", required=True)
+    p.add_argument("--out", required=True, help="output dataset folder (created; a rerun resumes it)")
     p.add_argument("--split", default="train", help="DSEC sub-folder to read (default train)")
-    p.add_argument("--view", default="event", choices=("event", "image"))
-    p.add_argument("--sparse", default="random:5000", help="sparse input from the GT: random:N, rows:K or all")
-    p.add_argument("--window-us", type=int, nargs=2, default=[-15000, 15000], metavar=("START", "END"))
-    p.add_argument("--sequences", nargs="+")
+    p.add_argument("--view", default="event", choices=("event", "image"),
+                   help="the camera whose pixel grid the dataset uses (default event)")
+    p.add_argument("--sparse", default="random:5000", help="sparse input from the GT: random:N points, rows:K "
+                                                           "(every K-th row) or all (default random:5000)")
+    add_window_argument(p)
+    p.add_argument("--sequences", nargs="+", help="only these DSEC sequences (default: all)")
     p.add_argument("--out-split", default="train", help="split of the output dataset (train, val, test)")
-    p.add_argument("--every", type=int, default=1)
-    p.add_argument("--max-samples", type=int, help="per sequence")
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--every", type=positive_int, default=1, help="keep every n-th frame (default 1)")
+    p.add_argument("--max-samples", type=positive_int, help="at most this many samples per sequence")
+    p.add_argument("--seed", type=nonneg_int, default=0, help="seed of the random sparse points (default 0)")
     p.set_defaults(func=_cmd)
 
 
 def _cmd(args) -> int:
+    from eventdc.io import check_output
+
+    check_output(args.out, "--out", folder=True, datasets={"--root": args.root}, protect=False)
     stats = build_dsec(args.root, args.out, args.split, args.view, args.sparse, tuple(args.window_us),
                        args.sequences, args.out_split, args.seed, args.every, args.max_samples)
     print(f"{stats['samples']} samples in {stats['sequences']} sequences ({stats['written']} written now) "

@@ -26,6 +26,7 @@ import cv2
 import numpy as np
 from tqdm import tqdm
 
+from eventdc.checks import positive_int
 from eventdc.datasets.builders.common import (EventWindowStore, check_resume, finish_dataset, frame_keys,
                                               sequence_done)
 from eventdc.datasets.external import centered_crop_box, remap_events
@@ -496,18 +497,25 @@ def build_rosbag(bag: str | os.PathLike, rig: Rig | str | os.PathLike, out: str 
 
 
 def add_parser(subparsers) -> None:
-    p = subparsers.add_parser("rosbag", help="ROS1/ROS2 bag (camera, EventArray, PointCloud2) -> eventdc layout")
+    p = subparsers.add_parser("rosbag", help="ROS1/ROS2 bag (camera, EventArray, PointCloud2) -> eventdc layout",
+                              description="A ROS1/ROS2 bag (camera, dvs_msgs/EventArray, PointCloud2) -> an "
+                                          "eventdc-layout dataset (docs/own-data.md).")
     p.add_argument("--bag", required=True, help="ROS1 .bag file or ROS2 bag folder")
     p.add_argument("--rig", required=True, help=f"rig.yaml (may start with 'preset: NAME'; presets: "
                                                 f"{', '.join(presets())})")
-    p.add_argument("--out", required=True)
+    p.add_argument("--out", required=True, help="output dataset folder (created; a rerun resumes it, several "
+                                                "bags may share it)")
     p.add_argument("--sequence", help="sequence name (default: the bag's name)")
-    p.add_argument("--split", default="train", help="train, val or test")
-    p.add_argument("--max-samples", type=int)
+    p.add_argument("--split", default="train", help="split of the output dataset: train, val or test")
+    p.add_argument("--max-samples", type=positive_int, help="at most this many samples (default: all)")
     p.set_defaults(func=_cmd)
 
 
 def _cmd(args) -> int:
+    from eventdc.io import check_output
+
+    check_output(args.out, "--out", folder=True, inputs={"--rig": args.rig}, datasets={"--bag": args.bag},
+                 protect=False)
     stats = build_rosbag(args.bag, args.rig, args.out, args.sequence, args.split, args.max_samples)
     untriggered = f", {stats['untriggered']} images without a trigger" if stats["untriggered"] else ""
     print(f"{stats['sequence']}: {stats['samples']} samples ({stats['written']} written now, "

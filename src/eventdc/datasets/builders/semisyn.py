@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
+from eventdc.checks import add_window_argument, nonneg_float, nonneg_int, positive_float, positive_int
 from eventdc.datasets.builders.common import (EventWindowStore, check_resume, finish_dataset, frame_keys,
                                               luminance, linear_to_srgb, sequence_done, srgb_to_linear)
 from eventdc.datasets.external import centered_crop_box, sample_seed
@@ -197,28 +198,37 @@ def build_semisyn(kitti_raw: str | os.PathLike, kitti_dc: str | os.PathLike, out
 
 
 def add_parser(subparsers) -> None:
-    p = subparsers.add_parser("semisyn", help="EventDC-SemiSyn from KITTI raw + KITTI depth completion")
+    p = subparsers.add_parser("semisyn", help="EventDC-SemiSyn from KITTI raw + KITTI depth completion",
+                              description="EventDC-SemiSyn: KITTI raw + KITTI depth completion with zoom blur "
+                                          "and simulated events -> an eventdc-layout dataset.")
     p.add_argument("--kitti-raw", required=True, help="KITTI raw root (DATE/DATE_drive_NNNN_sync/...)")
     p.add_argument("--kitti-dc", required=True, help="KITTI depth-completion root ({train,val}/DRIVE/proj_depth)")
-    p.add_argument("--out", required=True)
+    p.add_argument("--out", required=True, help="output dataset folder (created; a rerun resumes it)")
     p.add_argument("--split", default="train", choices=("train", "val"),
                    help="DC split to convert (val goes to the dataset's test split)")
-    p.add_argument("--blur-strength", type=float, default=0.04, help="largest zoom factor - 1 (0 = no blur)")
-    p.add_argument("--blur-steps", type=int, default=8, help="number of scaled copies averaged")
-    p.add_argument("--crop", type=int, nargs=2, default=list(DEFAULT_CROP[::-1]), metavar=("W", "H"))
-    p.add_argument("--window-us", type=int, nargs=2, default=[-15000, 15000], metavar=("START", "END"))
-    p.add_argument("--max-px", type=float, default=1.0, help="largest motion between simulator samples")
-    p.add_argument("--simulator", default="clean", help="simulator preset: ideal, clean, noisy")
+    p.add_argument("--blur-strength", type=nonneg_float, default=0.04,
+                   help="largest zoom factor - 1, unitless (0 = no blur; default 0.04)")
+    p.add_argument("--blur-steps", type=positive_int, default=8, help="number of scaled copies averaged (default 8)")
+    p.add_argument("--crop", type=positive_int, nargs=2, default=list(DEFAULT_CROP[::-1]), metavar=("W", "H"),
+                   help=f"centred crop in pixels (default {DEFAULT_CROP[1]} {DEFAULT_CROP[0]})")
+    add_window_argument(p)
+    p.add_argument("--max-px", type=positive_float, default=1.0,
+                   help="largest motion between simulator samples in pixels (default 1)")
+    p.add_argument("--simulator", default="clean", help="simulator preset: ideal, clean, noisy (default clean)")
     p.add_argument("--sparse", default="dc", help="dc (DC's velodyne_raw) or velodyne:K (raw scan, every K-th beam)")
-    p.add_argument("--cameras", nargs="+", default=["image_02"])
+    p.add_argument("--cameras", nargs="+", default=["image_02"], help="KITTI cameras (default image_02)")
     p.add_argument("--drives", nargs="+", help="only these drives")
-    p.add_argument("--every", type=int, default=1, help="keep every n-th frame")
-    p.add_argument("--max-samples", type=int)
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--every", type=positive_int, default=1, help="keep every n-th frame (default 1)")
+    p.add_argument("--max-samples", type=positive_int, help="at most this many samples (default: all)")
+    p.add_argument("--seed", type=nonneg_int, default=0, help="seed of the event simulator's noise (default 0)")
     p.set_defaults(func=_cmd)
 
 
 def _cmd(args) -> int:
+    from eventdc.io import check_output
+
+    check_output(args.out, "--out", folder=True, datasets={"--kitti-raw": args.kitti_raw, "--kitti-dc": args.kitti_dc},
+                 protect=False)
     stats = build_semisyn(args.kitti_raw, args.kitti_dc, args.out, args.split, args.blur_strength, args.blur_steps,
                           (args.crop[1], args.crop[0]), tuple(args.window_us), args.max_px, args.simulator,
                           args.seed, tuple(args.cameras), args.drives, args.every, args.max_samples, args.sparse)

@@ -1,0 +1,116 @@
+"""The Python API: load a trained model, complete depth from arrays, read event files.
+
+    import eventdc
+    rgb = eventdc.read_rgb("frame.png")            # H x W x 3 uint8
+    sparse = eventdc.read_depth("lidar.png")       # H x W metres, 0 = no point
+    events = eventdc.read_events("rec.raw")        # any supported format
+    model = eventdc.load("eventdc-tiny")           # shipped weights or a checkpoint path
+    depth = model.complete(rgb, sparse, events)    # H x W metres, at the input's own size
+
+Nothing heavy is imported until a function here runs, so ``import eventdc`` stays fast.
+"""
+
+from __future__ import annotations
+
+import os
+from typing import TYPE_CHECKING, Any
+
+from eventdc.errors import EventDCError
+
+if TYPE_CHECKING:
+    import numpy as np
+    import torch
+
+    from eventdc.events.stream import EventStream
+
+DEFAULT_WINDOW_US = (-15000, 15000)  # PAPER.md's +-15 ms, for checkpoints that record no window
+
+
+class DepthCompleter:
+    """A trained depth-completion model and what reading its inputs needs (event representation,
+    event window). Made by :func:`load`; :meth:`complete` runs it on one sample."""
+
+    def __init__(self, state: dict, device: str = "cpu", use_ema: bool = True):
+        import torch
+
+        from eventdc.checkpoint import model_from_checkpoint
+        from eventdc.events.representations import make_representation
+        from eventdc.infer import event_channels_of
+
+        self.device = torch.device(device)
+        self.model = model_from_checkpoint(state, use_ema=use_ema).to(self.device)
+        self.name: str = state["model_spec"]["name"]
+        self.source: str | None = state.get("path")
+        self.representation = make_representation(**state["config"]["data"]["representation"])
+        self.event_channels: int = event_channels_of(state)
+        self.window_us: tuple[int, int] = tuple(state.get("event_window_us") or DEFAULT_WINDOW_US)
+
+    def __repr__(self) -> str:
+        return (f"DepthCompleter({self.name!r} from {self.source}, events: {self.representation.name} "
+                f"with {self.event_channels} channels, window {self.window_us} us)")
+
+    def complete(self, rgb: np.ndarray | torch.Tensor, sparse: np.ndarray | torch.Tensor,
+                 events: EventStream | np.ndarray | torch.Tensor, *, timestamp_us: int | None = None,
+                 K: np.ndarray | torch.Tensor | None = None) -> np.ndarray | torch.Tensor:
+        """Dense depth in metres for one sample of any size (H x W).
+
+        - ``rgb``: a numpy H x W x 3 array or a torch 3 x H x W tensor, uint8 (0-255) or float in [0, 1].
+        - ``sparse``: H x W depth in metres (numpy or torch; 1 x H x W too), 0 = no measurement.
+        - ``events``: an :class:`~eventdc.events.EventStream` on the same H x W sensor, turned into the
+          model's representation (with ``timestamp_us``: only the events in the model's training window
+          around that image time; without: every event of the stream), or an already represented
+          C x H x W array/tensor with the model's channel count.
+        - ``K``: 3 x 3 intrinsics, for models that use them.
+
+        Returns a float32 H x W array if ``rgb`` is a numpy array, else a CPU torch tensor.
+        The result equals ``eventdc infer``'s on the same inputs.
+        """
+        import torch
+
+        from eventdc.infer import check_inputs, make_batch, predict
+        from eventdc.train import to_device
+
+        batch = make_batch(rgb, sparse, events, self.representation, K=K, timestamp_us=timestamp_us,
+                           window_us=self.window_us)
+        check_inputs(batch, self.event_channels)
+        depth = predict(self.model, to_device(batch, self.device))[0, 0].cpu()
+        return depth if torch.is_tensor(rgb) else depth.numpy()
+
+
+def load(name_or_path: str | os.PathLike = "eventdc-tiny", *, device: str = "cpu",
+         use_ema: bool = True) -> DepthCompleter:
+    """A trained model: the name of shipped weights (``eventdc pretrained list``) or a checkpoint
+    file written by ``eventdc train``. ``use_ema``: the EMA weights where the checkpoint has them."""
+    from eventdc.checkpoint import load_checkpoint, resolve_checkpoint
+
+    return DepthCompleter(load_checkpoint(resolve_checkpoint(name_or_path)), device=device, use_ema=use_ema)
+
+
+def read_events(path: str | os.PathLike, format: str | None = None, **options: Any) -> EventStream:
+    """A whole event file as one :class:`~eventdc.events.EventStream` (x, y, t in µs, p); the format
+    is detected from the file (DSEC/MVSEC/Metavision/evlib HDF5, Prophesee RAW and DAT, AEDAT 4,
+    text, ROS bags, npz) unless ``format`` names it. ``options`` go to the reader (e.g. width, height)."""
+    from eventdc.events.formats import read_events as read
+
+    return read(path, format, **options)
+
+
+def read_rgb(path: str | os.PathLike) -> np.ndarray:
+    """An 8-bit PNG as an H x W x 3 uint8 RGB array."""
+    from eventdc.io import read_rgb as read
+
+    return read(path)
+
+
+def read_depth(path: str | os.PathLike) -> np.ndarray:
+    """A uint16 depth PNG (metres x 256, KITTI) as H x W float32 metres, 0 = no measurement."""
+    from eventdc.io import read_depth as read
+
+    return read(path)
+
+
+def write_depth(path: str | os.PathLike, depth_m: np.ndarray) -> None:
+    """Write H x W metres as a uint16 depth PNG (metres x 256, KITTI), atomically."""
+    from eventdc.io import write_depth as write
+
+    write(path, depth_m)
