@@ -133,8 +133,11 @@ def test_split_names_sequences(tmp_path):
 def test_cli_build_dsec(tmp_path, capsys):
     from eventdc.cli import main
 
-    write_dsec(tmp_path)
-    assert main(["build", "dsec", "--root", str(tmp_path), "--out", str(tmp_path / "o"), "--out-split", "test"]) == 0
+    write_dsec(tmp_path / "dsec")
+    root = str(tmp_path / "dsec")
+    assert main(["build", "dsec", "--root", root, "--out", str(tmp_path / "dsec" / "o")]) == 2  # inside its input
+    assert "--out lies inside the folder of --root" in capsys.readouterr().err
+    assert main(["build", "dsec", "--root", root, "--out", str(tmp_path / "o"), "--out-split", "test"]) == 0
     assert "2 samples in 1 sequences" in capsys.readouterr().out
     assert len(EventDCLayout(tmp_path / "o").split("test")) == 2
     assert main(["build", "dsec", "--root", str(tmp_path / "nowhere"), "--out", str(tmp_path / "o2")]) == 2
