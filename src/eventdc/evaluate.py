@@ -180,7 +180,7 @@ def add_parser(subparsers) -> None:
 
     p = subparsers.add_parser("eval", formatter_class=argparse.ArgumentDefaultsHelpFormatter)
     p.add_argument("--data", required=True, help="dataset folder (eventdc layout)")
-    p.add_argument("--split", default="test", choices=["train", "val", "test", "all"])
+    p.add_argument("--split", default="test", choices=["train", "val", "test", "all"], help="split of --data to score")
     p.add_argument("--checkpoint", help="a checkpoint written by `eventdc train`, or the name of shipped "
                                         "weights (`eventdc pretrained list`)")
     p.add_argument("--model", help="a non-learned method by name (e.g. nearest), or the model the "

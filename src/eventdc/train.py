@@ -285,10 +285,11 @@ class Trainer:
     """Runs ``cfg`` to ``train.steps``; ``stop_after`` (tests) stops as a kill would, after that step."""
 
     def __init__(self, cfg: dict, resume: str | os.PathLike | None = None, progress: bool = True,
-                 stop_after: int | None = None):
+                 stop_after: int | None = None, force: bool = False):
         from eventdc.checkpoint import import_modules, load_checkpoint
 
         self.cfg, self.progress, self.stop_after = cfg, progress, stop_after
+        self.force = force  # start afresh in an out_dir that holds a run (its checkpoints get replaced)
         import_modules(cfg["imports"])
         from eventdc.metrics import METRIC_KEYS
 
@@ -309,9 +310,9 @@ class Trainer:
             check_resume_config(self.resume_state["config"], cfg, str(resume))
             if "optimizer" not in self.resume_state:
                 raise EventDCError("checkpoint has no training state (a best.pt?); resume from last.pt", resume)
-        elif (self.ckpt_dir / "last.pt").exists():
-            raise EventDCError("already holds a checkpoint: pass --resume to continue it, or choose "
-                               "another out_dir", self.ckpt_dir / "last.pt")
+        elif (self.ckpt_dir / "last.pt").exists() and not force:
+            raise EventDCError("already holds a checkpoint: pass --resume to continue it, --force to start "
+                               "again (replacing it), or choose another out_dir", self.ckpt_dir / "last.pt")
 
     # setup ------------------------------------------------------------------------------------
     def _setup(self) -> None:
@@ -555,7 +556,10 @@ class Trainer:
             write_yaml(self.out / "config.yaml", cfg)
             # Drop what a killed run logged after its checkpoint at self.step (steps > self.step).
             _wait_for_a_later_event_file_second(self.out / "tb")
-            writer = SummaryWriter(str(self.out / "tb"), purge_step=self.step + 1 if self.step else None)
+            # A forced fresh start hides the replaced run's curves, as a resume hides what a killed run
+            # logged after its checkpoint.
+            purge = self.step + 1 if self.step or (self.force and self.resume_state is None) else None
+            writer = SummaryWriter(str(self.out / "tb"), purge_step=purge)
         bar = tqdm(total=total, initial=self.step, desc="train", unit=" steps", disable=not (main and self.progress),
                    dynamic_ncols=True)
         self.model.train()
@@ -625,18 +629,13 @@ class _Stopped(Exception):
 
 
 # -- command ------------------------------------------------------------------------------------
-def _check_out_dir(cfg: dict, args, resume: Path | None) -> None:
-    """``out_dir`` can be written, is no input, and a fresh run does not replace an earlier run's
-    checkpoints unless ``--force``."""
+def _check_out_dir(cfg: dict, args) -> None:
+    """``out_dir`` can be written and is no input."""
     from eventdc.io import check_output
 
-    out = check_output(cfg["out_dir"], "out_dir", folder=True, protect=False,
-                       inputs={"--config": args.config, "--resume-from": args.resume_from},
-                       datasets={"data.root": cfg["data"]["root"]})
-    old = [p.name for p in (out / "checkpoints" / "last.pt", out / "checkpoints" / "best.pt") if p.is_file()]
-    if resume is None and old and not args.force:
-        raise EventDCError(f"out_dir holds an earlier run's checkpoints ({', '.join(old)}): continue it with "
-                           "--resume, or pass --force to start again (they are replaced)", out)
+    check_output(cfg["out_dir"], "out_dir", folder=True, protect=False,  # the Trainer guards its checkpoints
+                 inputs={"--config": args.config, "--resume-from": args.resume_from},
+                 datasets={"data.root": cfg["data"]["root"]})
 
 
 def _cmd_train(args) -> int:
@@ -658,8 +657,8 @@ def _cmd_train(args) -> int:
         cfg = load_config(args.config, args.overrides)
     else:
         raise EventDCError("give --config FILE (see configs/), or --resume-from CHECKPOINT")
-    _check_out_dir(cfg, args, resume)
-    trainer = Trainer(cfg, resume=resume, progress=not args.no_progress)
+    _check_out_dir(cfg, args)
+    trainer = Trainer(cfg, resume=resume, progress=not args.no_progress, force=args.force)
     state = trainer.run()
     if trainer.dist.main:
         best = state.get("best")

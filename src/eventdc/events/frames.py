@@ -89,11 +89,14 @@ def _read_image(path: Path) -> np.ndarray:
 
 
 def _read_npy(path: Path) -> np.ndarray:
+    with open(path, "rb") as f:
+        if f.read(6) != b"\x93NUMPY":
+            raise EventDCError("not a .npy file (no NUMPY header)", path)
     try:
         frames = np.load(path, allow_pickle=False)
     except (ValueError, OSError, EOFError) as exc:
-        raise EventDCError(f"not a readable .npy file ({str(exc).splitlines()[0][:120] if str(exc) else 'empty'})",
-                           path) from None
+        reason = (str(exc).splitlines() or [type(exc).__name__])[0][:120]
+        raise EventDCError(f"not a readable .npy file ({reason})", path) from None
     if not isinstance(frames, np.ndarray) or frames.dtype.kind not in "biuf":
         raise EventDCError(f"expected a numeric T x H x W array, got dtype {getattr(frames, 'dtype', '?')}", path)
     if frames.ndim != 3 or frames.shape[0] == 0:
