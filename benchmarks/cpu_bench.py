@@ -31,7 +31,8 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 CONFIGS = ROOT / "configs" / "cpu-bench"
 RUNS = ROOT / "runs" / "cpu-bench"
-RESULTS = RUNS / "results"
+# Scores and validation histories are small and committed (runs/ is not): the report is rebuilt from them.
+RESULTS = ROOT / "benchmarks" / "results" / "cpu-bench"
 DATA = {"blur": ROOT / "data" / "cpu-bench" / "fullsyn-cpu", "no-blur": ROOT / "data" / "cpu-bench" / "fullsyn-cpu-noblur",
         "fresh": ROOT / "data" / "cpu-bench" / "fullsyn-cpu-fresh"}
 # The dataset: 300 sequences x 10 frames of seed 0 (240 train, 20 val, the last 40 test), the 40 test
@@ -178,6 +179,7 @@ def cmd_eval_worker(args) -> None:
     import torch
 
     from eventdc.evaluate import build_eval_dataset, evaluate_at_caps, load_method
+    from eventdc.io import write_text
     from eventdc.metrics import write_json
 
     torch.set_num_threads(1)
@@ -194,6 +196,8 @@ def cmd_eval_worker(args) -> None:
                                   batch_size=4, progress=False)
         for cap, results in by_cap.items():
             write_json(result_path(run, args.test_set, cap), results)
+        if method_name in TRAINED and (RUNS / run / "val_history.json").is_file():
+            write_text(RESULTS / f"{run}.val_history.json", (RUNS / run / "val_history.json").read_text())
             region = "lidar_fov" if cap == "80m" else "all"
             lines.append(f"{run} [{args.test_set}, {cap}]: {region} {results[region]['rmse_mm']:.0f} mm")
     print("\n".join(lines))
@@ -250,6 +254,13 @@ def _runs_on_disk() -> list[str]:
     return sorted(runs, key=lambda r: ("." in r, r))
 
 
+def _scored_runs() -> list[str]:
+    """Every trained run with a score on the headline test set, common-budget runs first."""
+    suffix = f".{HEADLINE[1]}.json"
+    runs = {p.name[:-len(suffix)] for p in RESULTS.glob(f"*{suffix}")} if RESULTS.is_dir() else set()
+    return sorted((r for r in runs if method_of(r) in TRAINED), key=lambda r: ("." in r, r))
+
+
 def cmd_eval(args) -> None:
     RESULTS.mkdir(parents=True, exist_ok=True)
     if args.only:
@@ -294,9 +305,15 @@ def _fmt(res: dict | None, region: str, key: str = "rmse_mm", digits: int = 0) -
     return "-" if res is None or region not in res else f"{res[region][key]:.{digits}f}"
 
 
+def history_path(run: str) -> Path:
+    """A run's validation history: the committed copy, else the run folder's."""
+    archived = RESULTS / f"{run}.val_history.json"
+    return archived if archived.is_file() else RUNS / run / "val_history.json"
+
+
 def convergence(run: str, region: str = "lidar_fov") -> tuple[int, float | None]:
     """(steps, relative change of the validation RMSE over the last quarter of the steps)."""
-    path = RUNS / run / "val_history.json"
+    path = history_path(run)
     history = json.loads(path.read_text()) if path.is_file() else []
     key = f"{region}/rmse_mm"
     points = [(h["step"], h[key]) for h in history if key in h]
@@ -350,7 +367,7 @@ def cmd_report(args) -> None:
             cells = (f"{lat[m][0] / 1e6:.2f} | {lat[m][1]:.1f} | " if m in lat else "- | - | ") if extra else ""
             lines.append(f"| {m} | {cells}{_row(m, test_set)} |")
         lines.append("")
-    runs = _runs_on_disk()
+    runs = _scored_runs()
     if runs:
         columns = [("80m", "lidar_fov", "rmse_mm"), ("80m", "lidar_fov_dynamic", "rmse_mm"), ("80m", "dynamic", "rmse_mm")]
         lines += ["### Every trained run, common budget first (convergence: change of the validation lidar_fov "
@@ -364,7 +381,7 @@ def cmd_report(args) -> None:
             lines.append(f"| {r} | {steps} | {conv} | " + " | ".join(_row(r, t, [c]) for t in ("blur", "no-blur", "fresh")
                                                                    for c in columns) + " |")
         lines.append("")
-    pairs = sorted({r[len("eventdc-tiny"):] for r in _runs_on_disk() if method_of(r) == "eventdc-tiny"})
+    pairs = sorted({r[len("eventdc-tiny"):] for r in runs if method_of(r) == "eventdc-tiny"})
     if pairs:
         lines += ["### What the events do: eventdc-tiny-no-events minus eventdc-tiny, same budget and seed "
                   "(RMSE, mm; positive = the events help)", "",
