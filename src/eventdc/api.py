@@ -15,8 +15,6 @@ from __future__ import annotations
 import os
 from typing import TYPE_CHECKING, Any
 
-from eventdc.errors import EventDCError
-
 if TYPE_CHECKING:
     import numpy as np
     import torch

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-from pathlib import Path
 
 from eventdc.checks import any_int, nonneg_float, nonneg_int, positive_float
 from eventdc.errors import EventDCError
