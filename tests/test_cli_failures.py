@@ -211,3 +211,25 @@ def test_train_logs_without_a_bar_takes_overrides_anywhere_and_keeps_old_checkpo
     assert last.read_bytes() == kept
     assert main(argv + ["--resume"]) == 0  # already finished: nothing to do
     assert main(argv + ["--force", "seed=1"]) == 0 and last.read_bytes() != kept
+
+
+def test_the_config_schema_types_every_key_and_converts():
+    from eventdc.config import DEFAULTS, FREE_FORM, SCHEMA, load_config
+
+    def leaves(node, prefix=""):
+        for key, value in node.items():
+            dotted = prefix + key
+            if isinstance(value, dict) and dotted not in FREE_FORM:
+                yield from leaves(value, dotted + ".")
+            elif dotted not in FREE_FORM:
+                yield dotted
+    assert set(leaves(DEFAULTS)) == set(SCHEMA)
+    cfg = load_config(None, ["optim.lr=1", "train.steps=2e3", "data.crop=[64, 128]"])
+    assert cfg["optim"]["lr"] == 1.0 and isinstance(cfg["optim"]["lr"], float)
+    assert cfg["train"]["steps"] == 2000 and isinstance(cfg["train"]["steps"], int)
+    for bad, message in [("train.steps=2.5", "train.steps must be an integer"), ("train.amp=1", "true or false"),
+                         ("optim.betas=[0.9, 1.0]", r"optim.betas\[1\] must be a finite number in \[0, 1\)"),
+                         ("data.crop=[0, 64]", r"data.crop\[0\]"), ("val.max_depth=inf", "val.max_depth"),
+                         ("schedule.warmup_fraction=1.5", "warmup_fraction")]:
+        with pytest.raises(EventDCError, match=message):
+            load_config(None, [bad])
