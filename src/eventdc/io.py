@@ -89,7 +89,7 @@ def _same(a: Path, b: Path) -> bool:
 def check_output(path: str | os.PathLike, flag: str, *, folder: bool = False, suffixes: tuple[str, ...] = (),
                  inputs: dict[str, PathArg] | None = None, datasets: dict[str, PathArg] | None = None,
                  protect: bool = True, force: bool = False) -> Path:
-    """Check an output before any work is done, and create the folder it goes in.
+    """Check an output before any work is done; returns it as a Path (nothing is created).
 
     Refused, each with a one-line :class:`EventDCError` naming the path: an extension not in
     ``suffixes`` (the extension decides the format); the same file or folder as any of ``inputs`` or
