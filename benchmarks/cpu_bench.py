@@ -462,7 +462,13 @@ def shipped_methods() -> list[str]:
 
 
 def cmd_ship(args) -> None:
-    for method in shipped_methods():
+    from eventdc.pretrained import read_index, remove_pretrained
+
+    shipped = shipped_methods()
+    for name in [n for n in read_index() if n not in shipped]:  # the set stays within 20 MB
+        remove_pretrained(name)
+        _log(f"removed {name} from the shipped weights")
+    for method in shipped:
         run = run_name(method, args.steps, args.seed)
         steps = args.steps or protocol_steps(method)
         cmd = EVENTDC_CLI + ["pretrained", "add", method, "--from", str(checkpoint_of(run)), "--replace",
@@ -492,7 +498,8 @@ def main(argv: list[str] | None = None) -> None:
         s.add_argument("--seed", type=_non_negative, default=0, help="training seed (default 0)")
     sub.choices["eval"].add_argument("--sets", nargs="+", choices=list(DATA), default=list(DATA),
                                      help="test sets to score (default all)")
-    sub.choices["ship"].help = "add eventdc-tiny, its no-events twin and the 2 best baselines to the shipped weights"
+    sub.choices["ship"].help = ("make the shipped weights eventdc-tiny, its no-events twin and the 2 best baselines "
+                                "(other entries are removed)")
     w = sub.add_parser("eval-worker", help="(internal) score runs on one test set in this process")
     w.add_argument("test_set", choices=list(DATA))
     w.add_argument("runs", nargs="+")
