@@ -178,7 +178,8 @@ def cmd_eval_worker(args) -> None:
     against the other)."""
     import torch
 
-    from eventdc.evaluate import build_eval_dataset, evaluate_at_caps, load_method
+    from eventdc.runtime.data import build_eval_dataset
+    from eventdc.runtime.scoring import evaluate_at_caps, load_method
     from eventdc.io import write_text
     from eventdc.metrics import write_json
 
@@ -277,7 +278,7 @@ def _results(run: str, test_set: str, cap: str = "80m") -> dict | None:
 
 
 def _load(run: str):
-    from eventdc.evaluate import load_method
+    from eventdc.runtime.scoring import load_method
 
     if method_of(run) in TRAINED:
         return load_method(str(checkpoint_of(run))).model
@@ -288,7 +289,7 @@ def _latency_ms(run: str, threads: int) -> tuple[int, float]:
     import torch
 
     from eventdc.bench import synthetic_batch
-    from eventdc.export import median_latency_ms
+    from eventdc.runtime.device import median_latency_ms
 
     torch.set_num_threads(threads)
     model = _load(run).eval()
@@ -415,8 +416,8 @@ def cmd_figure(args) -> None:
     import numpy as np
     import torch
 
-    from eventdc.evaluate import build_eval_dataset
-    from eventdc.infer import predict
+    from eventdc.runtime.batch import predict
+    from eventdc.runtime.data import build_eval_dataset
     from eventdc.viz import colorize_depth, colorize_sparse, compose_panel, error_map, event_frame_image, write_panel
 
     dataset = build_eval_dataset(str(DATA["blur"]), "test")

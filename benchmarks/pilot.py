@@ -82,7 +82,7 @@ def _score(run: str) -> dict[str, float]:
     """``{region: RMSE}`` on the val split to 80 m: a run's validation at its final step (the protocol
     validates the whole val split to 80 m, so this is ``eventdc eval --split val --max-depth 80`` of its
     final weights), or a non-learned method's evaluation (cached)."""
-    from eventdc.evaluate import evaluate_method, load_method
+    from eventdc.runtime.scoring import evaluate_method, load_method
     from eventdc.metrics import write_json
 
     if run not in NON_LEARNED:

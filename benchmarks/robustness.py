@@ -253,7 +253,8 @@ def _file_digest(path: Path) -> str:
 
 def resolve_models(checkpoints: list[str], labels: list[str], methods: list[str], use_ema: bool) -> list[Model]:
     """Checkpoints (files or pretrained names) with their labels, then non-learned methods by name."""
-    from eventdc.checkpoint import load_checkpoint, resolve_checkpoint
+    from eventdc.checkpoint import load_checkpoint
+    from eventdc.pretrained import resolve_checkpoint
     from eventdc.models import list_models
 
     if len(labels) > len(checkpoints):
@@ -279,7 +280,7 @@ def resolve_models(checkpoints: list[str], labels: list[str], methods: list[str]
 
 def evaluate_point(loaded, root: Path, cache: Path, device) -> dict:
     """Metrics of a loaded method on one generated point, cached with its predictions (``cache/pred``)."""
-    from eventdc.evaluate import evaluate_method
+    from eventdc.runtime.scoring import evaluate_method
     from eventdc.metrics import write_json
 
     done = cache / "metrics.json"
@@ -472,11 +473,11 @@ def select_sweeps(names: str | None, quick: bool) -> list[Sweep]:
 
 
 def run(args, argv: list[str]) -> dict:
-    from eventdc.evaluate import load_method
+    from eventdc.runtime.scoring import load_method
     from eventdc.io import write_text
     from eventdc.metrics import write_json
     from eventdc.synth.config import make_config
-    from eventdc.train import resolve_device, set_threads
+    from eventdc.runtime.device import resolve_device, set_threads
     from eventdc.viz import write_panel
 
     # torch and numba together: they share the OpenMP pool, so numba's count would also become torch's.

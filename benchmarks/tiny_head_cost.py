@@ -31,7 +31,7 @@ BLOCK = 4
 
 def main(argv: list[str] | None = None) -> None:
     from eventdc.bench import parse_size
-    from eventdc.export import export_onnx, ort_feeds, ort_session
+    from eventdc.runtime.onnx import model_to_onnx, ort_feeds, ort_session
     from eventdc.models import build_model
     from eventdc.models.eventdc import TINY_V1
 
@@ -52,7 +52,7 @@ def main(argv: list[str] | None = None) -> None:
     for name, overrides in {V1: TINY_V1, **VARIANTS}.items():
         model = build_model("eventdc-tiny", **overrides).eval()
         path = tmp / f"{len(params)}.onnx"
-        export_onnx(model, x, path)
+        model_to_onnx(model, x, path)
         session = ort_session(path, threads=args.threads)
         feeds = ort_feeds(session, x)
         runners[f"{name} | ONNX Runtime"] = lambda s=session, f=feeds: s.run(None, f)
@@ -96,7 +96,7 @@ def profile(path: Path, x: dict, threads: int, calls: int = 10) -> None:
 
     import onnxruntime as ort
 
-    from eventdc.export import ort_feeds
+    from eventdc.runtime.onnx import ort_feeds
 
     options = ort.SessionOptions()
     options.intra_op_num_threads = threads

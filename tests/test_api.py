@@ -58,9 +58,11 @@ def snippet(inputs) -> dict:
 
 def _infer(inputs: Path, **options) -> np.ndarray:
     """``eventdc infer``'s depth (float, before the PNG) on the snippet's files."""
-    from eventdc.checkpoint import load_checkpoint, model_from_checkpoint, resolve_checkpoint
+    from eventdc.checkpoint import load_checkpoint, model_from_checkpoint
+    from eventdc.pretrained import resolve_checkpoint
     from eventdc.events.representations import make_representation
-    from eventdc.infer import predict, sample_from_files
+    from eventdc.infer import sample_from_files
+    from eventdc.runtime.batch import predict
 
     state = load_checkpoint(resolve_checkpoint("eventdc-tiny"))
     rep = make_representation(**state["config"]["data"]["representation"])

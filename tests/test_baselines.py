@@ -387,14 +387,14 @@ def test_lpnet_filters_keep_constant_depth_and_the_pyramid_doubles():
 # -- deployment ---------------------------------------------------------------------------------
 @pytest.mark.parametrize("name", ["nlspn-cpu", "ognidc-cpu"])
 def test_learned_baseline_exports_to_onnx_and_matches_torch(name, tmp_path):
-    from eventdc.export import export_onnx, ort_feeds, ort_session
+    from eventdc.runtime.onnx import model_to_onnx, ort_feeds, ort_session
 
     torch.manual_seed(11)
     model = build_model(name).eval()
     batch = {k: v for k, v in _batch(batch=1).items() if k in ("rgb", "sparse", "K")}
     with torch.no_grad():
         want = model(batch)["pred"].numpy()
-    export_onnx(model, batch, tmp_path / "m.onnx")
+    model_to_onnx(model, batch, tmp_path / "m.onnx")
     session = ort_session(tmp_path / "m.onnx", threads=1)
     got = session.run(None, ort_feeds(session, batch))[0]
     np.testing.assert_allclose(got, want, rtol=1e-3, atol=1e-3)

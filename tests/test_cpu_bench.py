@@ -24,7 +24,7 @@ def cpu_bench(tmp_path, monkeypatch):
 
 
 def test_eval_worker_equals_eventdc_eval(cpu_bench, tmp_path, monkeypatch):
-    from eventdc.evaluate import evaluate_method, load_method
+    from eventdc.runtime.scoring import evaluate_method, load_method
 
     ckpt = tiny_checkpoint(tmp_path, model="eventdc-tiny")
     monkeypatch.setattr(cpu_bench, "TRAINED", {"eventdc-tiny": 1.0})

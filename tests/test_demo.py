@@ -16,7 +16,7 @@ from eventdc.cli import main
 from eventdc.config import load_config
 from eventdc.datasets import EventDCDataset
 from eventdc.demo import NON_LEARNED, zoom_box
-from eventdc.evaluate import quantize_depth
+from eventdc.runtime.scoring import quantize_depth
 from eventdc.metrics import MetricAccumulator
 from eventdc.models import build_model
 from eventdc.models.baselines import nearest_fill

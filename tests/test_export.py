@@ -12,8 +12,9 @@ from trainkit import one_thread  # noqa: F401  (autouse)
 from eventdc.checkpoint import load_checkpoint, model_from_checkpoint
 from eventdc.cli import main
 from eventdc.datasets import EventDCDataset
-from eventdc.export import ort_feeds, ort_session
-from eventdc.infer import as_batch, pad_inputs, predict
+from eventdc.export import export_onnx
+from eventdc.runtime.batch import as_batch, pad_inputs, predict
+from eventdc.runtime.onnx import ort_feeds, ort_session
 
 
 @pytest.fixture(scope="module")
@@ -55,13 +56,28 @@ def test_dynamic_export_runs_at_another_size(base, tmp_path):
     np.testing.assert_allclose(got, predict(model, batch).numpy(), atol=1e-3)
 
 
+def test_export_onnx_on_a_given_sample_without_parity_or_latency(base, tmp_path):
+    ckpt = trainkit.tiny_checkpoint(base)
+    sample = {"rgb": torch.rand(1, 3, 50, 70), "sparse": torch.rand(1, 1, 50, 70) * 20,
+              "events": torch.randn(1, 5, 50, 70)}
+    report = export_onnx(ckpt, tmp_path / "a.onnx", sample, check_parity=False)
+    assert report["size_hw"] == (64, 96) and report["max_diff_m"] is None and report["ort_ms"] is None
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["a.onnx"]
+    report = export_onnx(ckpt, tmp_path / "b.onnx", sample, runs=1, warmup=0)
+    assert 0 <= report["max_diff_m"] <= 1e-3 and report["ort_ms"] > 0 and report["torch_ms"] > 0
+    session = ort_session(tmp_path / "b.onnx")
+    got = session.run(["pred"], ort_feeds(session, pad_inputs(sample)))[0][..., :50, :70]
+    model = model_from_checkpoint(load_checkpoint(ckpt))
+    assert np.abs(got - predict(model, sample).numpy()).max() == pytest.approx(report["max_diff_m"], abs=1e-6)
+
+
 def test_failed_parity_writes_no_file(base, tmp_path, capsys, monkeypatch):
-    import eventdc.infer
+    import eventdc.export
 
     ckpt = trainkit.tiny_checkpoint(base)
     out = tmp_path / "model.onnx"
-    real = eventdc.infer.predict
-    monkeypatch.setattr(eventdc.infer, "predict", lambda model, batch: real(model, batch) + 1.0)  # 1 m off
+    real = eventdc.export.predict
+    monkeypatch.setattr(eventdc.export, "predict", lambda model, batch: real(model, batch) + 1.0)  # 1 m off
     assert main(["export", "--checkpoint", str(ckpt), "--out", str(out), "--data", str(base / "trainkit_toy")]) == 2
     monkeypatch.undo()
     assert "parity check failed" in capsys.readouterr().err

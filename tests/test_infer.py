@@ -10,8 +10,8 @@ from eventdc.checkpoint import load_checkpoint, model_from_checkpoint
 from eventdc.cli import main
 from eventdc.datasets import EventDCDataset
 from eventdc.errors import EventDCError
-from eventdc.evaluate import quantize_depth
-from eventdc.infer import as_batch, check_inputs, pad_inputs, predict
+from eventdc.runtime.batch import as_batch, check_inputs, pad_inputs, predict
+from eventdc.runtime.scoring import quantize_depth
 from eventdc.io import read_depth, read_rgb, write_depth, write_rgb
 
 

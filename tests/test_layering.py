@@ -6,8 +6,6 @@ from __future__ import annotations
 import ast
 from pathlib import Path
 
-import pytest
-
 SRC = Path(__file__).resolve().parents[1] / "src"
 
 
@@ -98,8 +96,50 @@ def test_the_graph_sees_every_kind_of_import():
     assert "eventdc.ops.deform_conv_numba" in graph["eventdc.ops.deform_conv"]  # function-local
 
 
-@pytest.mark.xfail(strict=True, reason="issue 22: the import cycles are not fixed yet")
 def test_no_import_cycles():
     graph = import_graph()
     cycle = find_cycle(graph)
     assert cycle is None, "import cycle: " + _describe(cycle, graph)
+
+
+# The commands' modules: each sits on eventdc.runtime (and the layers below it), and none imports
+# another's (eventdc.cli loads them by name, only when their command runs).
+COMMANDS = ("eventdc.train", "eventdc.evaluate", "eventdc.infer", "eventdc.export", "eventdc.bench", "eventdc.demo")
+
+
+def test_no_module_imports_a_command_module():
+    graph = import_graph()
+    offenders = [f"{m} imports {c} (line {line})" for m, edges in graph.items() for c, line in edges.items()
+                 if c in COMMANDS]
+    assert not offenders, "; ".join(offenders)
+
+
+def test_the_runtime_layer_imports_no_command_and_nothing_above_it():
+    graph = import_graph()
+    above = set(COMMANDS) | {"eventdc", "eventdc.api", "eventdc.cli"}
+    for module, edges in graph.items():
+        if module.startswith("eventdc.runtime"):
+            assert not above & set(edges), (module, sorted(above & set(edges)))
+
+
+def _handlers(tree: ast.AST) -> set[str]:
+    """Names passed as ``set_defaults(func=NAME)``: the functions a command runs."""
+    return {kw.value.id for node in ast.walk(tree) if isinstance(node, ast.Call)
+            and getattr(node.func, "attr", "") == "set_defaults"
+            for kw in node.keywords if kw.arg == "func" and isinstance(kw.value, ast.Name)}
+
+
+def test_every_command_handler_is_a_thin_wrapper():
+    """At most 30 lines each: the work is in a public function that tests and users call."""
+    long, seen = [], 0
+    for path in sorted((SRC / "eventdc").rglob("*.py")):
+        tree = ast.parse(path.read_text())
+        names = _handlers(tree)
+        for node in ast.walk(tree):
+            if isinstance(node, ast.FunctionDef) and node.name in names:
+                seen += 1
+                if node.end_lineno - node.lineno + 1 > 30:
+                    long.append(f"{path.relative_to(SRC)}:{node.lineno} {node.name} "
+                                f"({node.end_lineno - node.lineno + 1} lines)")
+    assert seen >= 20  # every command and subcommand is found
+    assert not long, "; ".join(long)

@@ -67,7 +67,7 @@ def test_bad_sizes_and_inputs_are_refused_clearly():
         model(sample)
     with pytest.raises(EventDCError, match="no 'sparse'"):
         model({"rgb": sample["rgb"], "events": sample["events"]})
-    with pytest.raises(EventDCError, match="unknown EventDC option"):
+    with pytest.raises(EventDCError, match="unknown option use_event"):
         build_model("eventdc-tiny", use_event=False)
     with pytest.raises(EventDCError, match="unknown model"):
         build_model("eventdc-huge")

@@ -14,12 +14,12 @@ import trainkit
 from trainkit import one_thread  # noqa: F401  (autouse)
 from eventdc import pretrained
 from eventdc.bench import synthetic_batch
-from eventdc.checkpoint import (TRAINING_STATE_KEYS, load_checkpoint, model_from_checkpoint, resolve_checkpoint,
-                                save_checkpoint, slim_checkpoint)
+from eventdc.checkpoint import (TRAINING_STATE_KEYS, load_checkpoint, model_from_checkpoint, save_checkpoint,
+                                slim_checkpoint)
 from eventdc.cli import main
 from eventdc.errors import EventDCError
-from eventdc.infer import event_channels_of, predict
-from eventdc.models import list_pretrained, load_pretrained
+from eventdc.pretrained import list_pretrained, load_pretrained, resolve_checkpoint
+from eventdc.runtime.batch import event_channels_of, predict
 
 REPO = Path(__file__).resolve().parents[1]
 

@@ -121,7 +121,7 @@ def untrained_tiny(tmp_path_factory) -> Path:
 
 
 def test_quick_run_matches_an_independent_evaluation_and_resumes(tmp_path, untrained_tiny, capsys):
-    from eventdc.evaluate import evaluate_method, load_method
+    from eventdc.runtime.scoring import evaluate_method, load_method
     from eventdc.io import read_png, read_yaml
 
     out = tmp_path / "rb"

@@ -230,7 +230,7 @@ def test_bad_options_are_refused():
 
 # -- deployment and the CLI ---------------------------------------------------------------------
 def test_signet_exports_to_onnx_and_matches_torch(tmp_path):
-    from eventdc.export import export_onnx, ort_feeds, ort_session
+    from eventdc.runtime.onnx import model_to_onnx, ort_feeds, ort_session
 
     torch.manual_seed(9)
     model = build_model("signet-cpu").eval()
@@ -240,7 +240,7 @@ def test_signet_exports_to_onnx_and_matches_torch(tmp_path):
     batch = {k: v[:1] for k, v in batch.items()}
     with torch.no_grad():
         want = model(batch)["pred"].numpy()
-    export_onnx(model, batch, tmp_path / "m.onnx")
+    model_to_onnx(model, batch, tmp_path / "m.onnx")
     session = ort_session(tmp_path / "m.onnx", threads=1)
     got = session.run(None, ort_feeds(session, batch))[0]
     np.testing.assert_allclose(got, want, rtol=1e-3, atol=1e-3)

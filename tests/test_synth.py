@@ -12,7 +12,8 @@ from eventdc.synth import render as R
 from eventdc.synth.config import make_config
 from eventdc.synth.engine import SequenceEngine, frame_time_us
 from eventdc.synth.scene import ROAD_HALF_WIDTH, SceneBuilder, make_scene
-from eventdc.synth.sensors import LIDAR_MODELS, hat_weights, intrinsics
+from eventdc.synth.lidars import LIDAR_MODELS
+from eventdc.synth.sensors import hat_weights, intrinsics
 
 W, H = 128, 64
 FLAT_ROAD = np.array([0.0, 50.0, 3.5, 3.3, 0.15, 1.0])  # a 100 m wide road: one flat ground plane

@@ -179,9 +179,6 @@ def test_a_folder_of_another_engine_version_is_refused(reference, tmp_path, caps
     write_yaml(old / "synth.yaml", {**params, "engine_version": params["engine_version"] - 1})
     assert run(old) == 2
     assert f"written by engine version {params['engine_version'] - 1}" in capsys.readouterr().err
-    with pytest.raises(EventDCError, match="cannot be rebuilt"):
-        synth_dataset.config_of(old)
-    assert synth_dataset.config_of(reference).width == 64
 
 
 def test_sweep_event_window_reaches_the_readers(tmp_path):

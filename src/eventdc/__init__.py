@@ -7,9 +7,8 @@ The Python API (``eventdc.api``; nothing heavy is imported until it is used)::
     events = eventdc.read_events("rec.raw")       # any supported format
 """
 
-__version__ = "0.1.0"
-
-from eventdc.errors import EventDCError  # noqa: E402
+from eventdc.version import __version__
+from eventdc.errors import EventDCError
 from eventdc.api import DepthCompleter, load, read_depth, read_events, read_rgb, write_depth  # noqa: E402
 
 __all__ = ["DepthCompleter", "EventDCError", "__version__", "load", "read_depth", "read_events", "read_rgb",

@@ -21,9 +21,6 @@ if TYPE_CHECKING:
 
     from eventdc.events.stream import EventStream
 
-DEFAULT_WINDOW_US = (-15000, 15000)  # PAPER.md's +-15 ms, for checkpoints that record no window
-
-
 class DepthCompleter:
     """A trained depth-completion model and what reading its inputs needs (event representation,
     event window). Made by :func:`load`; :meth:`complete` runs it on one sample."""
@@ -33,7 +30,7 @@ class DepthCompleter:
 
         from eventdc.checkpoint import model_from_checkpoint
         from eventdc.events.representations import make_representation
-        from eventdc.infer import event_channels_of
+        from eventdc.runtime.batch import event_channels_of, event_window_of
 
         self.device = torch.device(device)
         self.model = model_from_checkpoint(state, use_ema=use_ema).to(self.device)
@@ -41,7 +38,7 @@ class DepthCompleter:
         self.source: str | None = state.get("path")
         self.representation = make_representation(**state["config"]["data"]["representation"])
         self.event_channels: int = event_channels_of(state)
-        self.window_us: tuple[int, int] = tuple(state.get("event_window_us") or DEFAULT_WINDOW_US)
+        self.window_us: tuple[int, int] = event_window_of(state)
 
     def __repr__(self) -> str:
         return (f"DepthCompleter({self.name!r} from {self.source}, events: {self.representation.name} "
@@ -65,8 +62,8 @@ class DepthCompleter:
         """
         import torch
 
-        from eventdc.infer import check_inputs, make_batch, predict
-        from eventdc.train import to_device
+        from eventdc.runtime.batch import check_inputs, make_batch, predict
+        from eventdc.runtime.device import to_device
 
         batch = make_batch(rgb, sparse, events, self.representation, K=K, timestamp_us=timestamp_us,
                            window_us=self.window_us)
@@ -79,7 +76,8 @@ def load(name_or_path: str | os.PathLike = "eventdc-tiny", *, device: str = "cpu
          use_ema: bool = True) -> DepthCompleter:
     """A trained model: the name of shipped weights (``eventdc pretrained list``) or a checkpoint
     file written by ``eventdc train``. ``use_ema``: the EMA weights where the checkpoint has them."""
-    from eventdc.checkpoint import load_checkpoint, resolve_checkpoint
+    from eventdc.checkpoint import load_checkpoint
+    from eventdc.pretrained import resolve_checkpoint
 
     return DepthCompleter(load_checkpoint(resolve_checkpoint(name_or_path)), device=device, use_ema=use_ema)
 

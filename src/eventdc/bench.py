@@ -93,12 +93,12 @@ def export_for_bench(model_name: str, width: int, height: int, path: str | Path,
                      event_channels: int = 5, imports: tuple[str, ...] = ()) -> None:
     """The ONNX file ``measure(backend="onnx")`` times (exported apart, so tracing is not measured)."""
     from eventdc.checkpoint import import_modules
-    from eventdc.export import export_onnx
     from eventdc.models import build_model
+    from eventdc.runtime.onnx import model_to_onnx
 
     import_modules(list(imports))
     torch.manual_seed(0)
-    export_onnx(build_model(model_name).eval(), synthetic_batch(width, height, event_channels, batch), path)
+    model_to_onnx(build_model(model_name).eval(), synthetic_batch(width, height, event_channels, batch), path)
 
 
 def measure(model_name: str, width: int, height: int, *, dcn_backend: str | None = None, **options) -> dict:
@@ -123,9 +123,10 @@ def _measure(model_name: str, width: int, height: int, *, backend: str = "torch"
     """The timed passes come first, so that the peak resident set they reach is not masked by the
     extra forward that counts MACs. ``onnx_path`` (backend onnx): a file from ``export_for_bench``."""
     from eventdc.checkpoint import import_modules
-    from eventdc.export import median_latency_ms, ort_feeds, ort_session
     from eventdc.models import build_model
     from eventdc.ops import get_default_backend
+    from eventdc.runtime.device import median_latency_ms
+    from eventdc.runtime.onnx import ort_feeds, ort_session
 
     import_modules(list(imports))
     if threads:
@@ -217,7 +218,7 @@ def format_table(rows: list[dict]) -> str:
 
 
 def _cmd_latency(args) -> int:
-    from eventdc.train import resolve_device
+    from eventdc.runtime.device import resolve_device
 
     if args.json:
         from eventdc.io import check_output

@@ -135,20 +135,3 @@ def slim_checkpoint(src: str | os.PathLike, dst: str | os.PathLike) -> dict[str,
     save_checkpoint(dst, state)
     return state
 
-
-def resolve_checkpoint(ref: str | os.PathLike) -> Path:
-    """The file behind a ``--checkpoint`` argument: an existing file wins, else a shipped pretrained name.
-
-    A pretrained file's size and sha256 are checked against the weights index before it is returned.
-    """
-    path = Path(ref)
-    if path.is_file():
-        return path
-    if path.exists():
-        raise EventDCError("is not a checkpoint file (a folder?)", path)
-    from eventdc.pretrained import list_pretrained, pretrained_path, unknown_name_hint
-
-    if str(ref) in list_pretrained():
-        return pretrained_path(str(ref))
-    raise EventDCError("neither a checkpoint file nor the name of shipped pretrained weights ("
-                       + unknown_name_hint(str(ref)) + ")", path)

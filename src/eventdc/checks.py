@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import re
 from typing import Any, Callable
 
 
@@ -93,3 +94,52 @@ def add_window_argument(p: argparse.ArgumentParser, default: tuple[int, int] | N
     p.add_argument("--window-us", type=any_int, nargs=2, default=list(default) if default else None,
                    metavar=("START", "END"), action=_WindowAction,
                    help=f"event window in µs relative to {relative_to}{shown}")
+
+
+# -- keyword options of a registered factory (models, datasets) ----------------------------------
+_SIMPLE = {"int": (int,), "float": (int, float), "bool": (bool,), "str": (str,), "None": (type(None),)}
+
+
+def _accepted_types(annotation: Any) -> tuple[type, ...] | None:
+    """The types an annotation (a string under ``from __future__ import annotations``) allows, or
+    None where it is not made of int, float, bool, str, None and tuple/list/Sequence[...] alone."""
+    if not isinstance(annotation, str):
+        annotation = getattr(annotation, "__name__", None)
+        if annotation is None:
+            return None
+    kinds: tuple[type, ...] = ()
+    for part in (p.strip() for p in annotation.split("|")):
+        if part in _SIMPLE:
+            kinds += _SIMPLE[part]
+        elif re.fullmatch(r"(tuple|list|Sequence)\[[\w, .]*\]", part):
+            kinds += (tuple, list)
+        else:
+            return None
+    return kinds
+
+
+def check_options(signature_of: Callable, options: dict[str, Any], what: str, hint: str = "") -> None:
+    """Refuse, as one EventDCError naming ``what``, options that ``signature_of`` (a function, class
+    or dataclass) does not take, and values its annotations rule out (where they are plain: int,
+    float, bool, str, None, tuple/list[...]; an int passes for a float, a list for a tuple). What
+    the factory raises afterwards is its own: a bug in it shows as one, with its traceback."""
+    import inspect
+
+    from eventdc.errors import EventDCError
+
+    params = inspect.signature(signature_of).parameters
+    if any(p.kind is p.VAR_KEYWORD for p in params.values()):
+        return  # it takes anything: it checks its options itself
+    named = {n: p for n, p in params.items() if p.kind in (p.POSITIONAL_OR_KEYWORD, p.KEYWORD_ONLY)}
+    suffix = f" ({hint})" if hint else ""
+    unknown = sorted(set(options) - set(named))
+    if unknown:
+        takes = f"its options: {', '.join(named)}" if named else "it takes none"
+        raise EventDCError(f"{what}: unknown option{'s' if len(unknown) > 1 else ''} {', '.join(unknown)} "
+                           f"({takes}){suffix}")
+    for name, value in options.items():
+        param = named[name]
+        kinds = None if param.annotation is param.empty else _accepted_types(param.annotation)
+        if kinds is not None and (not isinstance(value, kinds) or (isinstance(value, bool) and bool not in kinds)):
+            allowed = " or ".join(dict.fromkeys("a list" if k in (tuple, list) else k.__name__ for k in kinds))
+            raise EventDCError(f"{what}: option {name} must be {allowed}, got {value!r}{suffix}")

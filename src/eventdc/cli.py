@@ -12,7 +12,7 @@ import re
 import sys
 from typing import Iterable
 
-from eventdc import __version__
+from eventdc.version import __version__
 from eventdc.errors import EventDCError
 
 # Each command: the module whose ``add_parser(subparsers)`` registers it, and its one-line help.

@@ -53,8 +53,8 @@ def render_scene(out: Path, seed: int, frames: int, size: tuple[int, int] | None
 
 def demo_methods(weights_dir: str | Path | None = None, use_ema: bool = True) -> tuple[list, list[str]]:
     """(methods, names of the shipped EventDC entries): the index's demo entries, then ``NON_LEARNED``."""
-    from eventdc.evaluate import load_method
     from eventdc.pretrained import pretrained_path, read_index
+    from eventdc.runtime.scoring import load_method
 
     entries = {n: e for n, e in read_index(weights_dir).items() if e.get("demo", True)}
     eventdc_first = sorted(entries, key=lambda n: (not entries[n]["model"].startswith("eventdc"), n))
@@ -125,10 +125,11 @@ def run_demo(out: str | Path = "demo_out", seed: int = DEFAULT_SEED, frames: int
              progress: bool = True) -> dict[str, dict]:
     """Render, complete, score and draw; returns ``{method: eventdc metrics results}``."""
     from eventdc.datasets.layout import frame_name
-    from eventdc.evaluate import build_eval_dataset, evaluate_method
     from eventdc.io import read_depth
     from eventdc.metrics import comparison_table, write_json
     from eventdc.pretrained import weights_folder
+    from eventdc.runtime.data import build_eval_dataset
+    from eventdc.runtime.scoring import evaluate_method
     from eventdc.viz import write_panel
 
     out = Path(out)

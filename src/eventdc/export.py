@@ -4,140 +4,96 @@ The graph takes ``rgb`` (B×3×H×W in [0, 1]), ``sparse`` (B×1×H×W, m) and `
 checkpoint's representation) and returns ``pred`` (B×1×H×W, m). H and W are those of the sample
 padded to a multiple of 32 (or dynamic with ``--dynamic``). The model spec, the representation and
 the event window are stored in the ONNX metadata. The file is installed only if the parity check
-passes (max |ORT − torch| ≤ ``--tolerance`` m on a real sample).
+passes (max |ORT − torch| ≤ ``--tolerance`` m on a real sample). The tracing itself is
+:func:`eventdc.runtime.onnx.model_to_onnx`.
 """
 
 from __future__ import annotations
 
 import argparse
-import json
-import statistics
-import time
-import warnings
+import os
 from pathlib import Path
 
 import numpy as np
-import torch
-from torch import nn
 
 from eventdc.errors import EventDCError
-
-INPUTS = ("rgb", "sparse", "events", "K")
-
-
-class _Positional(nn.Module):
-    """The dict-in, dict-out model as ``(rgb, sparse, events[, K]) -> pred`` for the exporter."""
-
-    def __init__(self, model: nn.Module, names: tuple[str, ...]):
-        super().__init__()
-        self.model, self.names = model, names
-
-    def forward(self, *tensors):
-        return self.model(dict(zip(self.names, tensors)))["pred"]
+from eventdc.runtime.batch import as_batch, check_inputs, event_channels_of, pad_inputs, predict
+from eventdc.runtime.device import median_latency_ms
+from eventdc.runtime.onnx import INPUTS, model_to_onnx, ort_feeds, ort_session
 
 
-def export_onnx(model: nn.Module, batch: dict, path: str | Path, opset: int = 17, dynamic: bool = False,
-                metadata: dict | None = None) -> None:
-    """Export ``model`` traced on ``batch`` (already padded to the model's multiple) to ``path``."""
-    import onnx
+def export_onnx(checkpoint: str | os.PathLike, out: str | os.PathLike, sample: dict | None = None,
+                check_parity: bool = True, *, data: str | os.PathLike | None = None, split: str = "val",
+                opset: int = 17, dynamic: bool = False, tolerance: float = 1e-3, use_ema: bool = True,
+                runs: int = 0, warmup: int = 3, threads: int = 0) -> dict:
+    """Export ``checkpoint`` (a file or shipped weights' name) to the ONNX file ``out``.
 
-    from eventdc.io import atomic_path
+    ``sample``: the batch of one (``rgb``, ``sparse``, ``events``[, ``K``], any H x W) it is traced
+    on and checked with; default: the first sample of ``split`` of ``data`` (default: the
+    checkpoint's ``data.root``). ``check_parity``: ``out`` is written only if onnxruntime's
+    prediction is within ``tolerance`` m of PyTorch's (else an EventDCError, nothing written).
+    ``runs`` > 0: also the median CPU latency of both over ``runs`` calls after ``warmup``.
+    Returns ``{path, opset, size_hw, dynamic, sample, max_diff_m, ort_ms, torch_ms}`` (None where
+    not measured)."""
+    from eventdc.checkpoint import load_checkpoint, model_from_checkpoint
+    from eventdc.pretrained import resolve_checkpoint
 
-    if opset < 17:
-        raise EventDCError(f"opset {opset} is too old: use 17 or newer")
-    names = tuple(n for n in INPUTS if n in batch)
-    args = tuple(batch[n] for n in names)
-    axes = {n: {0: "batch", 2: "height", 3: "width"} for n in names if n != "K"} if dynamic else None
-    if dynamic:
-        axes["pred"] = {0: "batch", 2: "height", 3: "width"}
-    with atomic_path(path) as tmp, warnings.catch_warnings():
-        warnings.simplefilter("ignore")  # the TorchScript exporter's deprecation and tracer notes
-        try:
-            # The wrapper must be in eval mode too: the exporter restores the wrapper's mode
-            # afterwards, recursively, which would leave the model training (BatchNorm updating).
-            torch.onnx.export(_Positional(model, names).eval(), args, str(tmp), dynamo=False,
-                              opset_version=opset, input_names=list(names), output_names=["pred"],
-                              dynamic_axes=axes, do_constant_folding=True)
-        except Exception as exc:
-            raise EventDCError(f"ONNX export failed: {str(exc).splitlines()[0][:300]}", path) from None
-        finally:
-            model.eval()
-        proto = onnx.load(str(tmp))
-        onnx.checker.check_model(proto)
-        if metadata:
-            onnx.helper.set_model_props(proto, {k: json.dumps(v) for k, v in metadata.items()})
-            onnx.save(proto, str(tmp))
+    out = Path(out)
+    state = load_checkpoint(resolve_checkpoint(checkpoint))
+    model = model_from_checkpoint(state, use_ema=use_ema)
+    cfg = state["config"]
+    name = "the given sample"
+    if sample is None:
+        from eventdc.runtime.data import build_eval_dataset
 
-
-def ort_session(path: str | Path, threads: int = 0):
-    import onnxruntime as ort
-
-    options = ort.SessionOptions()
-    if threads:
-        options.intra_op_num_threads = threads
-    return ort.InferenceSession(str(path), options, providers=["CPUExecutionProvider"])
-
-
-def ort_feeds(session, batch: dict) -> dict:
-    return {i.name: batch[i.name].detach().cpu().numpy().astype(np.float32) for i in session.get_inputs()}
-
-
-def median_latency_ms(fn, runs: int = 20, warmup: int = 3) -> float:
-    """Median wall time of ``fn()`` over ``runs`` calls, after ``warmup`` untimed ones."""
-    for _ in range(warmup):
-        fn()
-    times = []
-    for _ in range(runs):
-        tic = time.perf_counter()
-        fn()
-        times.append((time.perf_counter() - tic) * 1000.0)
-    return statistics.median(times)
+        data = data or cfg["data"]["root"]
+        dataset = build_eval_dataset(str(data), split, cfg["data"])
+        sample = as_batch(dataset[0])
+        name = dataset.samples[0].key if hasattr(dataset, "samples") else "sample 0"
+    check_inputs(sample, event_channels_of(state), data)
+    multiple = int(getattr(model, "size_multiple", 32))
+    padded = pad_inputs({k: sample[k] for k in INPUTS if k in sample}, multiple)
+    metadata = {"eventdc_model_spec": state["model_spec"], "representation": cfg["data"]["representation"],
+                "event_window_us": state.get("event_window_us"), "size_multiple": multiple,
+                "export_size_hw": list(padded["rgb"].shape[-2:]), "checkpoint_step": state.get("step")}
+    report = {"path": out, "opset": opset, "size_hw": tuple(padded["rgb"].shape[-2:]), "dynamic": dynamic,
+              "sample": name, "max_diff_m": None, "ort_ms": None, "torch_ms": None}
+    staging = out.with_name(f".{out.name}.unchecked") if check_parity else out
+    model_to_onnx(model, padded, staging, opset, dynamic, metadata)
+    try:
+        session = ort_session(staging, threads)
+        feeds = ort_feeds(session, padded)
+        if check_parity:
+            H, W = sample["rgb"].shape[-2:]
+            ort_pred = session.run(["pred"], feeds)[0][..., :H, :W]
+            diff = report["max_diff_m"] = float(np.abs(ort_pred - predict(model, sample).numpy()).max())
+            if not diff <= tolerance:
+                raise EventDCError(f"parity check failed: max |onnxruntime - torch| = {diff:.3g} m > "
+                                   f"{tolerance:g} m (file not written)", out)
+        if runs > 0:
+            report["ort_ms"] = median_latency_ms(lambda: session.run(["pred"], feeds), runs, warmup)
+            report["torch_ms"] = median_latency_ms(lambda: predict(model, sample), runs, warmup)
+        if check_parity:
+            staging.replace(out)
+    finally:
+        if check_parity:
+            staging.unlink(missing_ok=True)
+    return report
 
 
 def _cmd_export(args) -> int:
-    from eventdc.checkpoint import load_checkpoint, model_from_checkpoint, resolve_checkpoint
-    from eventdc.evaluate import build_eval_dataset
-    from eventdc.infer import as_batch, check_inputs, event_channels_of, pad_inputs, predict
-
     from eventdc.io import check_output
 
     if args.format != "onnx":
         raise EventDCError(f"unknown format {args.format!r} (supported: onnx)")
     out = check_output(args.out, "--out", suffixes=(".onnx",), inputs={"--checkpoint": args.checkpoint},
                        datasets={"--data": args.data}, force=args.force)
-    state = load_checkpoint(resolve_checkpoint(args.checkpoint))
-    model = model_from_checkpoint(state, use_ema=not args.no_ema)
-    cfg = state["config"]
-    root = args.data or cfg["data"]["root"]
-    dataset = build_eval_dataset(root, args.split, cfg["data"])
-    sample = as_batch(dataset[0])
-    check_inputs(sample, event_channels_of(state), root)
-    multiple = int(getattr(model, "size_multiple", 32))
-    padded = pad_inputs({k: sample[k] for k in INPUTS if k in sample}, multiple)
-    metadata = {"eventdc_model_spec": state["model_spec"], "representation": cfg["data"]["representation"],
-                "event_window_us": state.get("event_window_us"), "size_multiple": multiple,
-                "export_size_hw": list(padded["rgb"].shape[-2:]), "checkpoint_step": state.get("step")}
-    staging = out.with_name(f".{out.name}.unchecked")
-    export_onnx(model, padded, staging, args.opset, args.dynamic, metadata)
-    try:
-        session = ort_session(staging, args.threads)
-        feeds = ort_feeds(session, padded)
-        H, W = sample["rgb"].shape[-2:]
-        ort_pred = session.run(["pred"], feeds)[0][..., :H, :W]
-        torch_pred = predict(model, sample).numpy()
-        diff = float(np.abs(ort_pred - torch_pred).max())
-        if not diff <= args.tolerance:
-            raise EventDCError(f"parity check failed: max |onnxruntime - torch| = {diff:.3g} m > "
-                               f"{args.tolerance:g} m (file not written)", out)
-        ort_ms = median_latency_ms(lambda: session.run(["pred"], feeds), args.runs, args.warmup)
-        torch_ms = median_latency_ms(lambda: predict(model, sample), args.runs, args.warmup)
-        staging.replace(out)
-    finally:
-        staging.unlink(missing_ok=True)
-    Hp, Wp = padded["rgb"].shape[-2:]
+    r = export_onnx(args.checkpoint, out, data=args.data, split=args.split, opset=args.opset, dynamic=args.dynamic,
+                    tolerance=args.tolerance, use_ema=not args.no_ema, runs=args.runs, warmup=args.warmup,
+                    threads=args.threads)
+    (Hp, Wp), ort_ms, torch_ms = r["size_hw"], r["ort_ms"], r["torch_ms"]
     print(f"wrote {out} (opset {args.opset}, {Wp}x{Hp}{', dynamic H/W' if args.dynamic else ''})")
-    print(f"parity on {dataset.samples[0].key if hasattr(dataset, 'samples') else 'sample 0'}: "
-          f"max |ORT - torch| = {diff:.2e} m (tolerance {args.tolerance:g} m)")
+    print(f"parity on {r['sample']}: max |ORT - torch| = {r['max_diff_m']:.2e} m (tolerance {args.tolerance:g} m)")
     print(f"CPU latency at {Wp}x{Hp}, median of {args.runs} after {args.warmup} warm-up: "
           f"onnxruntime {ort_ms:.1f} ms, torch {torch_ms:.1f} ms ({torch_ms / ort_ms:.2f}x)")
     return 0

@@ -134,6 +134,22 @@ def pretrained_path(name: str, weights_dir: PathLike | None = None) -> Path:
     return path
 
 
+def resolve_checkpoint(ref: PathLike) -> Path:
+    """The file behind a ``--checkpoint`` argument: an existing file wins, else a shipped pretrained name.
+
+    A pretrained file's size and sha256 are checked against the weights index before it is returned.
+    """
+    path = Path(ref)
+    if path.is_file():
+        return path
+    if path.exists():
+        raise EventDCError("is not a checkpoint file (a folder?)", path)
+    if str(ref) in list_pretrained():
+        return pretrained_path(str(ref))
+    raise EventDCError("neither a checkpoint file nor the name of shipped pretrained weights ("
+                       + unknown_name_hint(str(ref)) + ")", path)
+
+
 def load_pretrained(name: str, use_ema: bool = True, weights_dir: PathLike | None = None) -> nn.Module:
     """The shipped model ``name`` in eval mode (its EMA weights when it has them and ``use_ema``)."""
     from eventdc.checkpoint import load_checkpoint, model_from_checkpoint

@@ -4,8 +4,7 @@
   the first ``warmup_fraction`` of the steps, then a cosine decay to ``schedule.final_lr``.
 - Gradient clipping, optional EMA weights, optional AMP (bfloat16 on CPU, float16 + GradScaler on CUDA).
 - ``train.batch_size`` is the *global* batch; under ``torchrun --nproc_per_node N`` each process takes
-  1/N of it (gloo on CPU, nccl on GPU, a DistributedSampler), so a config gives the same optimisation
-  on any number of processes.
+  1/N of it (``eventdc.distributed``), so a config gives the same optimisation on any number of processes.
 - ``out_dir/checkpoints/last.pt`` (every ``ckpt_every`` steps) and ``best.pt`` (best validation
   metric) are written atomically and hold the resolved config, version, git hash, model spec,
   optimizer/scheduler/scaler/EMA state, the step and every process's RNG state. ``--resume``
@@ -21,19 +20,21 @@ import copy
 import json
 import math
 import os
-import random
 import time
-from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Callable
 
 import numpy as np
 import torch
 import torch.distributed as dist
 from torch import nn
-from torch.utils.data import DataLoader, DistributedSampler
 
+from eventdc.distributed import EpochIndexed, ResumableSampler, check_ranks_agree, gather, setup_distributed
 from eventdc.errors import EventDCError
+from eventdc.runtime.batch import as_batch, predict
+from eventdc.runtime.data import build_datasets, make_loader
+from eventdc.runtime.device import set_threads, to_device
+from eventdc.runtime.rng import rng_state, seed_everything, set_rng_state
+from eventdc.runtime.scoring import evaluate
 
 # Keys that may differ between a checkpoint's config and the one given with --resume.
 RESUME_MUTABLE = ("out_dir", "device", "threads", "data.num_workers", "train.log_every",
@@ -73,181 +74,6 @@ class ModelEMA:
                 self.state[k].mul_(self.decay).add_(v.detach(), alpha=1.0 - self.decay)
             else:
                 self.state[k].copy_(v)
-
-
-# -- distributed --------------------------------------------------------------------------------
-@dataclass
-class Dist:
-    rank: int = 0
-    world: int = 1
-    local_rank: int = 0
-
-    @property
-    def enabled(self) -> bool:
-        return self.world > 1
-
-    @property
-    def main(self) -> bool:
-        return self.rank == 0
-
-
-def resolve_device(name: str = "auto", local_rank: int = 0) -> torch.device:
-    if name == "auto":
-        name = f"cuda:{local_rank}" if torch.cuda.is_available() else "cpu"
-    elif name == "cuda":
-        name = f"cuda:{local_rank}"
-    device = torch.device(name)
-    if device.type == "cuda" and not torch.cuda.is_available():
-        raise EventDCError(f"device {name!r} requested but CUDA is not available")
-    return device
-
-
-def setup_distributed(device_name: str) -> tuple[Dist, torch.device]:
-    """Join the torchrun process group if there is one (WORLD_SIZE > 1)."""
-    world = int(os.environ.get("WORLD_SIZE", "1"))
-    info = Dist(int(os.environ.get("RANK", "0")), world, int(os.environ.get("LOCAL_RANK", "0")))
-    device = resolve_device(device_name, info.local_rank)
-    if info.enabled and not dist.is_initialized():
-        if device.type == "cuda":
-            torch.cuda.set_device(device)
-        dist.init_process_group("nccl" if device.type == "cuda" else "gloo")
-    return info, device
-
-
-def _gather(obj: Any, info: Dist) -> list[Any]:
-    if not info.enabled:
-        return [obj]
-    out: list[Any] = [None] * info.world
-    dist.all_gather_object(out, obj)
-    return out
-
-
-# -- RNG ----------------------------------------------------------------------------------------
-def rng_state() -> dict:
-    np_state = np.random.get_state()
-    state = {"torch": torch.get_rng_state(), "python": random.getstate(),
-             "numpy": (np_state[0], torch.from_numpy(np_state[1].astype(np.int64)), *np_state[2:])}
-    if torch.cuda.is_available() and torch.cuda.is_initialized():
-        state["cuda"] = torch.cuda.get_rng_state()  # this process's device only
-    return state
-
-
-def set_rng_state(state: dict) -> None:
-    torch.set_rng_state(state["torch"])
-    random.setstate(state["python"])
-    name, keys, *rest = state["numpy"]
-    np.random.set_state((name, keys.numpy().astype(np.uint32), *rest))
-    if "cuda" in state and torch.cuda.is_available():
-        torch.cuda.set_rng_state(state["cuda"])
-
-
-def seed_everything(seed: int) -> None:
-    random.seed(seed)
-    np.random.seed(seed % 2**32)
-    torch.manual_seed(seed)
-
-
-# -- data ---------------------------------------------------------------------------------------
-class ResumableSampler(DistributedSampler):
-    """DistributedSampler that can start mid-epoch (after ``start`` of this rank's samples).
-
-    It yields ``(epoch, index)``: with persistent worker processes, ``EpochIndexed`` then sets the
-    epoch in the worker's copy of the dataset (its augmentation depends on it).
-    """
-
-    def __init__(self, dataset, num_replicas: int, rank: int, seed: int):
-        super().__init__(dataset, num_replicas=num_replicas, rank=rank, shuffle=True, seed=seed,
-                         drop_last=True)
-        self.start = 0
-
-    def __iter__(self):
-        return iter([(self.epoch, i) for i in list(super().__iter__())[self.start:]])
-
-    def __len__(self) -> int:
-        return self.num_samples - self.start
-
-
-class EpochIndexed(torch.utils.data.Dataset):
-    """``dataset[(epoch, index)]`` = ``dataset[index]`` with the augmentation of that epoch."""
-
-    def __init__(self, dataset):
-        self.dataset = dataset
-
-    def __len__(self) -> int:
-        return len(self.dataset)
-
-    def __getitem__(self, item: tuple[int, int]):
-        epoch, index = item
-        if hasattr(self.dataset, "set_epoch"):
-            self.dataset.set_epoch(epoch)
-        return self.dataset[index]
-
-
-def set_threads(n: int) -> None:
-    """Threads for torch and for numba (the event representations); ``n`` <= 0 leaves both as they are."""
-    import numba
-
-    if n > 0:
-        torch.set_num_threads(n)
-        numba.set_num_threads(min(n, numba.config.NUMBA_NUM_THREADS))
-
-
-def _worker_init(_: int) -> None:
-    set_threads(1)  # torch already runs one thread per loader worker; numba would use every core
-
-
-def make_loader(dataset, batch_size: int, num_workers: int = 0, sampler=None, drop_last: bool = False,
-                pin_memory: bool = False, seed: int = 0) -> DataLoader:
-    """A DataLoader whose workers (if any) are spawned, persistent processes.
-
-    Spawned, not forked: numba's OpenMP layer (event representations) aborts a forked child.
-    """
-    workers = dict(multiprocessing_context="spawn", persistent_workers=True) if num_workers > 0 else {}
-    return DataLoader(dataset, batch_size=batch_size, sampler=sampler, shuffle=False, drop_last=drop_last,
-                      num_workers=num_workers, pin_memory=pin_memory,
-                      # Its own generator: creating an iterator must not draw from the global RNG.
-                      generator=torch.Generator().manual_seed(seed),
-                      worker_init_fn=_worker_init if num_workers > 0 else None, **workers)
-
-
-def make_dataset(data: dict, split: str, augment=None, seed: int = 0):
-    """A registered dataset from the ``data`` config section; an empty split is refused."""
-    import inspect
-
-    from eventdc.datasets import build_dataset
-    from eventdc.datasets.registry import _DATASETS
-
-    name = data["dataset"]
-    kwargs = dict(root=data["root"], split=split, augment=augment, seed=seed, **(data.get("options") or {}))
-    factory = _DATASETS.get(name)
-    if factory is not None and "representation" in inspect.signature(factory).parameters:
-        kwargs["representation"] = data["representation"]
-    try:
-        dataset = build_dataset(name, **kwargs)
-    except TypeError as exc:
-        raise EventDCError(f"dataset {name!r}: {exc} (check data.options)") from None
-    if len(dataset) == 0:
-        raise EventDCError(f"split {split!r} has no samples", data["root"])
-    return dataset
-
-
-def build_datasets(cfg: dict) -> tuple[Any, Any]:
-    from eventdc.datasets import Augment
-
-    data = cfg["data"]
-    crop = data["crop"]
-    if crop is not None and (not isinstance(crop, (list, tuple)) or len(crop) != 2):
-        raise EventDCError(f"data.crop must be [height, width] or null, got {crop!r}")
-    jitter = float(data["color_jitter"])
-    augment = Augment(crop_size=tuple(int(c) for c in crop) if crop else None, hflip=bool(data["hflip"]),
-                      brightness=jitter, contrast=jitter, saturation=jitter)
-    train = make_dataset(data, data["train_split"], augment, cfg["seed"])
-    val = make_dataset(data, data["val_split"]) if data["val_split"] else None
-    return train, val
-
-
-def to_device(batch: dict, device: torch.device) -> dict:
-    return {k: (v.to(device, non_blocking=True) if torch.is_tensor(v) else v) for k, v in batch.items()}
 
 
 # -- the trainer --------------------------------------------------------------------------------
@@ -402,7 +228,7 @@ class Trainer:
 
     # checkpoints ------------------------------------------------------------------------------
     def _state(self, training_state: bool) -> dict:
-        from eventdc import __version__
+        from eventdc.version import __version__
 
         cpu = lambda sd: {k: v.detach().cpu() for k, v in sd.items()}
         layout = getattr(self.train_set, "layout", None)
@@ -428,7 +254,7 @@ class Trainer:
         save_checkpoint(self.ckpt_dir / name, state)
 
     def _checkpoint(self) -> None:
-        rngs = _gather(rng_state(), self.dist)  # collective: every rank takes part
+        rngs = gather(rng_state(), self.dist)  # collective: every rank takes part
         if self.dist.main:
             self._save("last.pt", rngs)
 
@@ -447,7 +273,6 @@ class Trainer:
             print(line, flush=True)
 
     def _validate(self, writer) -> None:
-        from eventdc.evaluate import evaluate
         from eventdc.io import write_text
 
         v = self.cfg["val"]
@@ -476,7 +301,6 @@ class Trainer:
         write_text(self.out / "val_history.json", json.dumps(self.history, indent=1) + "\n")
 
     def _panel(self, writer) -> None:
-        from eventdc.infer import as_batch, predict
         from eventdc.viz import colorize_depth, colorize_sparse, compose_panel, depth_panel, error_map
 
         dataset = self.val_set if self.val_set is not None else self.train_set
@@ -591,7 +415,8 @@ class Trainer:
                     if main and self.val_set is not None and (self.step % int(t["val_every"]) == 0 or done):
                         self._validate(writer)
                     if done and self.dist.enabled:
-                        self._check_ranks_agree()  # before the final checkpoint, which records it
+                        # Before the final checkpoint, which records it.
+                        self.rank_max_diff = check_ranks_agree(self.model, self.device)
                     if self.step % int(t["ckpt_every"]) == 0 or done:
                         if writer is not None:
                             writer.flush()  # logs up to this step survive a kill, as the checkpoint does
@@ -610,54 +435,46 @@ class Trainer:
                 writer.close()
         return self._state(training_state=True)
 
-    def _check_ranks_agree(self) -> None:
-        """DDP keeps every rank's weights equal; verify it (a silent divergence would be a bug)."""
-        diff = torch.zeros((), device=self.device)
-        for p in self.model.state_dict().values():
-            if p.dtype.is_floating_point:
-                ref = p.detach().clone()
-                dist.broadcast(ref, 0)
-                diff = torch.maximum(diff, (ref - p.detach()).abs().max())
-        dist.all_reduce(diff, op=dist.ReduceOp.MAX)
-        self.rank_max_diff = float(diff)
-        if self.rank_max_diff != 0.0:
-            raise EventDCError(f"DDP ranks ended with different weights (max diff {self.rank_max_diff:g})")
-
 
 class _Stopped(Exception):
     """Raised by ``stop_after``: the run ends as if killed after that step's checkpoint."""
 
 
 # -- command ------------------------------------------------------------------------------------
-def _check_out_dir(cfg: dict, args) -> None:
-    """``out_dir`` can be written and is no input."""
-    from eventdc.io import check_output
-
-    check_output(cfg["out_dir"], "out_dir", folder=True, protect=False,  # the Trainer guards its checkpoints
-                 inputs={"--config": args.config, "--resume-from": args.resume_from},
-                 datasets={"data.root": cfg["data"]["root"]})
-
-
-def _cmd_train(args) -> int:
+def run_config(config: str | None = None, overrides: list[str] | None = None, resume: bool = False,
+               resume_from: str | os.PathLike | None = None) -> tuple[dict, Path | None]:
+    """(config, checkpoint to resume from or None) of ``eventdc train``'s arguments: ``config`` with
+    ``overrides``; ``resume``: its ``out_dir/checkpoints/last.pt`` if that exists; ``resume_from``:
+    that checkpoint, with its own config unless ``config`` is given."""
     from eventdc.checkpoint import load_checkpoint
     from eventdc.config import apply_overrides, load_config, validate
 
-    resume = Path(args.resume_from) if args.resume_from else None
-    if args.resume and resume is None:
-        if not args.config:
+    overrides = list(overrides or [])
+    path = Path(resume_from) if resume_from else None
+    if resume and path is None:
+        if not config:
             raise EventDCError("--resume needs --config (to find out_dir), or use --resume-from CHECKPOINT")
-        resume = Path(load_config(args.config, args.overrides)["out_dir"]) / "checkpoints" / "last.pt"
-        if not resume.is_file():  # killed before its first checkpoint: nothing to continue
-            print(f"no checkpoint at {resume} yet: starting from step 0")
-            resume = None
-    if resume is not None and not args.config:
-        cfg = apply_overrides(load_checkpoint(resume)["config"], args.overrides)
-        validate(cfg, resume)
-    elif args.config or args.overrides:
-        cfg = load_config(args.config, args.overrides)
+        path = Path(load_config(config, overrides)["out_dir"]) / "checkpoints" / "last.pt"
+        if not path.is_file():  # killed before its first checkpoint: nothing to continue
+            print(f"no checkpoint at {path} yet: starting from step 0")
+            path = None
+    if path is not None and not config:
+        cfg = apply_overrides(load_checkpoint(path)["config"], overrides)
+        validate(cfg, path)
+    elif config or overrides:
+        cfg = load_config(config, overrides)
     else:
         raise EventDCError("give --config FILE (see configs/), or --resume-from CHECKPOINT")
-    _check_out_dir(cfg, args)
+    return cfg, path
+
+
+def _cmd_train(args) -> int:
+    from eventdc.io import check_output
+
+    cfg, resume = run_config(args.config, args.overrides, args.resume, args.resume_from)
+    check_output(cfg["out_dir"], "out_dir", folder=True, protect=False,  # the Trainer guards its checkpoints
+                 inputs={"--config": args.config, "--resume-from": args.resume_from},
+                 datasets={"data.root": cfg["data"]["root"]})
     trainer = Trainer(cfg, resume=resume, progress=not args.no_progress, force=args.force)
     state = trainer.run()
     if trainer.dist.main:

@@ -61,7 +61,7 @@ class SequenceWriter:
         if extrinsics:
             calib["extrinsics"] = {k: np.asarray(v, dtype=np.float64).tolist() for k, v in extrinsics.items()}
         write_yaml(self.dir / "calib.yaml", calib)
-        self._timestamps = _read_timestamps(self.dir / "timestamps.txt") if (self.dir / "timestamps.txt").exists() else {}
+        self._timestamps = read_timestamps(self.dir / "timestamps.txt") if (self.dir / "timestamps.txt").exists() else {}
 
     def has_sample(self, index: int) -> bool:
         return index in self._timestamps
@@ -126,7 +126,8 @@ class DatasetWriter:
         write_yaml(self.root / "meta.yaml", self.meta)
 
 
-def _read_timestamps(path: Path) -> dict[int, int]:
+def read_timestamps(path: Path) -> dict[int, int]:
+    """``timestamps.txt`` of a sequence: frame index -> image time in µs (one "NNNNNN t_us" per line)."""
     out = {}
     for n, line in enumerate(path.read_text().splitlines(), 1):
         if not line.strip():
@@ -196,7 +197,7 @@ class EventDCLayout:
             path = self.root / sequence / "timestamps.txt"
             if not path.is_file():
                 raise EventDCError("sequence has no timestamps.txt", path)
-            self._timestamps[sequence] = _read_timestamps(path)
+            self._timestamps[sequence] = read_timestamps(path)
         return self._timestamps[sequence]
 
     def calib(self, sequence: str) -> dict:

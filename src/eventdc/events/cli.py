@@ -1,39 +1,21 @@
-"""``eventdc events {info,convert,render,simulate}``: event files from the command line (docs/events.md)."""
+"""``eventdc events {info,convert,render,simulate}``: event files from the command line (docs/events.md).
+
+The work is in :mod:`eventdc.events.tools`; each handler checks its output and prints the result."""
 
 from __future__ import annotations
 
 import json
 
 from eventdc.checks import any_int, nonneg_float, nonneg_int, positive_float
-from eventdc.errors import EventDCError
 
 FORMAT_HELP = ("input format (default: detected from the file): dsec, mvsec, metavision, evlib, raw, dat, aedat4, "
                "text, rosbag, npz")
 
 
-def _event_summary(path: str, fmt: str | None) -> dict:
-    from eventdc.events import detect_format, iter_events
-    from eventdc.events.formats import read_triggers
-
-    fmt = fmt or detect_format(path)
-    count, t_first, t_last, width, height, positive = 0, None, None, None, None, 0
-    for chunk in iter_events(path, fmt):
-        width, height = chunk.width, chunk.height
-        if len(chunk):
-            t_first = int(chunk.t[0]) if t_first is None else t_first
-            t_last = int(chunk.t[-1])
-            count += len(chunk)
-            positive += int((chunk.p > 0).sum())
-    duration = (t_last - t_first) if count else 0
-    return {"file": str(path), "format": fmt, "count": count, "t_first_us": t_first, "t_last_us": t_last,
-            "duration_us": duration, "width": width, "height": height,
-            "rate_mev_s": (count / duration) if duration else None,
-            "positive_fraction": (positive / count) if count else None,
-            "triggers": read_triggers(path, fmt).summary()}
-
-
 def _cmd_info(args) -> int:
-    info = _event_summary(args.file, args.format)
+    from eventdc.events.tools import event_summary
+
+    info = event_summary(args.file, args.format)
     if args.json:
         print(json.dumps(info, indent=2))
     else:
@@ -43,73 +25,29 @@ def _cmd_info(args) -> int:
 
 
 def _cmd_convert(args) -> int:
-    from tqdm import tqdm
-
-    from eventdc.events import DsecWriter, iter_events
+    from eventdc.events.tools import convert_events
     from eventdc.io import check_output
 
     check_output(args.output, "OUTPUT", suffixes=(".h5", ".hdf5"), inputs={"INPUT": args.input}, force=args.force)
-    writer = None
-    total = 0
-    try:
-        for chunk in tqdm(iter_events(args.input, args.format), desc="convert", unit=" chunks",
-                          disable=args.no_progress):
-            writer = writer or DsecWriter(args.output, chunk.width, chunk.height)
-            writer.write(chunk)
-            total += len(chunk)
-    except BaseException:
-        if writer:
-            writer.abort()
-        raise
-    if writer is None:
-        raise EventDCError("no events to convert", args.input)
-    writer.close()
+    total = convert_events(args.input, args.output, args.format, progress=not args.no_progress)
     print(f"wrote {total} events to {args.output}")
     return 0
 
 
 def _cmd_render(args) -> int:
-    import cv2
-
-    from eventdc.events import read_events
-    from eventdc.io import atomic_path, check_output, write_rgb
-    from eventdc.viz import event_frame_image
+    from eventdc.events.tools import render_events
+    from eventdc.io import check_output
 
     out = check_output(args.out, "--out", suffixes=(".png", ".mp4", ".avi"), inputs={"INPUT": args.input})
-    events = read_events(args.input, args.format)
-    if len(events) == 0:
-        raise EventDCError("no events to render", args.input)
-    window = int(args.window_ms * 1000)
-    if window <= 0:
-        raise EventDCError(f"argument --window-ms: must be at least 0.001 (1 µs), got {args.window_ms}")
-    start = int(events.t[0]) if args.start_us is None else args.start_us
-    if out.suffix.lower() == ".png":
-        sl = events.slice_time(start, start + window)
-        if len(sl) == 0:
-            raise EventDCError(f"no events in [{start}, {start + window}) us (the file's events span "
-                               f"[{int(events.t[0])}, {int(events.t[-1])}] us)", args.input)
-        write_rgb(out, event_frame_image(sl))
-        print(f"wrote {out} ({len(sl)} events)")
-        return 0
-    fps = args.fps or 1000.0 / args.window_ms
-    with atomic_path(out) as tmp:
-        fourcc = cv2.VideoWriter_fourcc(*("mp4v" if out.suffix.lower() == ".mp4" else "MJPG"))
-        video = cv2.VideoWriter(str(tmp), fourcc, fps, (events.width, events.height))
-        frames = 0
-        for t in range(start, int(events.t[-1]) + 1, window):
-            video.write(cv2.cvtColor(event_frame_image(events.slice_time(t, t + window)), cv2.COLOR_RGB2BGR))
-            frames += 1
-        video.release()
-    print(f"wrote {out} ({frames} frames)")
+    what = render_events(args.input, out, args.window_ms, args.start_us, args.fps, args.format)
+    print(f"wrote {out} ({what})")
     return 0
 
 
 def _cmd_simulate(args) -> int:
-    import numpy as np
-    from tqdm import tqdm
-
-    from eventdc.events import DsecWriter, EventSimulator, interpolate_frames, simulator_config
     from eventdc.events.frames import load_frames
+    from eventdc.events.simulator import simulator_config
+    from eventdc.events.tools import simulate_events
     from eventdc.io import check_output
 
     check_output(args.out, "--out", suffixes=(".h5", ".hdf5"), inputs={"--timestamps": args.timestamps},
@@ -117,15 +55,9 @@ def _cmd_simulate(args) -> int:
     config = simulator_config(args.preset, pos_threshold=args.pos_threshold, neg_threshold=args.neg_threshold,
                               sigma=args.sigma, refractory_us=args.refractory_us, log_eps=args.log_eps)
     frames, stamps = load_frames(args.frames, args.timestamps, args.fps, args.timestamps_unit)
+    total = simulate_events(frames, stamps, args.out, config, seed=args.seed, interpolate=args.interpolate,
+                            max_px=args.max_px, progress=not args.no_progress)
     T, H, W = frames.shape
-    sim = EventSimulator(H, W, config, seed=args.seed)
-    samples = interpolate_frames(frames, stamps, max_px=args.max_px) if args.interpolate else zip(frames, stamps)
-    total = 0
-    with DsecWriter(args.out, W, H) as writer:
-        for frame, t in tqdm(samples, desc="simulate", unit=" samples", disable=args.no_progress):
-            chunk = sim.step(np.clip(frame, 0, 1), int(t))
-            writer.write(chunk)
-            total += len(chunk)
     print(f"wrote {total} events ({W}x{H}, {T} input frames) to {args.out}")
     return 0
 

@@ -7,7 +7,7 @@ rebuilds its exact variant. See ``docs/model.md``.
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass, fields
+from dataclasses import dataclass
 
 import torch
 import torch.nn.functional as F
@@ -209,11 +209,7 @@ def _log2(stride: int) -> int:
 
 
 def _build(base: dict, overrides: dict) -> EventDC:
-    known = {f.name for f in fields(EventDCConfig)}
-    unknown = sorted(set(overrides) - known)
-    if unknown:
-        raise EventDCError(f"unknown EventDC option(s) {unknown}; known: {sorted(known)}")
-    params = {**base, **overrides}
+    params = {**base, **overrides}  # the registry checked the overrides against EventDCConfig
     for key in ("channels", "strides"):
         if key in params:
             params[key] = tuple(int(v) for v in params[key])
@@ -246,15 +242,9 @@ def _register(name: str, description: str, base: dict) -> None:
     def factory(**overrides) -> EventDC:
         return _build(base, overrides)
     factory.__doc__ = description
-    register_model(name, description)(factory)
+    register_model(name, description, options=EventDCConfig)(factory)
 
 
 for _name, (_description, _base) in PRESETS.items():
     _register(_name, _description, _base)
 
-
-def preset_config(name: str, **overrides) -> dict:
-    """The resolved config of a preset, as a plain dict (what checkpoints record)."""
-    if name not in PRESETS:
-        raise EventDCError(f"unknown EventDC preset {name!r} (choose from {', '.join(PRESETS)})")
-    return asdict(_build(PRESETS[name][1], overrides).config)

@@ -12,43 +12,41 @@ from typing import Any, Callable
 
 from torch import nn
 
+from eventdc.checks import check_options
 from eventdc.errors import EventDCError
 
 _MODELS: dict[str, Callable[..., nn.Module]] = {}
+_OPTIONS: dict[str, Callable] = {}
 _DESCRIPTIONS: dict[str, str] = {}
 
 
-def register_model(name: str, description: str = "") -> Callable:
-    """Decorator: ``@register_model("eventdc-tiny")`` on a factory ``fn(**overrides) -> nn.Module``."""
+def register_model(name: str, description: str = "", options: Callable | None = None) -> Callable:
+    """Decorator: ``@register_model("eventdc-tiny")`` on a factory ``fn(**overrides) -> nn.Module``.
+
+    ``options``: the function, class or dataclass whose parameters are the overrides the model takes
+    (default: the factory's own); :func:`build_model` checks them against it before building.
+    """
     def deco(factory: Callable[..., nn.Module]) -> Callable[..., nn.Module]:
         if name in _MODELS:
             raise EventDCError(f"model {name!r} registered twice")
         _MODELS[name] = factory
+        _OPTIONS[name] = options or factory
         _DESCRIPTIONS[name] = description or (factory.__doc__ or "").strip().split("\n")[0]
         return factory
     return deco
 
 
 def build_model(name: str, **overrides: Any) -> nn.Module:
-    """Build a registered model; unknown names and unknown override keys are refused."""
-    _import_builtin_models()
+    """Build a registered model. An unknown name, an override the model does not take or of the wrong
+    type is refused (EventDCError); an error inside the model's own code is raised as it is."""
     if name not in _MODELS:
         raise EventDCError(f"unknown model {name!r} (registered: {', '.join(sorted(_MODELS))})")
-    try:
-        model = _MODELS[name](**overrides)
-    except TypeError as exc:  # an override the factory does not take
-        raise EventDCError(f"model {name!r}: {exc}") from None
+    check_options(_OPTIONS[name], overrides, f"model {name!r}")
+    model = _MODELS[name](**overrides)
     model.eventdc_spec = {"name": name, "overrides": dict(overrides)}
     return model
 
 
 def list_models() -> dict[str, str]:
     """Registered model names and their one-line descriptions."""
-    _import_builtin_models()
     return {name: _DESCRIPTIONS[name] for name in sorted(_MODELS)}
-
-
-def _import_builtin_models() -> None:
-    # Registration happens at import; importing here keeps ``build_model`` usable on its own.
-    import eventdc.models.eventdc  # noqa: F401
-    import eventdc.models.baselines  # noqa: F401

@@ -38,7 +38,7 @@ def describe(cfg) -> str:
     """A preset's sensors in one line: size, LiDAR, events and their window, blur."""
     from eventdc.synth.config import event_window_offsets
     from eventdc.synth.dataset import blur_description
-    from eventdc.synth.sensors import LIDAR_COLUMNS
+    from eventdc.synth.lidars import LIDAR_COLUMNS
 
     lo, hi = event_window_offsets(cfg)
     beams = f", {cfg.lidar_beams_keep} beams kept" if cfg.lidar_beams_keep else ""

@@ -82,7 +82,7 @@ class SynthConfig:
     gt_max_depth_m: float = 200.0  # beyond: invalid (0), like the sky
 
     def validate(self) -> "SynthConfig":
-        from eventdc.synth.sensors import LIDAR_MODELS
+        from eventdc.synth.lidars import LIDAR_MODELS
 
         def bad(msg: str) -> EventDCError:
             return EventDCError(msg)

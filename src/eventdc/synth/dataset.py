@@ -25,13 +25,13 @@ from typing import Any, Iterator
 import numpy as np
 from tqdm import tqdm
 
-from eventdc.datasets.layout import DatasetWriter, SequenceWriter, _read_timestamps, frame_name, make_meta
+from eventdc.datasets.layout import DatasetWriter, SequenceWriter, read_timestamps, frame_name, make_meta
 from eventdc.errors import EventDCError
 from eventdc.events.stream import EventStream
 from eventdc.io import atomic_path, read_yaml, remove_stale_temps, write_yaml
 from eventdc.synth.config import ENGINE_VERSION, SynthConfig, event_window_offsets, make_config, zoom_blur_range
 from eventdc.synth.engine import SequenceEngine
-from eventdc.synth.sensors import LIDAR_MODELS
+from eventdc.synth.lidars import LIDAR_MODELS
 
 PARAMS_FILE = "synth.yaml"
 PARTS = ".events"
@@ -275,7 +275,7 @@ def generate_dataset(out: str | os.PathLike, preset: str = "fullsyn-cpu", overri
         stamps = root / name / "timestamps.txt"
         done = set()
         if stamps.is_file():
-            done = set(_read_timestamps(stamps))
+            done = set(read_timestamps(stamps))
         done = {i for i in done if (root / name / PARTS / f"{frame_name(i)}.npy").is_file()}
         skipped += len(done)
         tasks += [(s, f) for f in range(frames_per_seq) if f not in done]

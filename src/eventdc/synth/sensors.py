@@ -12,25 +12,12 @@ from eventdc.events.stream import EventStream, concatenate
 from eventdc.geometry import invert_pose, make_pose, project_points, project_to_pixels, transform_points
 from eventdc.synth import render as R
 from eventdc.synth.config import SynthConfig
+from eventdc.synth.lidars import LIDAR_COLUMNS, LIDAR_MODELS
 from eventdc.synth.scene import Scene
 
 
 # The 12 edges of a box whose 8 corners are ordered as in Camera._corners (x slowest, z fastest).
 _EDGES = np.array([(i, j) for i in range(8) for j in range(i + 1, 8) if bin(i ^ j).count("1") == 1])
-
-
-def _hdl64e() -> np.ndarray:
-    # Upper block: +2 to -8.33 deg in 1/3 deg steps; lower block: -8.83 to -24.33 in 1/2 deg steps.
-    return np.concatenate([np.linspace(2.0, -8.33, 32), np.linspace(-8.83, -24.33, 32)])
-
-
-# Elevation tables in degrees, top beam first.
-LIDAR_MODELS: dict[str, np.ndarray] = {
-    "os1-128": np.linspace(22.5, -22.5, 128),
-    "hdl-64e": _hdl64e(),
-    "vlp-16": np.linspace(15.0, -15.0, 16),
-}
-LIDAR_COLUMNS = {"os1-128": 1024, "hdl-64e": 2048, "vlp-16": 1800}
 
 
 def intrinsics(width: int, height: int, hfov_deg: float) -> np.ndarray:

@@ -63,7 +63,5 @@ class NearestFill(PerImageFill):
 
 
 @register_model("nearest", "nearest-LiDAR-point fill (non-learned floor)")
-def _nearest(**overrides) -> NearestFill:
-    if overrides:
-        raise TypeError(f"takes no options, got {sorted(overrides)}")
+def _nearest() -> NearestFill:
     return NearestFill()

@@ -119,8 +119,8 @@ def register_sizes(name: str, factory: Callable[..., nn.Module], paper: dict, cp
     def make(base: dict) -> Callable[..., nn.Module]:
         return lambda **overrides: factory(**{**base, **overrides})
 
-    register_model(name, f"{description} (paper size)")(make(paper))
-    register_model(f"{name}-cpu", f"{description} (CPU size, ~1 M parameters)")(make(cpu))
+    register_model(name, f"{description} (paper size)", options=factory)(make(paper))
+    register_model(f"{name}-cpu", f"{description} (CPU size, ~1 M parameters)", options=factory)(make(cpu))
 
 
 def sparse_mask(sparse: Tensor) -> Tensor:

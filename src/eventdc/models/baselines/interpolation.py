@@ -75,7 +75,5 @@ class LinearFill(PerImageFill):
 
 
 @register_model("linear", "linear interpolation over the Delaunay triangulation of the LiDAR points (non-learned)")
-def _linear(**overrides) -> LinearFill:
-    if overrides:
-        raise TypeError(f"takes no options, got {sorted(overrides)}")
+def _linear() -> LinearFill:
     return LinearFill()

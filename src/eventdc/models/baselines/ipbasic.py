@@ -181,11 +181,13 @@ class IPBasic(PerImageFill):
         return ip_basic_fill(sparse_m, self.max_depth, self.extrapolate, self.blur)
 
 
-@register_model("ipbasic", "IP-Basic (Ku et al.): classical morphological completion, fast/bilateral (non-learned)")
+@register_model("ipbasic", "IP-Basic (Ku et al.): classical morphological completion, fast/bilateral (non-learned)",
+                options=IPBasic)
 def _ipbasic(**overrides) -> IPBasic:
     return IPBasic(**overrides)
 
 
-@register_model("ipbasic-extrapolate", "IP-Basic with top extrapolation and 31x31 large fill (non-learned)")
+@register_model("ipbasic-extrapolate", "IP-Basic with top extrapolation and 31x31 large fill (non-learned)",
+                options=IPBasic)
 def _ipbasic_extrapolate(**overrides) -> IPBasic:
     return IPBasic(**{"extrapolate": True, **overrides})
