@@ -159,3 +159,44 @@ def test_no_points_and_no_events_give_finite_depth():
 def test_spec_is_recorded_for_checkpoints():
     model = build_model("eventdc-tiny", ldf=False)
     assert model.eventdc_spec == {"name": "eventdc-tiny", "overrides": {"ldf": False}}
+
+
+def test_registry_tells_a_wrong_option_from_a_bug_in_the_factory(monkeypatch):
+    from eventdc.models import registry
+
+    for table in ("_MODELS", "_OPTIONS", "_DESCRIPTIONS"):
+        monkeypatch.setattr(registry, table, dict(getattr(registry, table)))
+
+    @registry.register_model("buggy-test", "a factory with a bug inside")
+    def buggy(width: float = 1.0, name: str = "x", depth: tuple[int, ...] = (1,)) -> torch.nn.Module:
+        return torch.nn.Linear(int(width), "not an int")  # TypeError raised by torch, not by the caller
+
+    with pytest.raises(TypeError):  # the bug keeps its own traceback, not "model ...: ..."
+        build_model("buggy-test")
+    with pytest.raises(EventDCError, match=r"model 'buggy-test': unknown option widht \(its options: width, "
+                                           r"name, depth\)"):
+        build_model("buggy-test", widht=2)
+    with pytest.raises(EventDCError, match="option width must be int or float, got 'wide'"):
+        build_model("buggy-test", width="wide")
+    with pytest.raises(EventDCError, match="option name must be str, got 3"):
+        build_model("buggy-test", name=3)
+    with pytest.raises(EventDCError, match="option depth must be a list, got 3"):
+        build_model("buggy-test", depth=3)
+    with pytest.raises(EventDCError, match="option width must be int or float, got True"):
+        build_model("buggy-test", width=True)
+    with pytest.raises(TypeError):  # right names and types: the call reaches the bug
+        build_model("buggy-test", width=2, name="y", depth=[1, 2])
+    with pytest.raises(EventDCError, match=r"model 'nearest': unknown option k \(it takes none\)"):
+        build_model("nearest", k=1)
+    # Options typed with anything beyond the plain types are left to the model's own checks.
+    assert build_model("eventdc-tiny", channels=[16, 32, 48, 64], depth_scale=10).config.channels == (16, 32, 48, 64)
+
+
+def test_dataset_registry_names_the_wrong_option(tmp_path):
+    from eventdc.datasets import build_dataset
+
+    with pytest.raises(EventDCError, match=r"dataset 'eventdc': unknown option sequence \(its options: root, "
+                                           r"split, representation, augment, seed\) \(check data.options\)"):
+        build_dataset("eventdc", root=tmp_path, split="train", sequence="a")
+    with pytest.raises(EventDCError, match="option seed must be int, got 0.5"):
+        build_dataset("eventdc", root=tmp_path, seed=0.5)

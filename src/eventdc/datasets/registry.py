@@ -26,7 +26,7 @@ def dataset_factory(name: str) -> Callable:
     return _DATASETS[name]
 
 
-def build_dataset(name: str, **kwargs):
+def build_dataset(name: str, /, **kwargs):
     """The registered dataset ``name``. Options it does not take, or of the wrong type, are refused
     (EventDCError); an error inside the dataset's own code is raised as it is."""
     factory = dataset_factory(name)

@@ -36,7 +36,7 @@ def register_model(name: str, description: str = "", options: Callable | None = 
     return deco
 
 
-def build_model(name: str, **overrides: Any) -> nn.Module:
+def build_model(name: str, /, **overrides: Any) -> nn.Module:
     """Build a registered model. An unknown name, an override the model does not take or of the wrong
     type is refused (EventDCError); an error inside the model's own code is raised as it is."""
     if name not in _MODELS:

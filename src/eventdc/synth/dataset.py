@@ -357,12 +357,3 @@ def merge_datasets(out: str | os.PathLike, sources: list[str | os.PathLike]) -> 
     finished = finish_if_complete(root, params)
     return {"copied": copied, "skipped": skipped, "finished": int(finished)}
 
-
-def config_of(root: str | os.PathLike) -> SynthConfig:
-    """The configuration a synth folder was generated with (by this engine version: older folders' keys
-    that are missing would take today's defaults, so they are refused)."""
-    params = read_yaml(Path(root) / PARAMS_FILE) or {}
-    if params.get("engine_version") != ENGINE_VERSION:
-        raise EventDCError(f"was written by engine version {params.get('engine_version')}, not {ENGINE_VERSION}: "
-                           "its configuration cannot be rebuilt", root)
-    return make_config(params.get("preset", "fullsyn-cpu"), params.get("config", {}))

@@ -263,9 +263,26 @@ def _cyclist(b: SceneBuilder, body: int, rng: np.random.Generator) -> None:
     b.prim(body, R.SPHERE, (-0.05, 0, 1.7), (0.13, 0, 0), R.M_PAINT, rng.uniform(0.1, 0.9, 3), seed + 2)
 
 
-def make_scene(cfg: SynthConfig, seed: int, sequence: int, duration_s: float) -> Scene:
-    """The scene of one sequence; a pure function of (config, seed, sequence index)."""
-    rng = np.random.default_rng(np.random.SeedSequence([int(seed), int(sequence), 0x5C3E]))
+@dataclass
+class _Ego:
+    """The ego's draws: lighting, mode, speed, lane, camera height, road curvature, handheld motion."""
+
+    lighting: str
+    mode: str
+    speed: float
+    lane: float
+    camera_height: float
+    kappa: float
+    shake: np.ndarray
+    bob: np.ndarray
+
+    @property
+    def motion(self) -> np.ndarray:
+        x, y, _ = road_frame(self.kappa, 0.0, self.lane)
+        return np.array([float(x), float(y), 0.0, 0.0, self.speed, lane_yaw_rate(self.kappa, self.lane, self.speed)])
+
+
+def _draw_ego(cfg: SynthConfig, rng: np.random.Generator) -> _Ego:
     lighting = cfg.lighting if cfg.lighting != "mixed" else str(rng.choice(["day", "day", "dusk", "night"]))
     mode = cfg.ego_mode if cfg.ego_mode != "mixed" else ("handheld" if rng.random() < 0.2 else "driving")
     if mode == "driving":
@@ -288,137 +305,183 @@ def make_scene(cfg: SynthConfig, seed: int, sequence: int, duration_s: float) ->
             shake[axis, 0] = (amp * rng.uniform(0.3, 1.0), rng.uniform(0.8, 2.0), rng.uniform(0, 2 * np.pi))
             shake[axis, 1] = (amp * rng.uniform(0.1, 0.4), rng.uniform(3.0, 6.0), rng.uniform(0, 2 * np.pi))
         bob = np.array([0.02, 2.0 * speed])
-    ego_x, ego_y, _ = road_frame(kappa, 0.0, ego_l)
-    ego_motion = np.array([float(ego_x), float(ego_y), 0.0, 0.0, speed, lane_yaw_rate(kappa, ego_l, speed)])
+    return _Ego(lighting, mode, speed, ego_l, cam_h, kappa, shake, bob)
 
-    b = SceneBuilder()
-    s_lo, s_hi = -15.0, speed * duration_s + 130.0
-    crossing_s = rng.uniform(25.0, 60.0) + speed * duration_s * 0.5 if rng.random() < 0.6 else None
 
-    def on_road(s, lat):
-        x, y, yaw = road_frame(kappa, s, lat)
+class _Street:
+    """A sequence's street while it is furnished: the ego, the stretch of road it covers, the optional
+    crossing, and the builder; one ``add_*`` per kind of actor. They draw from ``rng`` in the order
+    :func:`make_scene` calls them (the scene is a pure function of the draws)."""
+
+    def __init__(self, cfg: SynthConfig, rng: np.random.Generator, ego: _Ego, duration_s: float):
+        self.cfg, self.rng, self.ego, self.duration = cfg, rng, ego, duration_s
+        self.b = SceneBuilder()
+        self.s_lo, self.s_hi = -15.0, ego.speed * duration_s + 130.0
+        self.crossing_s = rng.uniform(25.0, 60.0) + ego.speed * duration_s * 0.5 if rng.random() < 0.6 else None
+        self.span = (self.s_hi - self.s_lo) / 100.0  # in 100 m, for the per-100 m densities
+        self.s_mid_ego = ego.speed * duration_s / 2
+        self.driving = ego.mode == "driving" and ego.speed > 0.5
+
+    def on_road(self, s, lat) -> tuple[float, float, float]:
+        x, y, yaw = road_frame(self.ego.kappa, s, lat)
         return float(x), float(y), float(yaw)
 
-    def near_crossing(s, margin):
-        return crossing_s is not None and abs(s - crossing_s) < margin
+    def near_crossing(self, s, margin) -> bool:
+        return self.crossing_s is not None and abs(s - self.crossing_s) < margin
 
-    # Kerbs: short overlapping boxes along both road edges (they fill the step to the sidewalk).
-    seg = 4.0
-    for side in (-1, 1):
-        for s in np.arange(s_lo, s_hi, seg):
-            if near_crossing(s + seg / 2, 7.0):
-                continue
-            x, y, yaw = on_road(s + seg / 2, side * (ROAD_HALF_WIDTH + 0.1))
-            idx = b.body("kerb", x, y, yaw)
-            b.prim(idx, R.BOX, (0, 0, KERB_HEIGHT / 2), (seg / 2 + 0.05, 0.1, KERB_HEIGHT / 2), R.M_CONCRETE,
-                   (0.5, 0.5, 0.48), int(rng.integers(1 << 30)))
-    # Facades.
-    for side in (-1, 1):
-        s = s_lo + rng.uniform(0, 5)
-        while s < s_hi:
-            length, depth, height = rng.uniform(8, 25), rng.uniform(8, 15), rng.uniform(6, 30)
-            if not near_crossing(s + length / 2, 8.0 + length / 2):
-                setback = rng.uniform(0.0, 4.0)
-                x, y, yaw = on_road(s + length / 2, side * (ROAD_HALF_WIDTH + SIDEWALK_WIDTH + setback + depth / 2))
-                idx = b.body("building", x, y, yaw)
-                b.prim(idx, R.BOX, (0, 0, height / 2), (length / 2, depth / 2, height / 2), R.M_FACADE,
-                       _FACADES[rng.integers(len(_FACADES))] * rng.uniform(0.8, 1.1), int(rng.integers(1 << 30)))
-            s += length + (rng.uniform(0, 8) if rng.random() < 0.5 else 0.3)
-    # Poles with lamps, and trees, on the sidewalks.
-    for side in (-1, 1):
-        for s in np.arange(s_lo + rng.uniform(0, 20), s_hi, rng.uniform(18, 30)):
-            if near_crossing(s, 6.0):
-                continue
-            x, y, yaw = on_road(s, side * (ROAD_HALF_WIDTH + 0.6))
-            idx = b.body("pole", x, y, yaw)
-            h = rng.uniform(4.5, 7.0)
-            b.prim(idx, R.CYLINDER, (0, 0, h / 2), (0.09, 0.09, h / 2), R.M_METAL, (0.3, 0.32, 0.33), int(rng.integers(1 << 30)))
-            b.prim(idx, R.BOX, (0, -side * 0.6, h), (0.25, 0.6, 0.08), R.M_LAMP, (0.7, 0.7, 0.7), 0)
-        for s in np.arange(s_lo + rng.uniform(0, 12), s_hi, rng.uniform(9, 20)):
-            if near_crossing(s, 6.0) or rng.random() < 0.3:
-                continue
-            x, y, yaw = on_road(s, side * (ROAD_HALF_WIDTH + SIDEWALK_WIDTH - 0.8))
-            idx = b.body("tree", x, y, yaw)
-            trunk, crown = rng.uniform(1.8, 3.0), rng.uniform(1.3, 2.3)
-            b.prim(idx, R.CYLINDER, (0, 0, trunk / 2), (0.17, 0.17, trunk / 2), R.M_BARK, (0.3, 0.22, 0.15),
-                   int(rng.integers(1 << 30)))
-            b.prim(idx, R.SPHERE, (0, 0, trunk + crown * 0.8), (crown, 0, 0), R.M_FOLIAGE, np.array([0.12, 0.3, 0.08]) * rng.uniform(0.7, 1.3),
-                   int(rng.integers(1 << 30)))
-    span = (s_hi - s_lo) / 100.0
-    # Parked vehicles on the parking strips.
-    for _ in range(rng.poisson(cfg.parked_vehicles_per_100m * span)):
-        s = rng.uniform(s_lo, s_hi)
-        side = rng.choice([-1, 1])
-        if near_crossing(s, 8.0):
-            continue
-        x, y, yaw = on_road(s, side * (ROAD_HALF_WIDTH - 1.1))
-        _vehicle(b, b.body("parked vehicle", x, y, yaw + (np.pi if rng.random() < 0.5 else 0.0)), rng)
-    v_max = cfg.object_speed_max_mps
-    s_mid_ego = speed * duration_s / 2
-    driving = mode == "driving" and speed > 0.5
-
-    def crossing(label: str, s: float, l_at: float, t_at: float, w: float, clearance: float) -> int:
+    def crossing(self, label: str, s: float, l_at: float, t_at: float, w: float, clearance: float) -> int:
         """A body crossing the road at station ``s`` with lateral velocity ``w``, at ``l_at`` at ``t_at``;
         moved sideways if it would stand within ``clearance`` of the ego's lane when the ego passes."""
-        if driving:
-            t_ego = s / speed
-            gap = l_at + w * (t_ego - t_at) - ego_l
+        if self.driving:
+            t_ego = s / self.ego.speed
+            gap = l_at + w * (t_ego - t_at) - self.ego.lane
             if abs(gap) < clearance:
                 l_at += math.copysign(clearance, gap) - gap
-        x, y, yaw = on_road(s, l_at - w * t_at)
-        return b.body(label, x, y, yaw + math.copysign(np.pi / 2, w), abs(w))
+        x, y, yaw = self.on_road(s, l_at - w * t_at)
+        return self.b.body(label, x, y, yaw + math.copysign(np.pi / 2, w), abs(w))
 
-    # Moving vehicles: oncoming and overtaking (other lanes, in view mid-sequence), and leading
-    # (the ego's lane, ahead, never slower than the ego, so never run into).
-    for _ in range(rng.poisson(cfg.moving_vehicles_per_100m * span)):
-        kind = rng.choice(["oncoming", "overtaking", "leading"])
-        lanes = [-0.5 * LANE_WIDTH, -1.5 * LANE_WIDTH]
-        if kind == "oncoming":
-            lat, v = LANE_WIDTH * rng.choice([0.5, 1.5]), -rng.uniform(0.3, 1.0) * v_max
-            s0 = s_mid_ego + rng.uniform(8, 70) - v * duration_s / 2
-        elif kind == "overtaking":
-            lat = max(lanes, key=lambda l_: abs(l_ - ego_l))
-            v = min(v_max, speed + rng.uniform(1, 8))
-            s0 = s_mid_ego + rng.uniform(-10, 10) - v * duration_s / 2
-        else:
-            lat = ego_l if mode == "driving" else lanes[rng.integers(2)]
-            v = speed * rng.uniform(1.0, 1.15) if mode == "driving" else rng.uniform(0.3, 1.0) * v_max
-            s0 = rng.uniform(8, 70)
-        x, y, yaw = on_road(s0, lat)
-        heading = yaw + (np.pi if v < 0 else 0.0)
-        _vehicle(b, b.body(f"{kind} vehicle", x, y, heading, abs(v), lane_yaw_rate(kappa, lat, v)), rng)
-    # Pedestrians: walking along the sidewalks, or crossing (at the crossing, or anywhere).
-    for _ in range(rng.poisson(cfg.pedestrians_per_100m * span)):
-        v = rng.uniform(0.8, 1.8)
-        if rng.random() < 0.4:
-            s = crossing_s if crossing_s is not None and rng.random() < 0.6 else s_mid_ego + rng.uniform(10, 50)
+    def add_kerbs(self) -> None:
+        """Short overlapping boxes along both road edges (they fill the step to the sidewalk)."""
+        b, rng, seg = self.b, self.rng, 4.0
+        for side in (-1, 1):
+            for s in np.arange(self.s_lo, self.s_hi, seg):
+                if self.near_crossing(s + seg / 2, 7.0):
+                    continue
+                x, y, yaw = self.on_road(s + seg / 2, side * (ROAD_HALF_WIDTH + 0.1))
+                idx = b.body("kerb", x, y, yaw)
+                b.prim(idx, R.BOX, (0, 0, KERB_HEIGHT / 2), (seg / 2 + 0.05, 0.1, KERB_HEIGHT / 2), R.M_CONCRETE,
+                       (0.5, 0.5, 0.48), int(rng.integers(1 << 30)))
+
+    def add_facades(self) -> None:
+        b, rng = self.b, self.rng
+        for side in (-1, 1):
+            s = self.s_lo + rng.uniform(0, 5)
+            while s < self.s_hi:
+                length, depth, height = rng.uniform(8, 25), rng.uniform(8, 15), rng.uniform(6, 30)
+                if not self.near_crossing(s + length / 2, 8.0 + length / 2):
+                    setback = rng.uniform(0.0, 4.0)
+                    x, y, yaw = self.on_road(s + length / 2,
+                                             side * (ROAD_HALF_WIDTH + SIDEWALK_WIDTH + setback + depth / 2))
+                    idx = b.body("building", x, y, yaw)
+                    b.prim(idx, R.BOX, (0, 0, height / 2), (length / 2, depth / 2, height / 2), R.M_FACADE,
+                           _FACADES[rng.integers(len(_FACADES))] * rng.uniform(0.8, 1.1), int(rng.integers(1 << 30)))
+                s += length + (rng.uniform(0, 8) if rng.random() < 0.5 else 0.3)
+
+    def add_poles_and_trees(self) -> None:
+        """Poles with lamps, then trees, on each sidewalk in turn."""
+        b, rng = self.b, self.rng
+        for side in (-1, 1):
+            for s in np.arange(self.s_lo + rng.uniform(0, 20), self.s_hi, rng.uniform(18, 30)):
+                if self.near_crossing(s, 6.0):
+                    continue
+                x, y, yaw = self.on_road(s, side * (ROAD_HALF_WIDTH + 0.6))
+                idx = b.body("pole", x, y, yaw)
+                h = rng.uniform(4.5, 7.0)
+                b.prim(idx, R.CYLINDER, (0, 0, h / 2), (0.09, 0.09, h / 2), R.M_METAL, (0.3, 0.32, 0.33),
+                       int(rng.integers(1 << 30)))
+                b.prim(idx, R.BOX, (0, -side * 0.6, h), (0.25, 0.6, 0.08), R.M_LAMP, (0.7, 0.7, 0.7), 0)
+            for s in np.arange(self.s_lo + rng.uniform(0, 12), self.s_hi, rng.uniform(9, 20)):
+                if self.near_crossing(s, 6.0) or rng.random() < 0.3:
+                    continue
+                x, y, yaw = self.on_road(s, side * (ROAD_HALF_WIDTH + SIDEWALK_WIDTH - 0.8))
+                idx = b.body("tree", x, y, yaw)
+                trunk, crown = rng.uniform(1.8, 3.0), rng.uniform(1.3, 2.3)
+                b.prim(idx, R.CYLINDER, (0, 0, trunk / 2), (0.17, 0.17, trunk / 2), R.M_BARK, (0.3, 0.22, 0.15),
+                       int(rng.integers(1 << 30)))
+                b.prim(idx, R.SPHERE, (0, 0, trunk + crown * 0.8), (crown, 0, 0), R.M_FOLIAGE,
+                       np.array([0.12, 0.3, 0.08]) * rng.uniform(0.7, 1.3), int(rng.integers(1 << 30)))
+
+    def add_parked_vehicles(self) -> None:
+        """On the parking strips, either way round."""
+        rng = self.rng
+        for _ in range(rng.poisson(self.cfg.parked_vehicles_per_100m * self.span)):
+            s = rng.uniform(self.s_lo, self.s_hi)
             side = rng.choice([-1, 1])
-            body = crossing("crossing pedestrian", s + rng.uniform(-3, 3), side * ROAD_HALF_WIDTH * rng.uniform(0, 1.2),
-                            rng.uniform(0.2, 0.8) * duration_s, -side * v, 1.4)
-        else:
-            side, direction = rng.choice([-1, 1]), rng.choice([-1, 1])
-            lat = side * (ROAD_HALF_WIDTH + rng.uniform(0.8, SIDEWALK_WIDTH - 0.4))
-            if mode == "handheld" and abs(lat - ego_l) < 0.8:  # not through the walking ego
-                lat = ego_l + math.copysign(0.8, lat - ego_l)
-            x, y, yaw = on_road(rng.uniform(s_lo, s_hi), lat)
-            body = b.body("walking pedestrian", x, y, yaw + (np.pi if direction < 0 else 0.0), v,
-                          lane_yaw_rate(kappa, lat, direction * v))
-        _pedestrian(b, body, rng)
-    for _ in range(rng.poisson(cfg.cyclists_per_100m * span)):
-        v = rng.uniform(3.0, min(9.0, max(3.0, v_max)))
-        if crossing_s is not None and rng.random() < 0.3:
-            body = crossing("crossing cyclist", crossing_s + rng.uniform(-2, 2), -ROAD_HALF_WIDTH * 1.3, 0.0, v, 2.0)
-        else:
-            lat = (2 * LANE_WIDTH - 0.4) * rng.choice([1, -1])  # the outer lane's edge
-            direction = 1 if lat < 0 else -1
-            x, y, yaw = on_road(s_mid_ego + rng.uniform(-5, 40) - direction * v * duration_s / 2, lat)
-            body = b.body("cyclist", x, y, yaw + (np.pi if direction < 0 else 0.0), v, lane_yaw_rate(kappa, lat, direction * v))
-        _cyclist(b, body, rng)
-    if crossing_s is not None and rng.random() < 0.7:  # a vehicle through the intersection
-        v, side = rng.uniform(0.3, 1.0) * v_max, rng.choice([-1, 1])
-        body = crossing("crossing vehicle", crossing_s + side * 1.6, 0.0, rng.uniform(0.2, 0.8) * duration_s, side * v, 3.5)
-        _vehicle(b, body, rng)
+            if self.near_crossing(s, 8.0):
+                continue
+            x, y, yaw = self.on_road(s, side * (ROAD_HALF_WIDTH - 1.1))
+            _vehicle(self.b, self.b.body("parked vehicle", x, y, yaw + (np.pi if rng.random() < 0.5 else 0.0)), rng)
 
-    road = np.array([kappa, ROAD_HALF_WIDTH, SIDEWALK_WIDTH, LANE_WIDTH, KERB_HEIGHT, float(rng.integers(1 << 20))])
-    return b.build(road, ego_motion, cam_h, lighting, mode, sun_azimuth=float(rng.uniform(0, 2 * np.pi)),
-                   ego_shake=shake, ego_bob=bob, texture_contrast=cfg.texture_contrast)
+    def add_moving_vehicles(self) -> None:
+        """Oncoming and overtaking (other lanes, in view mid-sequence), and leading (the ego's lane,
+        ahead, never slower than the ego, so never run into)."""
+        rng, ego, v_max = self.rng, self.ego, self.cfg.object_speed_max_mps
+        for _ in range(rng.poisson(self.cfg.moving_vehicles_per_100m * self.span)):
+            kind = rng.choice(["oncoming", "overtaking", "leading"])
+            lanes = [-0.5 * LANE_WIDTH, -1.5 * LANE_WIDTH]
+            if kind == "oncoming":
+                lat, v = LANE_WIDTH * rng.choice([0.5, 1.5]), -rng.uniform(0.3, 1.0) * v_max
+                s0 = self.s_mid_ego + rng.uniform(8, 70) - v * self.duration / 2
+            elif kind == "overtaking":
+                lat = max(lanes, key=lambda l_: abs(l_ - ego.lane))
+                v = min(v_max, ego.speed + rng.uniform(1, 8))
+                s0 = self.s_mid_ego + rng.uniform(-10, 10) - v * self.duration / 2
+            else:
+                lat = ego.lane if ego.mode == "driving" else lanes[rng.integers(2)]
+                v = ego.speed * rng.uniform(1.0, 1.15) if ego.mode == "driving" else rng.uniform(0.3, 1.0) * v_max
+                s0 = rng.uniform(8, 70)
+            x, y, yaw = self.on_road(s0, lat)
+            heading = yaw + (np.pi if v < 0 else 0.0)
+            _vehicle(self.b, self.b.body(f"{kind} vehicle", x, y, heading, abs(v), lane_yaw_rate(ego.kappa, lat, v)),
+                     rng)
+
+    def add_pedestrians(self) -> None:
+        """Walking along the sidewalks, or crossing (at the crossing, or anywhere)."""
+        rng, ego = self.rng, self.ego
+        for _ in range(rng.poisson(self.cfg.pedestrians_per_100m * self.span)):
+            v = rng.uniform(0.8, 1.8)
+            if rng.random() < 0.4:
+                s = (self.crossing_s if self.crossing_s is not None and rng.random() < 0.6
+                     else self.s_mid_ego + rng.uniform(10, 50))
+                side = rng.choice([-1, 1])
+                body = self.crossing("crossing pedestrian", s + rng.uniform(-3, 3),
+                                     side * ROAD_HALF_WIDTH * rng.uniform(0, 1.2),
+                                     rng.uniform(0.2, 0.8) * self.duration, -side * v, 1.4)
+            else:
+                side, direction = rng.choice([-1, 1]), rng.choice([-1, 1])
+                lat = side * (ROAD_HALF_WIDTH + rng.uniform(0.8, SIDEWALK_WIDTH - 0.4))
+                if ego.mode == "handheld" and abs(lat - ego.lane) < 0.8:  # not through the walking ego
+                    lat = ego.lane + math.copysign(0.8, lat - ego.lane)
+                x, y, yaw = self.on_road(rng.uniform(self.s_lo, self.s_hi), lat)
+                body = self.b.body("walking pedestrian", x, y, yaw + (np.pi if direction < 0 else 0.0), v,
+                                   lane_yaw_rate(ego.kappa, lat, direction * v))
+            _pedestrian(self.b, body, rng)
+
+    def add_cyclists(self) -> None:
+        """On the outer lanes' edges, or crossing at the crossing."""
+        rng = self.rng
+        for _ in range(rng.poisson(self.cfg.cyclists_per_100m * self.span)):
+            v = rng.uniform(3.0, min(9.0, max(3.0, self.cfg.object_speed_max_mps)))
+            if self.crossing_s is not None and rng.random() < 0.3:
+                body = self.crossing("crossing cyclist", self.crossing_s + rng.uniform(-2, 2), -ROAD_HALF_WIDTH * 1.3,
+                                     0.0, v, 2.0)
+            else:
+                lat = (2 * LANE_WIDTH - 0.4) * rng.choice([1, -1])  # the outer lane's edge
+                direction = 1 if lat < 0 else -1
+                x, y, yaw = self.on_road(self.s_mid_ego + rng.uniform(-5, 40) - direction * v * self.duration / 2, lat)
+                body = self.b.body("cyclist", x, y, yaw + (np.pi if direction < 0 else 0.0), v,
+                                   lane_yaw_rate(self.ego.kappa, lat, direction * v))
+            _cyclist(self.b, body, rng)
+
+    def add_crossing_vehicle(self) -> None:
+        """Sometimes, a vehicle through the intersection."""
+        rng = self.rng
+        if self.crossing_s is not None and rng.random() < 0.7:
+            v, side = rng.uniform(0.3, 1.0) * self.cfg.object_speed_max_mps, rng.choice([-1, 1])
+            body = self.crossing("crossing vehicle", self.crossing_s + side * 1.6, 0.0,
+                                 rng.uniform(0.2, 0.8) * self.duration, side * v, 3.5)
+            _vehicle(self.b, body, rng)
+
+
+def make_scene(cfg: SynthConfig, seed: int, sequence: int, duration_s: float) -> Scene:
+    """The scene of one sequence; a pure function of (config, seed, sequence index)."""
+    rng = np.random.default_rng(np.random.SeedSequence([int(seed), int(sequence), 0x5C3E]))
+    ego = _draw_ego(cfg, rng)
+    street = _Street(cfg, rng, ego, duration_s)
+    for add in (street.add_kerbs, street.add_facades, street.add_poles_and_trees, street.add_parked_vehicles,
+                street.add_moving_vehicles, street.add_pedestrians, street.add_cyclists, street.add_crossing_vehicle):
+        add()
+    road = np.array([ego.kappa, ROAD_HALF_WIDTH, SIDEWALK_WIDTH, LANE_WIDTH, KERB_HEIGHT, float(rng.integers(1 << 20))])
+    return street.b.build(road, ego.motion, ego.camera_height, ego.lighting, ego.mode,
+                          sun_azimuth=float(rng.uniform(0, 2 * np.pi)), ego_shake=ego.shake, ego_bob=ego.bob,
+                          texture_contrast=cfg.texture_contrast)

@@ -366,24 +366,8 @@ def _save_windows(bag: Path, rig: Rig, view: _View, store: EventWindowStore, tod
     return first_t, last_t
 
 
-def build_rosbag(bag: str | os.PathLike, rig: Rig | str | os.PathLike, out: str | os.PathLike,
-                 sequence: str | None = None, split: str = "train", max_samples: int | None = None) -> dict:
-    """Build one sequence of the eventdc layout from a bag; returns counts. Resumes after a kill."""
-    bag = Path(bag)
-    if not bag.exists():
-        raise EventDCError("bag not found", bag)
-    rig = rig if isinstance(rig, Rig) else load_rig(rig)
-    sequence = sequence or bag.stem
-    view = _View(rig)
-    lo, hi = (int(v) for v in rig.output["event_window_us"])
-    params = {"builder": "rosbag", "bag": str(bag.resolve()), "rig": rig.describe(), "max_samples": max_samples}
-    meta = make_meta(f"rosbag:{rig.name}", view.width, view.height, (lo, hi),
-                     sensors={sequence: {"rig": rig.name}}, generator={sequence: params})
-    writer = DatasetWriter(out, meta).sequence(sequence, view.K, {"T_view_lidar": view.T_view_lidar})
-    check_resume(writer.dir, params)
-    source = f"{bag}:{rig.topics['lidar']}"
-
-    # Pass 1: stamps.
+def _index_bag(bag: Path, rig: Rig) -> tuple[list[int], list[int], list[int]]:
+    """Pass 1: the stamps (µs) of every image, scan and trigger message."""
     reader = _open(bag)
     try:
         conns = _connections(reader, rig, bag)
@@ -399,6 +383,116 @@ def build_rosbag(bag: str | os.PathLike, rig: Rig | str | os.PathLike, out: str 
                 trigger_stamps.append(trigger_time_us(msg, conn.msgtype, f"{bag}:{conn.topic}"))
     finally:
         reader.close()
+    return image_stamps, lidar_stamps, trigger_stamps
+
+
+def _event_windows(bag: Path, rig: Rig, view: _View, writer, plan: dict, sequence: str,
+                   image_times: list, lidar_stamps: list[int]) -> tuple[EventWindowStore, dict, int]:
+    """Pass 2: the event window of every planned sample not saved yet. Returns the store, the plan
+    of the samples that have a window, and how many planned samples the recording does not cover."""
+    store = EventWindowStore(writer.dir)
+    todo = sorted((t, i) for i, (t, _) in plan.items() if not store.has(i))
+    first_t = last_t = None
+    if todo:
+        first_t, last_t = _save_windows(bag, rig, view, store, todo, sequence)
+        if first_t is None:
+            raise EventDCError(f"event topic {rig.topics['events']} holds no events", bag)
+    plan = {i: v for i, v in plan.items() if store.has(i)}
+    skipped = len(todo) - sum(1 for _, i in todo if store.has(i))
+    if not plan:
+        plan_samples(image_times, lidar_stamps, rig, bag, (first_t, last_t) if first_t is not None else None)
+        raise EventDCError("no image has a complete event window", bag)
+    return store, plan, skipped
+
+
+class _SampleMaker:
+    """Pass 3's per-sample work: an image and its scan -> rgb, sparse and GT in the view, written."""
+
+    def __init__(self, bag: Path, rig: Rig, view: _View, writer, plan: dict, bar=None):
+        self.bag, self.rig, self.view, self.writer, self.plan, self.bar = bag, rig, view, writer, plan, bar
+        self.decode_scan = ScanDecoder(rig.lidar, f"{bag}:{rig.topics['lidar']}")
+        self.step, self.offset = int(rig.lidar["sparse_beam_step"]), int(rig.lidar.get("sparse_beam_offset") or 0)
+        self.window = int(rig.output["occlusion_window"])
+        self.max_point_dt = int(rig.output.get("max_point_dt_us") or 0)
+        self.written = 0
+
+    def __call__(self, i: int, image_msg, image_type: str, scan_msg) -> None:
+        view, window = self.view, self.window
+        t, _ = self.plan[i]
+        rgb = view.rgb(decode_image(image_msg, image_type, f"{self.bag}:{self.rig.topics['image']}"))
+        xyz, ring, times = self.decode_scan(scan_msg)
+        if self.max_point_dt and times is not None:
+            # Point time = scan stamp + per-point offset; far from the image time it is out of sync.
+            keep = np.abs(stamp_us(scan_msg) + times - t) <= self.max_point_dt
+            xyz, ring = xyz[keep], ring[keep]
+        pts = transform_points(xyz, view.T_view_lidar)
+        gt = project_points(pts, view.K, view.height, view.width, occlusion_window=window)
+        beam = project_points(pts, view.K, view.height, view.width, values=(ring + 1).astype(np.float32),
+                              occlusion_window=window)
+        keep_beam = (beam > 0) & (((beam.astype(np.int64) - 1) % self.step) == self.offset)
+        self.writer.add_sample(i, rgb, np.where(keep_beam, gt, 0).astype(np.float32), gt, t)
+        self.written += 1
+        self.bar.update(1)
+
+
+def _pair_messages(bag: Path, rig: Rig, plan: dict, writer, need_scan: dict[int, list[int]], make: _SampleMaker) -> None:
+    """Pass 3's one read of the bag: each planned image meets its scan (whichever comes first waits)."""
+    waiting_images: dict[int, object] = {}
+    scans: dict[int, object] = {}
+    reader = _open(bag)
+    try:
+        conns = _connections(reader, rig, bag)
+        image_index = scan_index = -1
+        for conn, _, raw in reader.messages(connections=conns["image"] + conns["lidar"]):
+            if conn.topic == rig.topics["image"]:
+                image_index += 1
+                i = image_index
+                if i not in plan or writer.has_sample(i):
+                    continue
+                j = plan[i][1]
+                msg = reader.deserialize(raw, conn.msgtype)
+                if j in scans:
+                    make(i, msg, conn.msgtype, scans[j])
+                    need_scan[j].remove(i)
+                    if not need_scan[j]:
+                        del scans[j]
+                else:
+                    waiting_images[i] = (msg, conn.msgtype)
+            else:
+                scan_index += 1
+                j = scan_index
+                if j not in need_scan:
+                    continue
+                msg = reader.deserialize(raw, conn.msgtype)
+                for i in [i for i in need_scan[j] if i in waiting_images]:
+                    make(i, *waiting_images.pop(i), msg)
+                    need_scan[j].remove(i)
+                if need_scan[j]:
+                    scans[j] = msg
+    finally:
+        reader.close()
+
+
+def build_rosbag(bag: str | os.PathLike, rig: Rig | str | os.PathLike, out: str | os.PathLike,
+                 sequence: str | None = None, split: str = "train", max_samples: int | None = None) -> dict:
+    """Build one sequence of the eventdc layout from a bag; returns counts. Resumes after a kill.
+
+    Three passes over the bag: the stamps (:func:`_index_bag`, then the plan: image time, scan), the
+    event windows (:func:`_event_windows`), then images and scans paired (:func:`_pair_messages`)."""
+    bag = Path(bag)
+    if not bag.exists():
+        raise EventDCError("bag not found", bag)
+    rig = rig if isinstance(rig, Rig) else load_rig(rig)
+    sequence = sequence or bag.stem
+    view = _View(rig)
+    lo, hi = (int(v) for v in rig.output["event_window_us"])
+    params = {"builder": "rosbag", "bag": str(bag.resolve()), "rig": rig.describe(), "max_samples": max_samples}
+    meta = make_meta(f"rosbag:{rig.name}", view.width, view.height, (lo, hi),
+                     sensors={sequence: {"rig": rig.name}}, generator={sequence: params})
+    writer = DatasetWriter(out, meta).sequence(sequence, view.K, {"T_view_lidar": view.T_view_lidar})
+    check_resume(writer.dir, params)
+
+    image_stamps, lidar_stamps, trigger_stamps = _index_bag(bag, rig)
     image_times, untriggered = _image_times(image_stamps, rig, bag, trigger_stamps)
     plan = plan_samples(image_times, lidar_stamps, rig, bag)
     if max_samples is not None:
@@ -408,92 +502,22 @@ def build_rosbag(bag: str | os.PathLike, rig: Rig | str | os.PathLike, out: str 
         finish_dataset(out, meta, sequence, split, frame_keys(sequence, done))
         return {"sequence": sequence, "samples": len(done), "written": 0, "skipped_events": 0,
                 "untriggered": untriggered}
+    store, plan, skipped_events = _event_windows(bag, rig, view, writer, plan, sequence, image_times, lidar_stamps)
 
-    # Pass 2: event windows.
-    store = EventWindowStore(writer.dir)
-    todo = sorted((t, i) for i, (t, _) in plan.items() if not store.has(i))
-    first_t = last_t = None
-    if todo:
-        first_t, last_t = _save_windows(bag, rig, view, store, todo, sequence)
-        if first_t is None:
-            raise EventDCError(f"event topic {rig.topics['events']} holds no events", bag)
-    plan = {i: v for i, v in plan.items() if store.has(i)}
-    skipped_events = len(todo) - sum(1 for _, i in todo if store.has(i))
-    if not plan:
-        plan_samples(image_times, lidar_stamps, rig, bag, (first_t, last_t) if first_t is not None else None)
-        raise EventDCError("no image has a complete event window", bag)
-
-    # Pass 3: images and scans.
-    decode_scan = ScanDecoder(rig.lidar, source)
     need_scan: dict[int, list[int]] = {}
     for i, (_, j) in plan.items():
         if not writer.has_sample(i):
             need_scan.setdefault(j, []).append(i)
-    waiting_images: dict[int, object] = {}
-    scans: dict[int, object] = {}
-    written = 0
-    step, offset = int(rig.lidar["sparse_beam_step"]), int(rig.lidar.get("sparse_beam_offset") or 0)
-    window = int(rig.output["occlusion_window"])
-    max_point_dt = int(rig.output.get("max_point_dt_us") or 0)
-
-    def emit(i: int, image_msg, image_type: str, scan_msg) -> None:
-        nonlocal written
-        t, _ = plan[i]
-        rgb = view.rgb(decode_image(image_msg, image_type, f"{bag}:{rig.topics['image']}"))
-        xyz, ring, times = decode_scan(scan_msg)
-        if max_point_dt and times is not None:
-            # Point time = scan stamp + per-point offset; far from the image time it is out of sync.
-            keep = np.abs(stamp_us(scan_msg) + times - t) <= max_point_dt
-            xyz, ring = xyz[keep], ring[keep]
-        pts = transform_points(xyz, view.T_view_lidar)
-        gt = project_points(pts, view.K, view.height, view.width, occlusion_window=window)
-        beam = project_points(pts, view.K, view.height, view.width, values=(ring + 1).astype(np.float32),
-                              occlusion_window=window)
-        sparse = np.where((beam > 0) & (((beam.astype(np.int64) - 1) % step) == offset), gt, 0).astype(np.float32)
-        writer.add_sample(i, rgb, sparse, gt, t)
-        written += 1
-        bar.update(1)
-
+    make = _SampleMaker(bag, rig, view, writer, plan)  # checks the rig's LiDAR fields first
     total = sum(len(v) for v in need_scan.values())
-    bar = tqdm(total=total, desc=f"{sequence}: samples", unit=" samples")
+    bar = make.bar = tqdm(total=total, desc=f"{sequence}: samples", unit=" samples")
     if total:
-        reader = _open(bag)
-        try:
-            conns = _connections(reader, rig, bag)
-            image_index = scan_index = -1
-            for conn, _, raw in reader.messages(connections=conns["image"] + conns["lidar"]):
-                if conn.topic == rig.topics["image"]:
-                    image_index += 1
-                    i = image_index
-                    if i not in plan or writer.has_sample(i):
-                        continue
-                    j = plan[i][1]
-                    msg = reader.deserialize(raw, conn.msgtype)
-                    if j in scans:
-                        emit(i, msg, conn.msgtype, scans[j])
-                        need_scan[j].remove(i)
-                        if not need_scan[j]:
-                            del scans[j]
-                    else:
-                        waiting_images[i] = (msg, conn.msgtype)
-                else:
-                    scan_index += 1
-                    j = scan_index
-                    if j not in need_scan:
-                        continue
-                    msg = reader.deserialize(raw, conn.msgtype)
-                    for i in [i for i in need_scan[j] if i in waiting_images]:
-                        emit(i, *waiting_images.pop(i), msg)
-                        need_scan[j].remove(i)
-                    if need_scan[j]:
-                        scans[j] = msg
-        finally:
-            reader.close()
+        _pair_messages(bag, rig, plan, writer, need_scan, make)
     bar.close()
     store.finish(writer, view.width, view.height)
     finish_dataset(out, meta, sequence, split, frame_keys(sequence, plan))
-    return {"sequence": sequence, "samples": len(plan), "written": written, "skipped_events": skipped_events,
-            "untriggered": untriggered, "elevation_beams": decode_scan.used_elevation}
+    return {"sequence": sequence, "samples": len(plan), "written": make.written, "skipped_events": skipped_events,
+            "untriggered": untriggered, "elevation_beams": make.decode_scan.used_elevation}
 
 
 def add_parser(subparsers) -> None:

@@ -171,13 +171,6 @@ class DsecEventFile:
         check_events(x, y, t, self.width, self.height, str(self.path))
         return EventStream(x, y, t, np.where(p > 0, 1, -1), self.width, self.height)
 
-    def time_range(self) -> tuple[int, int]:
-        if self.num_events == 0:
-            return 0, 0
-        with h5_errors(self.path):
-            t = self._h5["events/t"]
-            return int(t[0]) + self.t_offset, int(t[self.num_events - 1]) + self.t_offset
-
     def index_range(self, t_start_us: int, t_end_us: int) -> tuple[int, int]:
         """[i, j) of events with t_start <= t < t_end (absolute us), reading only the needed ms."""
         rel0, rel1 = t_start_us - self.t_offset, t_end_us - self.t_offset

@@ -178,21 +178,6 @@ def _event_arrays(reader, connections, path: Path) -> Iterator:
                np.fromiter((e.polarity for e in evs), np.int8, len(evs)))
 
 
-def _messages(reader, connections, path: Path) -> Iterator:
-    """The deserialised messages; a corrupt bag's errors (rosbags' own types, struct errors, even
-    failed assertions) become one EventDCError."""
-    messages = reader.messages(connections=connections)
-    while True:
-        try:
-            conn, _, raw = next(messages)
-            msg = reader.deserialize(raw, conn.msgtype)
-        except StopIteration:
-            return
-        except Exception as exc:
-            raise EventDCError(f"corrupt ROS bag message ({describe(exc)})", path) from None
-        yield msg
-
-
 def _join(parts, width: int, height: int, source: str) -> EventStream:
     """One chunk from several messages, checked as a whole (sensor bounds, time order)."""
     x, y, t, p = (np.concatenate([part[k] for part in parts]) for k in range(4))
