@@ -3,7 +3,7 @@
 Run: ``.venv/bin/python benchmarks/dcn_backends.py [--model eventdc-tiny] [--crop 128x128]
 [--batch 4] [--size 320x256] [--threads N] [--rounds 8]``
 
-Prints, per backend of ``eventdc.ops`` (the pure-PyTorch default "torch" and the optional "numba"):
+Prints, per backend of ``eventdc.ops`` (the pure-PyTorch "torch" and "numba", the default):
 - the median time of one training step (forward, an L1 loss, backward, AdamW step) at ``--batch``
   random ``--crop`` inputs, as ``eventdc train`` runs on CPU;
 - the median time of one inference forward (batch 1, ``--size``, no grad);

@@ -1,5 +1,5 @@
 """Deformable conv on CPU: F.conv2d vs torchvision.ops.deform_conv2d vs eventdc.ops.deform_conv2d
-(the default pure-PyTorch backend, "ours", and the optional numba backend).
+(its pure-PyTorch backend, "torch", and the numba backend, "numba", the default).
 
 Run: ``.venv/bin/python benchmarks/deform_conv.py [--repeats 5] [--threads N]``
 
@@ -17,6 +17,11 @@ cores with torch's OpenMP threads while those spin-wait after the previous kerne
 (libgomp's default; ``GOMP_SPINCOUNT=10000`` in the environment shortens it); the header line
 says which setting a run used. The numba kernels compile on their first call on a
 machine (a few seconds, then cached on disk); the warm-up run absorbs that.
+
+A second table says what bounds the numba backend (docs/model.md): per output pixel, the conv's
+FLOPs against the bytes the numba kernels move to and from memory (:func:`traffic`), and those
+bytes at the machine's copy bandwidth (a 256 MiB ``Tensor.copy_``, measured first), next to the
+conv's time.
 """
 
 from __future__ import annotations
@@ -60,13 +65,13 @@ def bench_shape(shape: tuple[int, int, int, int], repeats: int) -> dict[str, flo
         return torchvision.ops.deform_conv2d(args[0], args[2], args[1], bias, padding=(1, 1), mask=args[3])
 
     def ours(*args):
+        return deform_conv2d(args[0], args[2], args[1], bias, padding=1, mask=args[3], backend="torch")
+
+    def ours_numba(*args):  # the default backend
         return deform_conv2d(args[0], args[2], args[1], bias, padding=1, mask=args[3])
 
-    def ours_numba(*args):
-        return deform_conv2d(args[0], args[2], args[1], bias, padding=1, mask=args[3], backend="numba")
-
     kernels = {"conv": (conv, (x, weight)), "torchvision": (tv, (x, weight, offset, mask)),
-               "ours": (ours, (x, weight, offset, mask)), "numba": (ours_numba, (x, weight, offset, mask))}
+               "torch": (ours, (x, weight, offset, mask)), "numba": (ours_numba, (x, weight, offset, mask))}
     leaves = {name: [t.detach().requires_grad_() for t in inputs] for name, (_, inputs) in kernels.items()}
 
     def fwd_bwd(fn, args):
@@ -95,6 +100,31 @@ def bench_shape(shape: tuple[int, int, int, int], repeats: int) -> dict[str, flo
     return results
 
 
+def traffic(shape: tuple[int, int, int, int], threads: int, kernel: int = 3) -> dict[str, float]:
+    """Per output pixel (stride 1, C -> C channels, float32): the conv's FLOPs, and the bytes the
+    numba kernels read and write in memory, counting each array once per pass (the tiles' im2col
+    columns stay in L2 and are not counted).
+
+    Forward: x read and its channels-last copy written and read (3C), offsets and mask (3K), the
+    output (C). Backward: the copy again (3C), grad_out twice (2C: the column gradient and the
+    weight gradient), offsets and mask read and their gradients written (6K), each worker's
+    input-gradient table zeroed, scattered into and summed (3TC), grad_x written (C).
+    """
+    _, c, _, _ = shape
+    k = kernel * kernel
+    return {"flops": 2.0 * c * c * k, "fwd_bytes": 4.0 * (3 * c + 3 * k + c),
+            "bwd_bytes": 4.0 * (3 * c + 2 * c + 6 * k + 3 * threads * c + c)}
+
+
+def copy_bandwidth_gbs(mib: int = 256, repeats: int = 5) -> float:
+    """Bytes read plus written per second by ``Tensor.copy_`` of ``mib`` MiB (median of ``repeats``)."""
+    src = torch.ones(mib << 18)
+    dst = torch.empty_like(src)
+    dst.copy_(src)  # first touch of dst
+    times = [_once(lambda: dst.copy_(src)) for _ in range(repeats)]
+    return 2 * src.numel() * 4 / (statistics.median(times) / 1e3) / 1e9
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--repeats", type=int, default=5)
@@ -107,16 +137,29 @@ def main() -> None:
                        if name in os.environ) or "OpenMP wait policy: default"
     print(f"# torch {torch.__version__}, numba {numba.__version__}, {args.threads} threads (torch's and the numba "
           f"backend's), {platform.processor() or platform.machine()}, {openmp}")
-    print("| N,C,H,W | conv fwd ms | tv fwd ms | ours fwd ms | numba fwd ms | tv/conv | ours/conv | numba/conv | "
-          "conv bwd ms | tv bwd ms | ours bwd ms | numba bwd ms | tv/conv bwd | ours/conv bwd | numba/conv bwd |")
+    bandwidth = copy_bandwidth_gbs()
+    print(f"# copy bandwidth (read + write): {bandwidth:.1f} GB/s")
+    print("| N,C,H,W | conv fwd ms | tv fwd ms | torch fwd ms | numba fwd ms | tv/conv | torch/conv | numba/conv | "
+          "conv bwd ms | tv bwd ms | torch bwd ms | numba bwd ms | tv/conv bwd | torch/conv bwd | numba/conv bwd |")
     print("|---" * 15 + "|")
+    conv_ms = {}
     for shape in SHAPES:
         r = bench_shape(shape, args.repeats)
+        conv_ms[shape] = (r["conv_fwd"], r["conv_bwd"])
         cells = [",".join(map(str, shape))]
         for phase in ("fwd", "bwd"):
-            times = [r[f"{name}_{phase}"] for name in ("conv", "torchvision", "ours", "numba")]
+            times = [r[f"{name}_{phase}"] for name in ("conv", "torchvision", "torch", "numba")]
             cells += [f"{t:.1f}" for t in times] + [f"{t / times[0]:.1f}x" for t in times[1:]]
         print("| " + " | ".join(cells) + " |", flush=True)
+    print("\n| N,C,H,W | conv FLOP/px | numba fwd B/px | FLOP/B | fwd bytes at bandwidth ms | conv fwd ms | "
+          "numba bwd B/px | bwd bytes at bandwidth ms | conv bwd ms |")
+    print("|---" * 9 + "|")
+    for shape in SHAPES:
+        t, pixels = traffic(shape, args.threads), shape[0] * shape[2] * shape[3]
+        at_bw = [t[key] * pixels / (bandwidth * 1e9) * 1e3 for key in ("fwd_bytes", "bwd_bytes")]
+        print(f"| {','.join(map(str, shape))} | {t['flops']:.0f} | {t['fwd_bytes']:.0f} | "
+              f"{t['flops'] / t['fwd_bytes']:.0f} | {at_bw[0]:.1f} | {conv_ms[shape][0]:.1f} | {t['bwd_bytes']:.0f} | "
+              f"{at_bw[1]:.1f} | {conv_ms[shape][1]:.1f} |")
 
 
 if __name__ == "__main__":

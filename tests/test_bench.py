@@ -48,15 +48,22 @@ def test_onnx_backend_and_bad_sizes():
 
 
 def test_dcn_backend_option_selects_the_kernel(capsys, monkeypatch):
-    """--dcn-backend numba: the model's deformable convs run the numba kernels, and the row says so."""
+    """--dcn-backend torch: the model's deformable convs run the pure-PyTorch path, and the row says
+    so; the default (numba) runs the numba kernels."""
     import eventdc.ops.deform_conv_numba as numba_path
     from eventdc.ops import get_default_backend
 
     calls = []
     apply = numba_path.NumbaDeformConv2d.apply
     monkeypatch.setattr(numba_path.NumbaDeformConv2d, "apply", lambda *a: calls.append(1) or apply(*a))
-    assert get_default_backend() == "torch"
-    assert main(["bench", "latency", "--model", "eventdc-tiny", "--size", "64x64", "--runs", "1",
-                 "--warmup", "0", "--no-isolate", "--dcn-backend", "numba"]) == 0
-    assert calls and "| eventdc-tiny | 64x64 | torch (numba DCN) |" in capsys.readouterr().out
-    assert get_default_backend() == "torch"  # restored after the in-process measurement
+    assert get_default_backend() == "numba"
+    command = ["bench", "latency", "--model", "eventdc-tiny", "--size", "64x64", "--runs", "1", "--warmup", "0",
+               "--no-isolate"]
+    assert main(command + ["--dcn-backend", "torch"]) == 0
+    assert not calls and "| eventdc-tiny | 64x64 | torch (torch DCN) |" in capsys.readouterr().out
+    assert get_default_backend() == "numba"  # restored after the in-process measurement
+    assert main(command) == 0
+    printed = capsys.readouterr().out
+    assert calls and "| eventdc-tiny | 64x64 | torch |" in printed  # the default kernel goes unnamed
+    assert '"dcn_backend": "numba"' in json.dumps(run_all(["eventdc-tiny"], [(64, 64)], ["torch"], isolate=False,
+                                                         progress=False, runs=1, warmup=0))

@@ -1,4 +1,7 @@
-"""eventdc.ops.deform_conv2d against torchvision's kernel: outputs, every input gradient, ONNX."""
+"""eventdc.ops.deform_conv2d against torchvision's kernel: outputs, every input gradient, ONNX.
+
+Both backends: the pure-PyTorch paths (``backend="torch"``: tiled on CPU, ``grid_sample`` elsewhere)
+and the numba kernels (the default), which fall back to the former where they do not apply."""
 
 from __future__ import annotations
 
@@ -13,7 +16,13 @@ from torch import Tensor
 
 import eventdc.ops.deform_conv_tiled as tiled
 from eventdc.errors import EventDCError
+import eventdc.ops.deform_conv as deform_conv_module
 from eventdc.ops import DeformConv2d, deform_conv2d, get_default_backend, set_default_backend
+
+
+def _torch(*args, **kwargs):
+    """The pure-PyTorch paths, whatever the default backend."""
+    return deform_conv2d(*args, backend="torch", **kwargs)
 
 
 def _random_case(seed: int, groups: int | None = None, with_mask: bool = True):
@@ -64,7 +73,7 @@ def cpu_path(request, monkeypatch):
 def test_matches_torchvision_forward_and_all_gradients(seed, cpu_path):
     tensors, kwargs = _random_case(seed, with_mask=seed % 5 != 0)
     ref = _outputs_and_grads(torchvision.ops.deform_conv2d, tensors, kwargs)
-    ours = _outputs_and_grads(deform_conv2d, tensors, kwargs)
+    ours = _outputs_and_grads(_torch, tensors, kwargs)
     _assert_close_relative(ours, ref, 1e-5)
 
 
@@ -75,7 +84,7 @@ def test_tiled_path_is_exact_across_tile_boundaries(monkeypatch, tile_bytes):
     for seed in (3, 7, 11):
         tensors, kwargs = _random_case(seed, groups=1)
         ref = _outputs_and_grads(torchvision.ops.deform_conv2d, tensors, kwargs)
-        _assert_close_relative(_outputs_and_grads(deform_conv2d, tensors, kwargs), ref, 1e-5)
+        _assert_close_relative(_outputs_and_grads(_torch, tensors, kwargs), ref, 1e-5)
 
 
 def test_path_choice():
@@ -89,9 +98,9 @@ def test_samples_outside_the_image_read_zero(cpu_path):
     weight = torch.ones(1, 1, 1, 1)
     offset = torch.zeros(1, 2, 5, 5)
     offset[0, 0] = 10.0  # every sample 10 rows below the image
-    assert float(deform_conv2d(x, offset, weight).abs().max()) == 0.0
+    assert float(_torch(x, offset, weight).abs().max()) == 0.0
     offset[0, 0] = -0.5  # half a pixel up: the top row sees half of the zero border
-    out = deform_conv2d(x, offset, weight)
+    out = _torch(x, offset, weight)
     assert torch.allclose(out[0, 0, 0], torch.full((5,), 0.5)) and torch.allclose(out[0, 0, 1:], torch.ones(4, 5))
 
 
@@ -99,19 +108,19 @@ def test_integer_offsets_shift_the_image(cpu_path):
     x = torch.arange(30.0).view(1, 1, 5, 6)
     offset = torch.zeros(1, 2, 5, 6)
     offset[0, 1] = 1.0  # dx = +1: each output reads its right neighbour
-    out = deform_conv2d(x, offset, torch.ones(1, 1, 1, 1))
+    out = _torch(x, offset, torch.ones(1, 1, 1, 1))
     assert torch.equal(out[0, 0, :, :5], x[0, 0, :, 1:]) and float(out[0, 0, :, 5].abs().max()) == 0
 
 
 def test_backend_selection_and_errors():
     tensors, kwargs = _random_case(1, groups=1)
     x, offset, weight, bias, mask = tensors
-    assert get_default_backend() == "torch"
+    assert get_default_backend() == "numba"
     try:
         set_default_backend("torchvision")
         out_tv = deform_conv2d(x, offset, weight, bias, mask=mask, **kwargs)
     finally:
-        set_default_backend("torch")
+        set_default_backend("numba")
     expected = torchvision.ops.deform_conv2d(x, offset, weight, bias, mask=mask, **kwargs)
     assert torch.equal(out_tv, expected)
     with pytest.raises(EventDCError, match="unknown deformable-conv backend"):
@@ -122,10 +131,11 @@ def test_backend_selection_and_errors():
         deform_conv2d(x, offset, weight, bias, mask=mask[:, :1], **kwargs)
 
 
-def test_module_at_initialisation_is_the_plain_convolution():
+@pytest.mark.parametrize("backend", [None, "torch"])
+def test_module_at_initialisation_is_the_plain_convolution(backend):
     torch.manual_seed(0)
     for learn_mask in (True, False):
-        layer = DeformConv2d(8, 6, 3, stride=2, learn_mask=learn_mask)
+        layer = DeformConv2d(8, 6, 3, stride=2, learn_mask=learn_mask, backend=backend)
         x = torch.randn(2, 8, 11, 13)
         expected = F.conv2d(x, layer.weight, layer.bias, stride=2, padding=1)
         assert torch.allclose(layer(x), expected, atol=1e-5)
@@ -192,7 +202,7 @@ def test_tiled_path_matches_torchvision_on_the_pixel_grid(seed, monkeypatch):
     offset = torch.zeros_like(offset) if seed < 2 else _snap_to_grid(offset, seed)
     tensors = (x, offset, weight, bias, mask)
     ref = _outputs_and_grads(torchvision.ops.deform_conv2d, tensors, kwargs)
-    ours = _outputs_and_grads(deform_conv2d, tensors, kwargs)
+    ours = _outputs_and_grads(_torch, tensors, kwargs)
     _assert_close_relative(ours, ref, 1e-5)
 
 
@@ -345,12 +355,13 @@ def test_numba_backend_selection(numba_calls):
     expected = DeformConv2d(8, 6, 3, backend="torchvision")
     expected.load_state_dict(layer.state_dict())
     assert torch.allclose(layer(x), expected(x), atol=1e-5) and len(numba_calls) == 1
-    layer.backend = None
+    layer.backend = None  # the default: numba
+    assert torch.allclose(layer(x), expected(x), atol=1e-5) and len(numba_calls) == 2
     try:
-        set_default_backend("numba")
+        set_default_backend("torch")
         assert torch.allclose(layer(x), expected(x), atol=1e-5) and len(numba_calls) == 2
     finally:
-        set_default_backend("torch")
+        set_default_backend("numba")
     # .sum().backward() hands the kernel an expanded (stride-0) output gradient.
     layer(x).sum().backward()
     expected(x).sum().backward()
@@ -365,3 +376,59 @@ def test_numba_backend_onnx_export_uses_grid_sample(tmp_path, numba_calls):
     torch.onnx.export(layer, (torch.randn(1, 4, 8, 8),), str(path), opset_version=17, dynamo=False)
     assert "GridSample" in {node.op_type for node in onnx.load(str(path)).graph.node}
     assert not numba_calls
+
+
+# --- numba, the default, against the pure-PyTorch paths it falls back to ------------------------------
+
+@pytest.mark.parametrize("seed", range(8))
+def test_numba_default_matches_the_pure_pytorch_paths(seed, cpu_path, numba_calls):
+    """The default backend (numba on CPU) against ``backend="torch"`` through each of its paths:
+    the output and every gradient (input, offset, weight, bias, mask) to 1e-5."""
+    (x, offset, weight, bias, mask), kwargs = _random_case(seed, groups=1, with_mask=seed % 3 != 0)
+    if seed % 2 and cpu_path == "tiled":  # (grid_sample's position gradient may take the other side there)
+        offset = _snap_to_grid(offset, seed)
+    tensors = (x, offset, weight, bias, mask)
+    ref = _outputs_and_grads(_torch, tensors, kwargs)
+    assert not numba_calls
+    ours = _outputs_and_grads(deform_conv2d, tensors, kwargs)  # no backend named: the default
+    assert numba_calls, "the default did not run the numba kernels"
+    _assert_close_relative(ours, ref, 1e-5)
+
+
+def test_default_falls_back_to_pure_pytorch_without_numba(numba_calls, monkeypatch):
+    """Where numba cannot be imported the default (and backend="numba") runs the pure-PyTorch paths."""
+    tensors, kwargs = _random_case(4, groups=1)
+    ref = _outputs_and_grads(_torch, tensors, kwargs)
+    monkeypatch.setattr(deform_conv_module, "_numba_kernels", False)  # as after a failed import
+    assert deform_conv_module.numba_kernels() is None
+    for fn in (deform_conv2d, lambda *a, **k: deform_conv2d(*a, backend="numba", **k)):
+        ours = _outputs_and_grads(fn, tensors, kwargs)
+        assert all(torch.equal(a, b) for a, b in zip(ours, ref))  # the very same computation
+    assert not numba_calls
+
+
+def test_default_falls_back_off_cpu(numba_calls):
+    """Tensors on another device (here "meta", which computes shapes only) take the grid_sample path."""
+    x, offset = torch.empty(2, 8, 9, 11, device="meta"), torch.empty(2, 18, 9, 11, device="meta")
+    weight, mask = torch.empty(6, 8, 3, 3, device="meta"), torch.empty(2, 9, 9, 11, device="meta")
+    out = deform_conv2d(x, offset, weight, padding=1, mask=mask)
+    assert out.device.type == "meta" and out.shape == (2, 6, 9, 11) and not numba_calls
+
+
+def test_default_module_exports_to_onnx_through_grid_sample(tmp_path, numba_calls):
+    """Tracing (ONNX export) of a default layer takes the grid_sample path, and the file matches the
+    numba kernels that run it in PyTorch."""
+    onnxruntime = pytest.importorskip("onnxruntime")
+    onnx = pytest.importorskip("onnx")
+    torch.manual_seed(1)
+    layer = DeformConv2d(16, 8, 3).eval()
+    with torch.no_grad():
+        layer.offset_predictor.weight.normal_(0, 0.3)
+    x = torch.randn(1, 16, 10, 12)
+    path = tmp_path / "dcn.onnx"
+    torch.onnx.export(layer, (x,), str(path), input_names=["x"], output_names=["y"], opset_version=17, dynamo=False)
+    assert not numba_calls and "GridSample" in {node.op_type for node in onnx.load(str(path)).graph.node}
+    (y_ort,) = onnxruntime.InferenceSession(str(path), providers=["CPUExecutionProvider"]).run(None, {"x": x.numpy()})
+    with torch.no_grad():
+        y = layer(x)
+    assert numba_calls and np.abs(y_ort - y.numpy()).max() < 1e-4

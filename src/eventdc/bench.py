@@ -205,12 +205,16 @@ def run_all(models: list[str], sizes: list[tuple[int, int]], backends: list[str]
 
 
 def format_table(rows: list[dict]) -> str:
+    """The rows as a markdown table; a deformable-conv kernel other than the default is named."""
+    from eventdc.ops import DEFAULT_BACKEND
+
     ref = rows[0]["latency_ms"] if rows else 1.0
     lines = ["| model | size (WxH) | backend | params (M) | MACs (G) | median latency (ms) | FPS | "
              "× first row | peak memory (MiB) |", "|" + "---|" * 9]
     for r in rows:
         mem = "n/a" if r["peak_mem_mib"] is None else f"{r['peak_mem_mib']:.0f}"
-        backend = r["backend"] + (f" ({r['dcn_backend']} DCN)" if r.get("dcn_backend") not in (None, "torch") else "")
+        backend = r["backend"] + (f" ({r['dcn_backend']} DCN)" if r.get("dcn_backend") not in (None, DEFAULT_BACKEND)
+                                  else "")
         lines.append(f"| {r['model']} | {r['size']} | {backend} | {r['params'] / 1e6:.2f} | "
                      f"{r['macs'] / 1e9:.2f} | {r['latency_ms']:.1f} | {1000.0 / r['latency_ms']:.1f} | "
                      f"{r['latency_ms'] / ref:.2f} | {mem} |")
@@ -267,7 +271,7 @@ def add_parser(subparsers) -> None:
     lat.add_argument("--backend", default="torch", choices=["torch", "onnx", "both"],
                      help="time PyTorch, onnxruntime (CPU) or both")
     lat.add_argument("--dcn-backend", choices=["torch", "numba", "torchvision"],
-                     help="deformable-conv kernel for --backend torch (default: eventdc.ops' default, torch)")
+                     help="deformable-conv kernel for --backend torch (default: eventdc.ops' default, numba)")
     lat.add_argument("--event-channels", type=positive_int, default=5, help="event tensor channels (5 = voxel grid)")
     lat.add_argument("--imports", nargs="*", default=[], help="modules that register extra models")
     lat.add_argument("--json", help="write the rows here (.json)")

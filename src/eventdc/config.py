@@ -35,7 +35,7 @@ DEFAULTS: dict[str, Any] = {
     "threads": 0,  # torch and numba (event representation) threads; 0 = their defaults
     "imports": [],  # modules to import first, e.g. your own package that registers models/datasets
     "deterministic": True,  # torch.use_deterministic_algorithms (warn-only on ops that lack one)
-    "dcn_backend": None,  # deformable-conv kernel for the run: null = eventdc.ops' default, or torch | numba
+    "dcn_backend": None,  # deformable-conv kernel for the run: null = eventdc.ops' default (numba), or torch | numba
     "model": {"name": "eventdc-tiny", "overrides": {}},
     "loss": {"w_re": 1.0, "w_str": 1.0, "w_mot": 0.1},
     "data": {

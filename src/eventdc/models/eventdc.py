@@ -54,7 +54,7 @@ class EventDCConfig:
     ldf: bool = True
     encoder_learn_mask: bool = False  # the rebuttal: EMA learns offsets only
     scale_init: float = 1.0  # initial alpha and beta
-    dcn_backend: str | None = None  # None: eventdc.ops default ("torch"); or "numba", "torchvision"
+    dcn_backend: str | None = None  # None: eventdc.ops' default ("numba"); or "torch", "torchvision"
 
     def validate(self) -> "EventDCConfig":
         if self.backbone not in BACKBONES:

@@ -1,20 +1,20 @@
 """Deformable convolution (DCNv1/v2) with torchvision's signature and semantics.
 
-Three paths compute the same function. The default (``backend="torch"``) is pure PyTorch:
-- on CPU (groups == 1, >= 16 channels per offset group), a tiled im2col through ``embedding_bag``
-  with a hand-written backward (``deform_conv_tiled.py``), several times faster than torchvision's;
-- everywhere else (GPU, conv groups > 1, few channels, and while tracing for ONNX or
-  ``torch.compile``), one ``grid_sample`` for all taps into an im2col buffer and one matmul,
-  differentiated by autograd. ``grid_sample`` exports to ONNX (opset >= 16), so exported models
-  run in ONNX Runtime.
-The optional ``backend="numba"`` runs fused numba CPU kernels (``deform_conv_numba.py``) for CPU
-float32/float64 tensors with conv groups == 1 (any offset groups), compiled on first use and cached
-on disk; elsewhere (other devices or dtypes, groups > 1, while tracing) it silently takes the
-pure-PyTorch paths above, so ONNX export always uses ``grid_sample``.
-All use torchvision's bilinear rule: corners outside the image contribute zero.
-
-``backend="torchvision"`` calls ``torchvision.ops.deform_conv2d`` instead; the process-wide default
-is set with :func:`set_default_backend` (or per module).
+Three kernels compute the same function; the backend picks one per call:
+- ``"numba"`` (the default): fused numba CPU kernels (``deform_conv_numba.py``) for CPU
+  float32/float64 tensors with conv groups == 1 (any offset groups), compiled on first use and
+  cached on disk. Exact to the pure-PyTorch path (forward and every gradient, 1e-5, tested), and
+  the fastest CPU path (BENCHMARKS.md). Everywhere else (other devices or dtypes, groups > 1, while
+  tracing for ONNX or ``torch.compile``, or numba not importable) it takes the pure-PyTorch paths,
+  so ONNX export always uses ``grid_sample``.
+- ``"torch"``, pure PyTorch: on CPU (groups == 1, >= 16 channels per offset group) a tiled im2col
+  through ``embedding_bag`` with a hand-written backward (``deform_conv_tiled.py``); everywhere
+  else one ``grid_sample`` for all taps into an im2col buffer and one matmul, differentiated by
+  autograd. ``grid_sample`` exports to ONNX (opset >= 16), so exported models run in ONNX Runtime.
+- ``"torchvision"`` calls ``torchvision.ops.deform_conv2d``.
+All use torchvision's bilinear rule: corners outside the image contribute zero. The process-wide
+default is set with :func:`set_default_backend` (or per call / per module, or a run's
+``dcn_backend``).
 """
 
 from __future__ import annotations
@@ -29,7 +29,9 @@ from eventdc.errors import EventDCError
 from eventdc.ops.deform_conv_tiled import TiledDeformConv2d, supports
 
 BACKENDS = ("torch", "numba", "torchvision")
-_default_backend = "torch"
+DEFAULT_BACKEND = "numba"  # the process-wide default until set_default_backend changes it
+_default_backend = DEFAULT_BACKEND
+_numba_kernels = None  # the module once imported; False where numba cannot be imported
 
 
 def set_default_backend(name: str) -> None:
@@ -109,17 +111,29 @@ def deform_conv2d(input: Tensor, offset: Tensor, weight: Tensor, bias: Tensor | 
     if ho <= 0 or wo <= 0:
         raise EventDCError(f"input {h}x{w} is too small for kernel {kh}x{kw} with this padding/dilation")
     groups, offset_groups = _check_shapes(input, offset, weight, mask, (ho, wo), taps)
-    if backend == "numba" and not _tracing():
-        from eventdc.ops import deform_conv_numba  # imported on first use: numba loads in ~1 s
-
-        if deform_conv_numba.supports(input, groups, offset, mask, weight, bias):
-            return deform_conv_numba.NumbaDeformConv2d.apply(input, offset, mask, weight, bias, stride, padding,
-                                                             dilation)
+    if backend == "numba" and input.device.type == "cpu" and not _tracing():
+        kernels = numba_kernels()
+        if kernels and kernels.supports(input, groups, offset, mask, weight, bias):
+            return kernels.NumbaDeformConv2d.apply(input, offset, mask, weight, bias, stride, padding, dilation)
     if groups == 1 and input.device.type == "cpu" and supports(input, offset_groups) and not _tracing():
         out = TiledDeformConv2d.apply(input, offset, mask, weight, stride, padding, dilation)
         return out if bias is None else out.add_(bias.view(1, c_out, 1, 1))  # in place: no second output
     return _reference_deform_conv2d(input, offset, weight, bias, stride, padding, dilation, mask,
                                     (ho, wo), groups, offset_groups)
+
+
+def numba_kernels():
+    """The numba kernels' module, imported on first use (numba loads in ~1 s), or None where numba
+    cannot be imported (then the "numba" backend runs the pure-PyTorch paths)."""
+    global _numba_kernels
+    if _numba_kernels is None:
+        try:
+            from eventdc.ops import deform_conv_numba
+        except ImportError:
+            _numba_kernels = False
+        else:
+            _numba_kernels = deform_conv_numba
+    return _numba_kernels or None
 
 
 def _tracing() -> bool:

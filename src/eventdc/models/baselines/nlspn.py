@@ -75,7 +75,7 @@ class NLSPN(nn.Module):
         super().__init__()
         self.depth_scale, self.iterations = float(depth_scale), int(iterations)
         self.preserve_input, self.use_confidence = bool(preserve_input), bool(use_confidence)
-        self.dcn_backend = dcn_backend  # None: eventdc.ops' default kernel; or "torch" / "torchvision"
+        self.dcn_backend = dcn_backend  # None: eventdc.ops' default kernel; or "numba" / "torch" / "torchvision"
         self.backbone = RGBDUNet(scaled((64, 64, 128, 256, 512), width), tuple(blocks), norm)
         c = self.backbone.out_channels
         self.depth_head = nn.Conv2d(c, 1, 3, padding=1)
