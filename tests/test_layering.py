@@ -143,3 +143,11 @@ def test_every_command_handler_is_a_thin_wrapper():
                                 f"({node.end_lineno - node.lineno + 1} lines)")
     assert seen >= 20  # every command and subcommand is found
     assert not long, "; ".join(long)
+
+
+def test_sources_and_docs_point_to_nothing_outside_the_repository():
+    """The method is described in docs/model.md; nothing refers to a paper summary outside the repo."""
+    root = SRC.parent
+    files = [p for p in (SRC / "eventdc").rglob("*") if p.suffix in (".py", ".yaml")] + list((root / "docs").glob("*.md"))
+    offenders = [str(p.relative_to(root)) for p in files if "PAPER.md" in p.read_text()]
+    assert not offenders, offenders

@@ -1,4 +1,4 @@
-"""EventDC's losses (PAPER.md "Losses"): ``L = L_re + w_str·L_str + w_mot·L_mot``.
+"""EventDC's losses (docs/model.md, "Losses"): ``L = L_re + w_str·L_str + w_mot·L_mot``.
 
 ``build_loss(config)`` gives a module called as ``loss(output, sample) -> (total, terms)``, where
 ``output`` is a model's dict and ``sample`` the batch dict (``gt``, optional ``valid``). Terms whose

@@ -1,8 +1,8 @@
 """EventDC (Yan et al., NeurIPS 2025): three encoders, EMA per encoder stage, LDF per decoder stage.
 
-Every "(default)" of ``../shared/PAPER.md`` is a field of :class:`EventDCConfig`; the presets and the
-ablation switches are overrides of it (``build_model("eventdc", ldf=False)``), so that a checkpoint
-rebuilds its exact variant. See ``docs/model.md``.
+docs/model.md describes the method. Every default the paper states, and each of our choices where it
+is silent, is a field of :class:`EventDCConfig`; the presets and the ablation switches are overrides
+of it (``build_model("eventdc", ldf=False)``), so that a checkpoint rebuilds its exact variant.
 """
 
 from __future__ import annotations
@@ -46,7 +46,7 @@ class EventDCConfig:
     guide_channels: int = 16  # residual head: width of its guidance (at H/2, from the full-resolution input)
     propagation_steps: int = 0  # residual head: convex propagation steps after the replacement
     lidar_trust: bool = True  # residual head: learn how much to trust each LiDAR point (False: keep all)
-    # Ablation switches (PAPER.md variants i-ix) and the early-fusion control.
+    # Ablation switches (the paper's variants i-ix) and the early-fusion control.
     use_events: bool = True
     event_fusion: str = "modulate"  # "early": events as extra RGB-encoder input channels, no EMA/LDF
     deformable: bool = True  # False: plain 3x3 convs where EMA and LDF use DCNs

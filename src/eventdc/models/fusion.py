@@ -1,4 +1,4 @@
-"""EventDC's two fusion blocks (PAPER.md "Architecture"): EMA in the encoder, LDF in the decoder."""
+"""EventDC's two fusion blocks (docs/model.md, "The method"): EMA in the encoder, LDF in the decoder."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Radial (zoom) motion blur, the SemiSyn blur of PAPER.md.
+"""Radial (zoom) motion blur, the paper's SemiSyn blur (docs/synth.md).
 
 A camera moving forward sees the scene expand about the focus of expansion during the exposure.
 Averaging copies of the frame magnified about that point approximates the integrated exposure.

@@ -1,6 +1,6 @@
 """``eventdc build semisyn``: the paper's EventDC-SemiSyn from KITTI raw + KITTI depth completion.
 
-Per DC frame (PAPER.md, "SemiSyn"): the RGB gets a radial (zoom) motion blur, applied in linear
+Per DC frame (the paper's SemiSyn recipe, docs/datasets.md): the RGB gets a radial (zoom) motion blur, applied in linear
 light about the image centre; the sparse input and GT are KITTI DC's ``velodyne_raw`` and
 ``groundtruth``; events come from the raw frames around it: the previous, current and next frame
 (grey, linear) are interpolated with DIS optical flow until no pixel moves more than ``max_px``
@@ -32,7 +32,7 @@ from eventdc.geometry import project_points, transform_points
 from eventdc.io import read_depth, read_rgb
 from eventdc.synth.blur import radial_blur
 
-DEFAULT_CROP = (256, 1216)  # height, width (PAPER.md: 1216x256)
+DEFAULT_CROP = (256, 1216)  # height, width (the paper's 1216x256)
 VELODYNE_BEAMS = 64  # HDL-64E
 
 

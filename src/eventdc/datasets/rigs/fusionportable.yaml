@@ -9,7 +9,7 @@ topics:
   lidar: /os_cloud_node/points
 lidar:
   beams: 128
-  sparse_beam_step: 8      # every 8th beam: 16 of 128 (PAPER.md, "Real")
+  sparse_beam_step: 8      # every 8th beam: 16 of 128 (the paper's "Real" setting)
   ring_field: ring
   time_field: t
 output:
