@@ -1,82 +1,23 @@
 format: eventdc-weights-index
 version: 1
 weights:
-  cspn-cpu:
-    file: cspn-cpu.pt
-    model: cspn-cpu
-    overrides: {}
-    params: 1001725
-    size_bytes: 4075259
-    sha256: c7619ceb09a99704611fd54b52515bfb345c1f80c1ddddaf422b9a2bafee250b
-    demo: true
-    notes: 'cpu-bench (docs/benchmark.md): fullsyn-cpu seed 0, 800 steps of batch
-      4, 128x128 crops; metrics on its 400 test samples with motion blur'
-    added: '2026-12-13'
-    trained:
-      command: python benchmarks/cpu_bench.py train --only cspn-cpu  (= eventdc train
-        --config configs/cpu-bench/cspn-cpu.yaml)
-      source: /work/main/runs/cpu-bench/cspn-cpu/checkpoints/best.pt
-      config_name: cpu-bench-cspn-cpu
-      data:
-        dataset: eventdc
-        root: data/cpu-bench/fullsyn-cpu
-        representation:
-          name: voxel
-          num_bins: 5
-      steps: 800
-      ema: false
-      git: 4efce7a79581ca0e899a0f7d28fd970fe9f99a35
-      time: '2026-12-13T10:07:54Z'
-    test_metrics:
-      command: python benchmarks/cpu_bench.py eval --only cspn-cpu
-      all:
-        rmse_mm: 4474.821072311065
-        mae_mm: 1516.5237682371123
-        irmse_per_km: 462.25038979853207
-        imae_per_km: 33.34392915186088
-        rel: 0.12775460085605456
-        delta_1_05: 64.25002529566842
-        delta_1_10: 74.73146994414894
-        delta_1_15: 80.7859808440412
-        delta_1_25: 87.44331726475316
-        num_images: 400
-      dynamic:
-        rmse_mm: 6296.032485303936
-        mae_mm: 2129.249045926455
-        irmse_per_km: 392.58131866968705
-        imae_per_km: 61.59295786806352
-        rel: 0.2154175300111143
-        delta_1_05: 70.94358921229788
-        delta_1_10: 77.05357353711342
-        delta_1_15: 80.7179021269343
-        delta_1_25: 84.80045402021426
-        num_images: 400
-      static:
-        rmse_mm: 4507.820228860082
-        mae_mm: 1578.4795507280867
-        irmse_per_km: 259.1660207440306
-        imae_per_km: 16.57783162916759
-        rel: 0.10958550123203102
-        delta_1_05: 64.54504508936645
-        delta_1_10: 75.37141627075496
-        delta_1_15: 81.57554532131157
-        delta_1_25: 88.31340641706635
-        num_images: 400
   dyspn-cpu:
     file: dyspn-cpu.pt
     model: dyspn-cpu
     overrides: {}
     params: 1026839
-    size_bytes: 4176591
-    sha256: 852b575059d1f0da371a23b877c1b8f23cf615943ceb8bfce5063296ccfd3b78
+    size_bytes: 4177359
+    sha256: 28aa46f25a661d099d691fde1c64a281ee3017a0a75c0606bade6bfa91acfa20
     demo: true
-    notes: 'cpu-bench (docs/benchmark.md): fullsyn-cpu seed 0, 800 steps of batch
-      4, 128x128 crops; metrics on its 400 test samples with motion blur'
-    added: '2026-12-13'
+    notes: 'cpu-bench v2 (docs/benchmark.md): fullsyn-cpu engine v2 seed 0, 2000 steps
+      of batch 4, 128x128 crops, final weights; metrics on its 400 test samples with
+      blur, GT to 80 m'
+    added: '2026-12-17'
     trained:
-      command: python benchmarks/cpu_bench.py train --only dyspn-cpu  (= eventdc train
-        --config configs/cpu-bench/dyspn-cpu.yaml)
-      source: /work/main/runs/cpu-bench/dyspn-cpu/checkpoints/best.pt
+      command: python benchmarks/cpu_bench.py train --only dyspn-cpu --steps 2000
+        --seed 0  (= eventdc train --config configs/cpu-bench/dyspn-cpu.yaml train.steps=2000
+        seed=0)
+      source: /work/main/runs/cpu-bench/dyspn-cpu/checkpoints/last.pt
       config_name: cpu-bench-dyspn-cpu
       data:
         dataset: eventdc
@@ -84,69 +25,75 @@ weights:
         representation:
           name: voxel
           num_bins: 5
-      steps: 800
+      steps: 2000
       ema: false
-      git: 4efce7a79581ca0e899a0f7d28fd970fe9f99a35
-      time: '2026-12-13T09:56:41Z'
+      git: d01144b660eed205ace59db8b7d9287821e22c2c
+      time: '2026-12-17T01:12:59Z'
     test_metrics:
-      command: python benchmarks/cpu_bench.py eval --only dyspn-cpu
+      command: python benchmarks/cpu_bench.py eval --only dyspn-cpu --steps 2000 --seed
+        0
       all:
-        rmse_mm: 4599.8907560948355
-        mae_mm: 1700.271656226599
-        irmse_per_km: 115.4881568475435
-        imae_per_km: 23.65384409260746
-        rel: 0.16197328865387203
-        delta_1_05: 59.28402053177106
-        delta_1_10: 69.9126321137606
-        delta_1_15: 76.47044674510624
-        delta_1_25: 84.0395040614386
+        rmse_mm: 2928.581503322446
+        mae_mm: 1002.1977326884806
+        irmse_per_km: 27.774633332479258
+        imae_per_km: 10.297720523478718
+        rel: 0.08121515322176903
+        sq_rel: 0.11277851305418092
+        silog: 0.16644857786581396
+        log_mae: 0.06912743094919685
+        log_rmse: 0.1677265470750138
+        delta_1_05: 72.4267451761304
+        delta_1_10: 82.78056139612738
+        delta_1_15: 87.73304984603244
+        delta_1_25: 92.49907238724819
         num_images: 400
       dynamic:
-        rmse_mm: 6307.862458279412
-        mae_mm: 2281.0413185219904
-        irmse_per_km: 209.32249842276232
-        imae_per_km: 33.623609706565624
-        rel: 0.25053830325541004
-        delta_1_05: 65.05222342692038
-        delta_1_10: 70.39361824453341
-        delta_1_15: 74.20896213826067
-        delta_1_25: 79.65648805566094
+        rmse_mm: 4470.457943209658
+        mae_mm: 1468.8198621499714
+        irmse_per_km: 45.93277419261497
+        imae_per_km: 22.964323881489882
+        rel: 0.20228629796896175
+        sq_rel: 0.5604753630892109
+        silog: 0.2649900291902182
+        log_mae: 0.12272000320610107
+        log_rmse: 0.28698634081050817
+        delta_1_05: 70.66544365844327
+        delta_1_10: 77.88310487013695
+        delta_1_15: 81.8121184946224
+        delta_1_25: 86.27649108766168
         num_images: 400
       static:
-        rmse_mm: 4650.23654000829
-        mae_mm: 1765.184340046678
-        irmse_per_km: 49.51740724222178
-        imae_per_km: 19.14555809286691
-        rel: 0.14051383512250823
-        delta_1_05: 59.7542448618164
-        delta_1_10: 70.95262599147365
-        delta_1_15: 77.75458247017474
-        delta_1_25: 85.3490818653532
+        rmse_mm: 2818.044073549899
+        mae_mm: 1011.1832774560639
+        irmse_per_km: 17.701783229088704
+        imae_per_km: 7.276494413740903
+        rel: 0.06055529289859586
+        sq_rel: 0.03581318415909279
+        silog: 0.13433049362556881
+        log_mae: 0.05990179407399024
+        log_rmse: 0.13610369018999727
+        delta_1_05: 73.38058579183645
+        delta_1_10: 83.96176728895487
+        delta_1_15: 88.90251507889796
+        delta_1_25: 93.55891394620124
         num_images: 400
   eventdc-tiny:
     file: eventdc-tiny.pt
     model: eventdc-tiny
-    overrides:
-      channels:
-      - 16
-      - 24
-      - 48
-      - 80
-      head: paper
-      propagation_steps: 0
-    params: 1036189
-    size_bytes: 4273471
-    sha256: b9191dbb7ca0640f66a4e2cd28e239807981223ba3b983694d374f93d5606187
+    overrides: {}
+    params: 911759
+    size_bytes: 3782063
+    sha256: 0bd12508db49efc80c496fc3e8dd9a8eb85a74ee7648a2b8947dad1e0f86984e
     demo: true
-    notes: 'cpu-bench (docs/benchmark.md): fullsyn-cpu seed 0, 800 steps of batch
-      4, 128x128 crops; metrics on its 400 test samples with motion blur (cpu-bench
-      v1''s eventdc-tiny: the paper''s head at 1/4 resolution; overrides rebuild it
-      from today''s preset)'
-    added: '2026-12-13'
+    notes: 'cpu-bench v2 (docs/benchmark.md): fullsyn-cpu engine v2 seed 0, 2000 steps
+      of batch 4, 128x128 crops, final weights; metrics on its 400 test samples with
+      blur, GT to 80 m'
+    added: '2026-12-17'
     trained:
-      command: python benchmarks/cpu_bench.py train --only eventdc-tiny  (= eventdc
-        train --config configs/cpu-bench/eventdc-tiny.yaml)
-      source: /work/main/runs/cpu-bench/eventdc-tiny/checkpoints/best.pt
+      command: python benchmarks/cpu_bench.py train --only eventdc-tiny --steps 2000
+        --seed 0  (= eventdc train --config configs/cpu-bench/eventdc-tiny.yaml train.steps=2000
+        seed=0)
+      source: /work/main/runs/cpu-bench/eventdc-tiny/checkpoints/last.pt
       config_name: cpu-bench-eventdc-tiny
       data:
         dataset: eventdc
@@ -154,60 +101,152 @@ weights:
         representation:
           name: voxel
           num_bins: 5
-      steps: 800
+      steps: 2000
       ema: false
-      git: cbd9baabf5da2f5db3704ceb779f3e9687bd8b62
-      time: '2026-12-13T10:50:33Z'
+      git: d01144b660eed205ace59db8b7d9287821e22c2c
+      time: '2026-12-16T23:55:26Z'
     test_metrics:
-      command: python benchmarks/cpu_bench.py eval --only eventdc-tiny
+      command: python benchmarks/cpu_bench.py eval --only eventdc-tiny --steps 2000
+        --seed 0
       all:
-        rmse_mm: 5833.614047337108
-        mae_mm: 2674.4060568784985
-        irmse_per_km: 12504.333834268835
-        imae_per_km: 1547.1332674042008
-        rel: 0.2506072850174639
-        delta_1_05: 24.703809912054634
-        delta_1_10: 44.28968267706428
-        delta_1_15: 57.9611548829912
-        delta_1_25: 73.63377840916156
+        rmse_mm: 3371.034547062739
+        mae_mm: 1213.5316634135222
+        irmse_per_km: 23.70069499282045
+        imae_per_km: 8.193620064031808
+        rel: 0.08188935343251715
+        sq_rel: 0.11302053165643104
+        silog: 0.16963470636644004
+        log_mae: 0.06906067913807704
+        log_rmse: 0.17147783158603583
+        delta_1_05: 73.41629968463747
+        delta_1_10: 82.62643351442983
+        delta_1_15: 87.44080233042529
+        delta_1_25: 92.1940355940114
         num_images: 400
       dynamic:
-        rmse_mm: 9604.31148056018
-        mae_mm: 5552.428672261978
-        irmse_per_km: 23827.017898026028
-        imae_per_km: 5432.279968391784
-        rel: 0.5301676736446556
-        delta_1_05: 12.669897034801847
-        delta_1_10: 23.978185789314534
-        delta_1_15: 33.72058407760806
-        delta_1_25: 48.42140031959409
+        rmse_mm: 4123.077049982905
+        mae_mm: 1495.543597595441
+        irmse_per_km: 40.57361047669281
+        imae_per_km: 18.48215630525942
+        rel: 0.17960370629815864
+        sq_rel: 0.4022621452529807
+        silog: 0.2424891202542994
+        log_mae: 0.11471362462106122
+        log_rmse: 0.26447274074539456
+        delta_1_05: 71.47138905721536
+        delta_1_10: 79.35622028250404
+        delta_1_15: 82.94027164263865
+        delta_1_25: 86.75994204052395
         num_images: 400
       static:
-        rmse_mm: 5733.8770681012575
-        mae_mm: 2652.729274567817
-        irmse_per_km: 223.52937614822403
-        imae_per_km: 34.15811167200768
-        rel: 0.2050264654921518
-        delta_1_05: 26.669925095333372
-        delta_1_10: 47.621921374518735
-        delta_1_15: 61.980674103464374
-        delta_1_25: 77.87038939388094
+        rmse_mm: 3346.5787364762987
+        mae_mm: 1255.8970903784054
+        irmse_per_km: 14.9904461293447
+        imae_per_km: 5.8641131871977255
+        rel: 0.06420794835563494
+        sq_rel: 0.054059074967996876
+        silog: 0.1434064088338175
+        log_mae: 0.061891531331940725
+        log_rmse: 0.1454629888897871
+        delta_1_05: 73.18875523298605
+        delta_1_10: 82.85979016958359
+        delta_1_15: 87.96782231274302
+        delta_1_25: 92.98126207446423
+        num_images: 400
+  eventdc-tiny-no-events:
+    file: eventdc-tiny-no-events.pt
+    model: eventdc-tiny
+    overrides:
+      use_events: false
+    params: 623351
+    size_bytes: 2595825
+    sha256: b4319cc43211eff8160b4a60bde268f4ba05f847648a7e811dd608e447357325
+    demo: true
+    notes: 'cpu-bench v2 (docs/benchmark.md): fullsyn-cpu engine v2 seed 0, 2000 steps
+      of batch 4, 128x128 crops, final weights; metrics on its 400 test samples with
+      blur, GT to 80 m'
+    added: '2026-12-17'
+    trained:
+      command: python benchmarks/cpu_bench.py train --only eventdc-tiny-no-events
+        --steps 2000 --seed 0  (= eventdc train --config configs/cpu-bench/eventdc-tiny-no-events.yaml
+        train.steps=2000 seed=0)
+      source: /work/main/runs/cpu-bench/eventdc-tiny-no-events/checkpoints/last.pt
+      config_name: cpu-bench-eventdc-tiny-no-events
+      data:
+        dataset: eventdc
+        root: data/cpu-bench/fullsyn-cpu
+        representation:
+          name: voxel
+          num_bins: 5
+      steps: 2000
+      ema: false
+      git: d01144b660eed205ace59db8b7d9287821e22c2c
+      time: '2026-12-17T00:08:28Z'
+    test_metrics:
+      command: python benchmarks/cpu_bench.py eval --only eventdc-tiny-no-events --steps
+        2000 --seed 0
+      all:
+        rmse_mm: 3479.5735011365923
+        mae_mm: 1252.6039484899645
+        irmse_per_km: 24.251722053293346
+        imae_per_km: 8.274238638213427
+        rel: 0.08576714360597293
+        sq_rel: 0.1562741060423138
+        silog: 0.1712550673456837
+        log_mae: 0.0700263084600077
+        log_rmse: 0.17334855445249683
+        delta_1_05: 74.10066650436828
+        delta_1_10: 82.41032605001811
+        delta_1_15: 86.98143304149554
+        delta_1_25: 91.72389345687138
+        num_images: 400
+      dynamic:
+        rmse_mm: 4068.0587055802753
+        mae_mm: 1464.9937081942135
+        irmse_per_km: 40.71982567099911
+        imae_per_km: 18.12176181965155
+        rel: 0.17778348562333604
+        sq_rel: 0.40839031170864365
+        silog: 0.24266788757276855
+        log_mae: 0.11197028024888386
+        log_rmse: 0.26356596070272265
+        delta_1_05: 73.2752984967932
+        delta_1_10: 80.13779283988673
+        delta_1_15: 83.26617369266329
+        delta_1_25: 86.7928062180746
+        num_images: 400
+      static:
+        rmse_mm: 3495.72872864517
+        mae_mm: 1307.7586612150722
+        irmse_per_km: 15.318128466172569
+        imae_per_km: 6.0106333387366115
+        rel: 0.06865068312486555
+        sq_rel: 0.09601438544279033
+        silog: 0.1459524942767685
+        log_mae: 0.06342350254893615
+        log_rmse: 0.14822519416666835
+        delta_1_05: 73.76319309757969
+        delta_1_10: 82.52827541064008
+        delta_1_15: 87.41474832070537
+        delta_1_25: 92.41789846709463
         num_images: 400
   ognidc-cpu:
     file: ognidc-cpu.pt
     model: ognidc-cpu
     overrides: {}
     params: 1036135
-    size_bytes: 4218027
-    sha256: 8a719c911c895e09d058b61a6f393ec357c2738026600fe284b0410938686b8a
+    size_bytes: 4218795
+    sha256: f174b4cf8aea1d075edc6bbb29d8a8331783120a3cd478c4aee73c71c74e7c69
     demo: true
-    notes: 'cpu-bench (docs/benchmark.md): fullsyn-cpu seed 0, 800 steps of batch
-      4, 128x128 crops; metrics on its 400 test samples with motion blur'
-    added: '2026-12-13'
+    notes: 'cpu-bench v2 (docs/benchmark.md): fullsyn-cpu engine v2 seed 0, 2000 steps
+      of batch 4, 128x128 crops, final weights; metrics on its 400 test samples with
+      blur, GT to 80 m'
+    added: '2026-12-17'
     trained:
-      command: python benchmarks/cpu_bench.py train --only ognidc-cpu  (= eventdc
-        train --config configs/cpu-bench/ognidc-cpu.yaml)
-      source: /work/main/runs/cpu-bench/ognidc-cpu/checkpoints/best.pt
+      command: python benchmarks/cpu_bench.py train --only ognidc-cpu --steps 2000
+        --seed 0  (= eventdc train --config configs/cpu-bench/ognidc-cpu.yaml train.steps=2000
+        seed=0)
+      source: /work/main/runs/cpu-bench/ognidc-cpu/checkpoints/last.pt
       config_name: cpu-bench-ognidc-cpu
       data:
         dataset: eventdc
@@ -215,42 +254,55 @@ weights:
         representation:
           name: voxel
           num_bins: 5
-      steps: 800
+      steps: 2000
       ema: false
-      git: c189deb346ed4a924ef81cfae11844ea84fc75dc
-      time: '2026-12-13T10:27:22Z'
+      git: d01144b660eed205ace59db8b7d9287821e22c2c+dirty
+      time: '2026-12-17T01:23:31Z'
     test_metrics:
-      command: python benchmarks/cpu_bench.py eval --only ognidc-cpu
+      command: python benchmarks/cpu_bench.py eval --only ognidc-cpu --steps 2000
+        --seed 0
       all:
-        rmse_mm: 4434.318097646867
-        mae_mm: 1799.5481209898205
-        irmse_per_km: 11820.087897233114
-        imae_per_km: 480.5405555148
-        rel: 0.16610588776544769
-        delta_1_05: 39.57152191596859
-        delta_1_10: 61.15990942217209
-        delta_1_15: 73.46476469326713
-        delta_1_25: 84.86836790452992
+        rmse_mm: 2874.7304922067015
+        mae_mm: 1122.4318379189783
+        irmse_per_km: 2333.694380881727
+        imae_per_km: 115.6592493577877
+        rel: 0.08259007831880806
+        sq_rel: 0.06823351152095493
+        silog: 0.16513227229849126
+        log_mae: 0.07446660273808053
+        log_rmse: 0.16681921484293508
+        delta_1_05: 68.18960903598068
+        delta_1_10: 80.9760809519545
+        delta_1_15: 86.63011247544546
+        delta_1_25: 92.01637034519631
         num_images: 400
       dynamic:
-        rmse_mm: 6360.243761152908
-        mae_mm: 3298.8626392997453
-        irmse_per_km: 9644.615559060436
-        imae_per_km: 897.1874297924214
-        rel: 0.2887404899853641
-        delta_1_05: 30.14026675631914
-        delta_1_10: 48.369905375686166
-        delta_1_15: 59.31492195660638
-        delta_1_25: 71.74087351237871
+        rmse_mm: 4112.378429742338
+        mae_mm: 2031.2259477158286
+        irmse_per_km: 1619.6711783402213
+        imae_per_km: 103.62147601853127
+        rel: 0.2213548800936486
+        sq_rel: 0.32514883619032164
+        silog: 0.2598348867875349
+        log_mae: 0.15879337364627924
+        log_rmse: 0.28837240043731005
+        delta_1_05: 49.47362000123067
+        delta_1_10: 65.61939562407065
+        delta_1_15: 72.73868261851132
+        delta_1_25: 80.19352798817336
         num_images: 400
       static:
-        rmse_mm: 4467.743295918062
-        mae_mm: 1836.4524715803866
-        irmse_per_km: 8276.714918143927
-        imae_per_km: 329.58346386091426
-        rel: 0.14668033853354312
-        delta_1_05: 40.44163685613391
-        delta_1_10: 62.67309072291869
-        delta_1_15: 75.25985661618674
-        delta_1_25: 86.6263956614448
+        rmse_mm: 2835.4818068651493
+        mae_mm: 1118.142328820907
+        irmse_per_km: 1699.290634268214
+        imae_per_km: 98.5508556842699
+        rel: 0.060948774094362675
+        sq_rel: 0.025059247353122767
+        silog: 0.12994355806005986
+        log_mae: 0.06181871682660928
+        log_rmse: 0.13244979009282032
+        delta_1_05: 70.54287785259383
+        delta_1_10: 82.84545544379321
+        delta_1_15: 88.3937043547924
+        delta_1_25: 93.6692077135711
         num_images: 400
