@@ -103,6 +103,14 @@ def run_name(method: str, steps: int | None = None, seed: int = 0) -> str:
     return name
 
 
+def run_steps(run: str) -> int:
+    """The steps a run trains for: its ``.stepsN`` suffix, else the protocol's."""
+    for part in run.split(".")[1:]:
+        if part.startswith("steps"):
+            return int(part[len("steps"):])
+    return protocol_steps(method_of(run))
+
+
 def _finished_step(run: str) -> int:
     from eventdc.checkpoint import load_checkpoint
 
@@ -178,10 +186,10 @@ def cmd_eval_worker(args) -> None:
     against the other)."""
     import torch
 
-    from eventdc.runtime.data import build_eval_dataset
-    from eventdc.runtime.scoring import evaluate_at_caps, load_method
     from eventdc.io import write_text
     from eventdc.metrics import write_json
+    from eventdc.runtime.data import build_eval_dataset
+    from eventdc.runtime.scoring import evaluate_at_caps, load_method
 
     torch.set_num_threads(1)
     cache: dict[str, CachedDataset] = {}
@@ -197,10 +205,10 @@ def cmd_eval_worker(args) -> None:
                                   batch_size=4, progress=False)
         for cap, results in by_cap.items():
             write_json(result_path(run, args.test_set, cap), results)
-        if method_name in TRAINED and (RUNS / run / "val_history.json").is_file():
-            write_text(RESULTS / f"{run}.val_history.json", (RUNS / run / "val_history.json").read_text())
             region = "lidar_fov" if cap == "80m" else "all"
             lines.append(f"{run} [{args.test_set}, {cap}]: {region} {results[region]['rmse_mm']:.0f} mm")
+        if method_name in TRAINED and (RUNS / run / "val_history.json").is_file():
+            write_text(RESULTS / f"{run}.val_history.json", (RUNS / run / "val_history.json").read_text())
     print("\n".join(lines))
 
 
@@ -268,6 +276,10 @@ def cmd_eval(args) -> None:
         runs = [run_name(m, args.steps, args.seed) if m in TRAINED else m for m in args.only]
     else:
         runs = [*_runs_on_disk(), *NON_LEARNED]
+    unfinished = [r for r in runs if method_of(r) in TRAINED and _finished_step(r) < run_steps(r)]
+    for r in unfinished:  # its last.pt is an intermediate checkpoint: scoring it would be wrong
+        _log(f"{r}: not scored, training unfinished ({_finished_step(r)} of {run_steps(r)} steps)")
+    runs = [r for r in runs if r not in unfinished]
     for test_set in args.sets:
         _pool(args.jobs, _eval_group, [(g, test_set) for g in _groups(runs, args.jobs)])
 

@@ -66,3 +66,13 @@ def test_groups_balance_the_cost(cpu_bench):
     cost = lambda g: sum(cpu_bench.TRAINED.get(m, 0.3) for m in g)
     assert sorted(m for g in groups for m in g) == sorted(["nlspn-cpu", "lpnet-cpu", "eventdc-tiny", "s2d-cpu", "nearest"])
     assert abs(cost(groups[0]) - cost(groups[1])) <= max(cpu_bench.TRAINED.values())
+
+
+def test_eval_skips_runs_still_training(cpu_bench, monkeypatch):
+    steps = cpu_bench.protocol_steps("eventdc-tiny")
+    assert cpu_bench.run_steps("eventdc-tiny") == steps and cpu_bench.run_steps("cspn-cpu.steps8000.seed1") == 8000
+    monkeypatch.setattr(cpu_bench, "_finished_step", lambda run: steps - 250)  # an intermediate last.pt
+    scored = []
+    monkeypatch.setattr(cpu_bench, "_eval_group", lambda item: scored.append(item) or "")
+    cpu_bench.main(["eval", "--jobs", "1", "--only", "eventdc-tiny", "nearest", "--sets", "blur"])
+    assert scored == [(("nearest",), "blur")]
