@@ -24,6 +24,8 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from eventdc.losses import misaligned_points
+
 ROOT = Path(__file__).resolve().parents[1]
 RUNS = ROOT / "runs" / "cpu-bench"
 DATA = ROOT / "data" / "cpu-bench" / "fullsyn-cpu"
@@ -31,15 +33,9 @@ REGIONS = ("lidar_fov", "lidar_fov_dynamic", "dynamic", "static")
 MAX_DEPTH_M = 80.0
 
 
-def misaligned(sparse: torch.Tensor, gt: torch.Tensor) -> torch.Tensor:
-    """Sparse points whose depth is off the GT at their pixel by more than max(0.5 m, 5 %)."""
-    has = (sparse > 0) & (gt > 0)
-    return has & ((sparse - gt).abs() > torch.clamp(0.05 * gt, min=0.5))
-
-
 def drop_misaligned(item: dict) -> dict:
     s = item["sparse"]
-    return {"sparse": torch.where(misaligned(s, item["gt"]), torch.zeros_like(s), s)}
+    return {"sparse": torch.where(misaligned_points(s, item["gt"]), torch.zeros_like(s), s)}
 
 
 def aligned(item: dict) -> dict:
@@ -76,7 +72,7 @@ def point_shares(items: list[dict]) -> dict[str, float]:
     counts = {"moving": [0, 0], "static": [0, 0]}
     for item in items:
         has = (item["sparse"] > 0) & (item["gt"] > 0) & (item["gt"] <= MAX_DEPTH_M)
-        off = misaligned(item["sparse"], item["gt"]) & has
+        off = misaligned_points(item["sparse"], item["gt"]) & has
         moving = item["motion"] > 0
         for name, region in (("moving", moving), ("static", ~moving)):
             counts[name][0] += int((off & region).sum())

@@ -53,12 +53,11 @@ def cmd_data(args) -> None:
     subprocess.run(cmd, check=True, cwd=ROOT)
 
 
-def _train(item: tuple[str, int]) -> str:
-    name, seed = item
-    run = RUNS / f"{name}.seed{seed}"
+def train_run(config: Path, run: Path, name: str, seed: int) -> str:
+    """``eventdc train`` of ``config`` at ``seed`` into ``run`` (resumed from its last checkpoint)."""
     last = run / "checkpoints" / "last.pt"
-    cmd = EVENTDC_CLI + ["train", "--config", str(CONFIGS / f"{name}.yaml"), "--no-progress", f"seed={seed}",
-                         f"out_dir={run.relative_to(ROOT)}", f"name=pilot-{name}.seed{seed}"]
+    cmd = EVENTDC_CLI + ["train", "--config", str(config), "--no-progress", f"seed={seed}",
+                         f"out_dir={run.relative_to(ROOT)}", f"name={name}"]
     if last.is_file():
         cmd.append("--resume")
     run.mkdir(parents=True, exist_ok=True)
@@ -67,6 +66,11 @@ def _train(item: tuple[str, int]) -> str:
     if code:
         raise SystemExit(f"{run.name}: training failed (exit {code}); see {run / 'train.log'}")
     return f"{run.name}: done"
+
+
+def _train(item: tuple[str, int]) -> str:
+    name, seed = item
+    return train_run(CONFIGS / f"{name}.yaml", RUNS / f"{name}.seed{seed}", f"pilot-{name}.seed{seed}", seed)
 
 
 def cmd_train(args) -> None:

@@ -119,3 +119,65 @@ def test_residual_head_trust_learns_to_move_a_wrong_point():
         out = model(x)
     assert (out["lidar_trust"][:, 0, 16, 16] < 0.5).all()
     assert (abs(out["pred"][:, 0, 16, 16] - 10.0) < 15.0).all()  # moved most of the way from 40 m
+
+
+
+def test_misalignment_gate_drops_the_points_it_finds_misaligned():
+    """At initialisation the gate keeps every point (the output equals the ungated model's); with a
+    point's misalignment probability above the gate, the fill, the blend and the anchors lose it."""
+    torch.manual_seed(0)
+    x = _sample(b=1, h=32, w=32, density=0.0)
+    x["sparse"][0, 0, 4, 4], x["sparse"][0, 0, 20, 20] = 5.0, 30.0
+    plain = build_model("eventdc-tiny").eval()
+    gated = build_model("eventdc-tiny", misalignment_gate=0.3).eval()
+    shared = {k: v for k, v in plain.state_dict().items() if not k.startswith("residual_head.out.")}
+    gated.load_state_dict(shared, strict=False)
+    with torch.no_grad():
+        out = gated.residual_head.out
+        keep = [0, 1] + list(range(3, out.out_channels))  # the ungated head's channels
+        out.weight[:, keep] = plain.residual_head.out.weight
+        out.bias[keep] = plain.residual_head.out.bias
+        torch.testing.assert_close(gated(x)["pred"], plain(x)["pred"])
+        assert float(gated(x)["misalignment"].max()) == pytest.approx(float(torch.sigmoid(torch.tensor(-4.0))))
+        out.bias[2] = 4.0  # every point now misaligned with probability 0.98 > 0.3
+        res = gated(x)
+    # No point is left: the image has no fill, and the output is softplus(0) everywhere, LiDAR pixels too.
+    torch.testing.assert_close(res["pred"], torch.full_like(res["pred"], float(
+        torch.nn.functional.softplus(torch.tensor(0.0))) * gated.config.depth_scale))
+    assert float(res["lidar_trust"].max()) == 0.0
+
+
+def test_misalignment_gate_is_checked():
+    from eventdc.errors import EventDCError
+
+    for bad in ({"misalignment_gate": 1.0}, {"misalignment_gate": -0.1}, {"misalignment_gate": 0.3, "head": "paper"},
+                {"point_fallback": 4}, {"point_fallback": -1}, {"point_fallback": 5, "head": "paper"}):
+        with pytest.raises(EventDCError, match="misalignment_gate|point_fallback"):
+            build_model("eventdc-tiny", **bad)
+
+
+def test_closest_in_window_closed_form():
+    from eventdc.models.propagation import closest_in_window
+
+    sparse = torch.zeros(1, 1, 5, 7)
+    sparse[0, 0, 2, 2], sparse[0, 0, 2, 3], sparse[0, 0, 0, 6] = 30.0, 10.0, 20.0
+    closest = closest_in_window(sparse, 3)[0, 0].tolist()
+    assert closest[2][2] == pytest.approx(10.0)  # the far point's window holds the near one
+    assert closest[2][4] == pytest.approx(10.0) and closest[1][1] == pytest.approx(30.0)  # (1, 1): only 30 m
+    assert closest[1][5] == pytest.approx(20.0) and closest[4][0] == 0.0  # no point in the window: 0
+    torch.testing.assert_close(closest_in_window(sparse, 1), sparse)  # a 1x1 window is the input
+
+
+def test_point_fallback_sends_a_distrusted_point_to_its_closest_neighbour():
+    """With point_fallback a measured pixel's base depth is the closest point of its window: a distrusted
+    far point next to a near one takes the near depth, where the default head returns the point itself."""
+    torch.manual_seed(0)
+    x = _sample(b=1, h=32, w=32, density=0.0)
+    x["sparse"][0, 0, 10, 10], x["sparse"][0, 0, 10, 12] = 40.0, 8.0
+    for k, expected in ((0, 40.0), (5, 8.0)):
+        model = build_model("eventdc-tiny", point_fallback=k, propagation_steps=0).eval()
+        with torch.no_grad():
+            model.residual_head.out.bias[1] = -30.0  # distrust every point
+            out = model(x)
+        assert float(out["pred"][0, 0, 10, 10]) == pytest.approx(expected, rel=1e-4)
+        assert float(out["pred"][0, 0, 10, 12]) == pytest.approx(8.0, rel=1e-4)  # the near point is its own closest

@@ -99,3 +99,43 @@ def test_loss_units_and_depth_cap_closed_form():
     for bad in ({"unit_m": 0}, {"max_depth_m": -1}, {"w_re": float("nan")}, {"unit_m": "ten"}):
         with pytest.raises(EventDCError, match="loss"):
             build_loss(bad)
+
+
+def test_misaligned_points_threshold_is_max_of_half_a_metre_and_five_percent():
+    from eventdc.losses import misaligned_points
+
+    gt = torch.tensor([[[[4.0, 4.0, 40.0, 40.0, 40.0, 0.0]]]])
+    sparse = torch.tensor([[[[4.4, 4.6, 41.9, 42.1, 0.0, 9.0]]]])
+    # 0.4 m < 0.5 m; 0.6 m > 0.5 m; 1.9 m < 2 m (5 % of 40); 2.1 m > 2 m; no point; no GT.
+    assert misaligned_points(sparse, gt).flatten().tolist() == [False, True, False, True, False, False]
+
+
+
+def test_misalignment_loss_closed_form_and_selection():
+    from eventdc.losses import misalignment_loss
+
+    gt = torch.full((2, 1, 1, 4), 10.0)
+    sparse = torch.tensor([[[[10.0, 20.0, 0.0, 10.0]]], [[[10.0, 0.0, 0.0, 0.0]]]])
+    prob = torch.tensor([[[[0.2, 0.75, 0.9, 0.5]]], [[[0.5, 0.1, 0.1, 0.1]]]])
+    valid = gt > 0
+    valid[0, 0, 0, 3] = False  # a point without GT is not supervised
+    # Image 0: an aligned point at 0.2 and a misaligned one at 0.75; image 1: one aligned point at 0.5.
+    image0 = (-torch.log(torch.tensor(0.8)) - torch.log(torch.tensor(0.75))) / 2
+    image1 = -torch.log(torch.tensor(0.5))
+    assert float(misalignment_loss(prob, sparse, gt, valid)) == pytest.approx(float(image0 + image1) / 2)
+    assert float(misalignment_loss(prob, torch.zeros_like(sparse), gt, valid)) == 0.0  # no point: no term
+
+
+def test_misalignment_term_follows_the_weight_and_needs_the_model_output():
+    gt = torch.full((1, 1, 2, 2), 10.0)
+    sample = {"gt": gt, "sparse": torch.tensor([[[[10.0, 30.0], [0.0, 0.0]]]])}
+    out = {"pred": gt.clone(), "misalignment": torch.tensor([[[[0.5, 0.5], [0.0, 0.0]]]])}
+    total, terms = build_loss({"w_str": 0, "w_mot": 0, "w_mis": 2.0})(out, sample)
+    assert float(terms["mis"]) == pytest.approx(float(-torch.log(torch.tensor(0.5))))
+    assert float(total) == pytest.approx(2 * float(terms["mis"]))  # L_re is 0
+    _, terms = build_loss({"w_str": 0, "w_mot": 0, "w_mis": 2.0})({"pred": gt.clone()}, sample)
+    assert "mis" not in terms  # a model without the gate (a baseline) has no such term
+    with pytest.raises(EventDCError, match="sparse"):
+        build_loss({"w_str": 0, "w_mot": 0, "w_mis": 1.0})(out, {"gt": gt})
+    with pytest.raises(EventDCError, match="w_mis"):
+        build_loss({"w_mis": -1})

@@ -1,4 +1,4 @@
-"""EventDC's losses (docs/model.md, "Losses"): ``L = L_re + w_str·L_str + w_mot·L_mot``.
+"""EventDC's losses (docs/model.md, "Losses"): ``L = L_re + w_str·L_str + w_mot·L_mot (+ w_mis·L_mis)``.
 
 ``build_loss(config)`` gives a module called as ``loss(output, sample) -> (total, terms)``, where
 ``output`` is a model's dict and ``sample`` the batch dict (``gt``, optional ``valid``). Terms whose
@@ -13,6 +13,11 @@ the far field then dominates the loss (pixels beyond 50 m, 7 % of them, carried 
 error on fullsyn-cpu) and ``L_str`` is negligible beside it. ``unit_m`` measures the depth errors of
 ``L_re`` and ``L_mot`` in that unit instead, and ``max_depth_m`` leaves GT beyond it unsupervised
 (KITTI's GT stops at 80 m). docs/training.md gives the cpu-bench choice.
+
+``L_mis`` (ours, beyond the paper; off by default) trains a model's ``misalignment`` output (the residual
+head's per-point probability that a LiDAR point is off the GT at its pixel, which its misalignment
+gate uses) by binary cross-entropy against the GT's answer. The dense loss alone gives it no usable
+signal: the few misaligned points of a moving object are a small term (docs/model.md).
 """
 
 from __future__ import annotations
@@ -34,9 +39,10 @@ class LossConfig:
     w_mot: float = 0.1
     unit_m: float = 1.0  # depth errors in this unit (m); the paper: metres
     max_depth_m: float = 0.0  # > 0: GT beyond this depth is not supervised; 0: every valid pixel
+    w_mis: float = 0.0  # > 0: train output["misalignment"] against each point's misalignment (L_mis)
 
     def validate(self) -> "LossConfig":
-        for name in ("w_re", "w_str", "w_mot", "max_depth_m"):
+        for name in ("w_re", "w_str", "w_mot", "max_depth_m", "w_mis"):
             value = getattr(self, name)
             if not math.isfinite(value) or value < 0:
                 raise EventDCError(f"loss.{name} must be a finite number >= 0, got {value}")
@@ -97,6 +103,30 @@ def motion_loss(pred: Tensor, gt: Tensor, valid: Tensor, motion_mask: Tensor) ->
     return _per_image_mean(err * err + err.abs(), (valid & moving).float())
 
 
+# A LiDAR point is misaligned when its depth is off the GT at its pixel by more than this: 0.5 m, or 5 %
+# of the depth where that is larger (a moving object's or a depth edge's displaced point, not noise).
+MISALIGNED_ABS_M = 0.5
+MISALIGNED_REL = 0.05
+
+
+def misaligned_points(sparse: Tensor, gt: Tensor) -> Tensor:
+    """Sparse points (metres, 0 = none) with GT whose depth is off the GT at their pixel by more than
+    max(0.5 m, 5 %), as a bool map of ``sparse``'s shape."""
+    has = (sparse > 0) & (gt > 0)
+    return has & ((sparse - gt).abs() > torch.clamp(MISALIGNED_REL * gt, min=MISALIGNED_ABS_M))
+
+
+def misalignment_loss(prob: Tensor, sparse: Tensor, gt: Tensor, valid: Tensor) -> Tensor:
+    """``L_mis``: binary cross-entropy of the per-point misalignment probability against
+    :func:`misaligned_points`, over the sparse points with valid GT; per image, then over the batch.
+    Depths in metres."""
+    points = (sparse > 0) & valid
+    target = misaligned_points(sparse, gt).to(prob.dtype)
+    p = prob.clamp(1e-6, 1 - 1e-6)  # log(0) at a point the model is certain about
+    bce = -(target * torch.log(p) + (1 - target) * torch.log(1 - p))
+    return _per_image_mean(bce, points.float())
+
+
 class EventDCLoss(nn.Module):
     def __init__(self, config: LossConfig):
         super().__init__()
@@ -111,9 +141,13 @@ class EventDCLoss(nn.Module):
         cfg = self.config
         if cfg.max_depth_m > 0:
             valid = valid & (gt <= cfg.max_depth_m)
+        terms: dict[str, Tensor] = {}
+        if cfg.w_mis and output.get("misalignment") is not None:
+            if "sparse" not in sample:
+                raise EventDCError("loss.w_mis needs the batch's 'sparse' depth")
+            terms["mis"] = misalignment_loss(output["misalignment"], sample["sparse"], gt, valid)
         if cfg.unit_m != 1.0:
             pred, gt = pred / cfg.unit_m, gt / cfg.unit_m
-        terms: dict[str, Tensor] = {}
         if cfg.w_re:
             terms["re"] = reconstruction_loss(pred, gt, valid)
         if cfg.w_str and output.get("aligned_rgb"):
@@ -124,14 +158,14 @@ class EventDCLoss(nn.Module):
             raise EventDCError("every loss term is off or inapplicable to this model's output")
         for name, value in (output.get("aux_losses") or {}).items():
             terms[f"aux_{name}"] = value
-        weights = {"re": cfg.w_re, "str": cfg.w_str, "mot": cfg.w_mot}
+        weights = {"re": cfg.w_re, "str": cfg.w_str, "mot": cfg.w_mot, "mis": cfg.w_mis}
         total = sum(weights.get(k, 1.0) * v for k, v in terms.items())
         return total, {k: v.detach() for k, v in terms.items()}
 
 
 def build_loss(config: dict | LossConfig | None = None) -> EventDCLoss:
-    """Loss from a config dict (``{w_re, w_str, w_mot, unit_m, max_depth_m}``; a weight of 0 turns that
-    term off)."""
+    """Loss from a config dict (``{w_re, w_str, w_mot, w_mis, unit_m, max_depth_m}``; a weight of 0
+    turns that term off)."""
     if isinstance(config, LossConfig):
         return EventDCLoss(config.validate())
     config = dict(config or {})
@@ -146,4 +180,5 @@ def build_loss(config: dict | LossConfig | None = None) -> EventDCLoss:
     return EventDCLoss(LossConfig(**values).validate())
 
 
-__all__ = ["LossConfig", "build_loss", "reconstruction_loss", "structure_loss", "motion_loss"]
+__all__ = ["LossConfig", "build_loss", "reconstruction_loss", "structure_loss", "motion_loss", "misalignment_loss",
+           "misaligned_points"]

@@ -46,6 +46,12 @@ class EventDCConfig:
     guide_channels: int = 16  # residual head: width of its guidance (at H/2, from the full-resolution input)
     propagation_steps: int = 0  # residual head: convex propagation steps after the replacement
     lidar_trust: bool = True  # residual head: learn how much to trust each LiDAR point (False: keep all)
+    # Residual head: > 0 predicts each point's probability of being misaligned (loss.w_mis trains it) and
+    # drops the points above this probability before the fill (ours; docs/model.md, "Misalignment gate").
+    misalignment_gate: float = 0.0
+    # Residual head: k > 0 starts a measured pixel's correction from the closest point of its k×k window
+    # (odd k), so that a distrusted point takes its nearest neighbour's depth (ours; docs/model.md).
+    point_fallback: int = 0
     # Ablation switches (the paper's variants i-ix) and the early-fusion control.
     use_events: bool = True
     event_fusion: str = "modulate"  # "early": events as extra RGB-encoder input channels, no EMA/LDF
@@ -67,6 +73,12 @@ class EventDCConfig:
             raise EventDCError(f"strides must be 1 or 2, got {self.strides}, stem_stride {self.stem_stride}")
         if self.head not in HEADS:
             raise EventDCError(f"unknown head {self.head!r} (choose from {', '.join(HEADS)})")
+        if not 0.0 <= self.misalignment_gate < 1.0:
+            raise EventDCError(f"misalignment_gate must be in [0, 1), got {self.misalignment_gate}")
+        if self.point_fallback < 0 or (self.point_fallback and self.point_fallback % 2 == 0):
+            raise EventDCError(f"point_fallback must be 0 or an odd window size, got {self.point_fallback}")
+        if (self.misalignment_gate or self.point_fallback) and self.head != "residual":
+            raise EventDCError("misalignment_gate and point_fallback need head='residual'")
         if self.head == "residual" and (self.guide_channels < 1 or self.propagation_steps < 0):
             raise EventDCError(f"residual head needs guide_channels >= 1 and propagation_steps >= 0, got "
                                f"{self.guide_channels} and {self.propagation_steps}")
@@ -125,7 +137,8 @@ class EventDC(nn.Module):
                 raise EventDCError(f"the residual head needs the first stage at stride <= 4, got {strides[0]}")
             guide_in = 3 + (cfg.event_channels if cfg.use_events else 0) + 3  # + sparse, validity, fill
             self.guide = GuideStem(guide_in, cfg.guide_channels)
-            self.residual_head = ResidualHead(chans[0], cfg.guide_channels, cfg.propagation_steps, cfg.lidar_trust)
+            self.residual_head = ResidualHead(chans[0], cfg.guide_channels, cfg.propagation_steps, cfg.lidar_trust,
+                                              cfg.misalignment_gate, cfg.point_fallback)
         else:
             n_up = _log2(strides[0]) if cfg.full_resolution_head else 0
             self.to_full = nn.ModuleList(_upsample(chans[0], chans[0], norm, 2) for _ in range(n_up))
@@ -187,6 +200,8 @@ class EventDC(nn.Module):
             out["pred"] = head["depth"] * cfg.depth_scale
             out["initial"] = head["initial"] * cfg.depth_scale
             out["lidar_trust"] = head["lidar_trust"]
+            if "misalignment" in head:
+                out["misalignment"] = head["misalignment"]
         else:
             for up in self.to_full:
                 d = up(d)

@@ -14,12 +14,14 @@ import torch
 import torch.nn.functional as F
 from torch import Tensor, nn
 
-from eventdc.models.propagation import closest_depth_fill, convex_propagate
+from eventdc.models.propagation import closest_depth_fill, closest_in_window, convex_propagate
 
 # Initial trust in a LiDAR point: sigmoid(3) = 0.95, so measured points start (almost) kept.
 LIDAR_TRUST_INIT = 3.0
 # Initial weight of the pixel's own initial depth in propagation (softmax logit; neighbours 0).
 CENTRE_LOGIT_INIT = 3.0
+# Initial misalignment probability of a point: sigmoid(-4) = 0.018, below any sensible gate.
+MISALIGNMENT_INIT = -4.0
 MAX_LOG_CORRECTION = 4.0  # |log(depth / fill)| at most this (a factor of e^4 = 55)
 MIN_DEPTH_UNITS = 1e-4  # floor of the output, in network units: strictly positive depth
 
@@ -51,15 +53,24 @@ class ResidualHead(nn.Module):
     and the propagation weights are predicted per full-resolution pixel (a depth-to-space of half-
     resolution features) from the decoder feature and the guidance. Without points in an image,
     ``softplus(r)`` replaces ``fill · exp(r)``. ``lidar_trust=False`` keeps every LiDAR point as is.
+    ``misalignment_gate=τ > 0`` adds a per-point probability that the point is misaligned (trained by
+    the loss's ``L_mis`` against the GT) and drops the points above τ before the fill, the blend and
+    the propagation anchors, so that a moving object's displaced return does not spread.
+    ``point_fallback=k > 0``: at a measured pixel the correction starts from the closest point of its
+    k×k window instead of the point itself, so that distrusting a point means taking its nearest
+    neighbour's depth (IP-Basic's rule, which a moving object's far misaligned returns lose to).
     """
 
     def __init__(self, decoder_channels: int, guide_channels: int, propagation_steps: int = 0,
-                 lidar_trust: bool = True):
+                 lidar_trust: bool = True, misalignment_gate: float = 0.0, point_fallback: int = 0):
         super().__init__()
         g = guide_channels
         self.propagation_steps = int(propagation_steps)
         self.lidar_trust = bool(lidar_trust)
-        self.n_out = 1 + int(self.lidar_trust) + (9 if self.propagation_steps else 0)
+        self.misalignment_gate = float(misalignment_gate)
+        self.point_fallback = int(point_fallback)
+        # Channels: correction, [trust], [misalignment], [9 propagation logits].
+        self.n_out = 1 + int(self.lidar_trust) + int(self.misalignment_gate > 0) + (9 if self.propagation_steps else 0)
         self.lateral = nn.Conv2d(decoder_channels, g, 1)
         self.body = nn.Sequential(nn.Conv2d(g, g, 3, padding=1), nn.ReLU(inplace=True))
         # Per full-resolution pixel from its 2x2 neighbourhood of H/2 cells (a 4x4 stride-2 transposed
@@ -70,6 +81,8 @@ class ResidualHead(nn.Module):
             self.out.bias.zero_()
             if self.lidar_trust:
                 self.out.bias[1] = LIDAR_TRUST_INIT
+            if self.misalignment_gate > 0:
+                self.out.bias[1 + int(self.lidar_trust)] = MISALIGNMENT_INIT
             if self.propagation_steps:
                 self.out.bias[-9] = CENTRE_LOGIT_INIT
 
@@ -81,10 +94,20 @@ class ResidualHead(nn.Module):
         out = self.out(x)  # B×n_out×H×W
         # A smooth bound: a hard clamp has no gradient once saturated and traps the pixel there.
         correction = MAX_LOG_CORRECTION * torch.tanh(out[:, :1] / MAX_LOG_CORRECTION)
-        initial = has_points * fill * torch.exp(correction) + (1 - has_points) * F.softplus(out[:, :1])
-        result = {}
         measured = (sparse > 0).to(sparse.dtype)
+        result = {}
+        if self.misalignment_gate > 0:
+            k = 1 + int(self.lidar_trust)
+            misaligned = torch.sigmoid(out[:, k:k + 1]) * measured
+            result["misalignment"] = misaligned
+            # A hard gate, so no gradient through it: the probability learns from L_mis alone.
+            measured = measured * (misaligned.detach() <= self.misalignment_gate).to(sparse.dtype)
+            sparse = sparse * measured
+            fill, has_points = closest_depth_fill(sparse)
         trust = torch.sigmoid(out[:, 1:2]) * measured if self.lidar_trust else measured
+        if self.point_fallback:
+            fill = torch.where(measured > 0, closest_in_window(sparse, self.point_fallback), fill)
+        initial = has_points * fill * torch.exp(correction) + (1 - has_points) * F.softplus(out[:, :1])
         initial = (1 - trust) * initial + trust * sparse
         result["initial"], result["lidar_trust"] = initial, trust
         depth = initial

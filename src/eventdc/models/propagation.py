@@ -41,6 +41,14 @@ def closest_depth_fill(sparse: Tensor, levels: int = 5) -> tuple[Tensor, Tensor]
     return depth, has_points
 
 
+def closest_in_window(sparse: Tensor, size: int) -> Tensor:
+    """The closest point of each pixel's ``size``×``size`` window of sparse depth (B×1×H×W, 0 = none;
+    0 where the window has no point): a max-pool of the inverse depth."""
+    inverse = torch.where(sparse > 0, 1.0 / sparse.clamp_min(1e-6), torch.zeros_like(sparse))
+    closest = F.max_pool2d(inverse, size, stride=1, padding=size // 2)
+    return torch.where(closest > 0, 1.0 / closest.clamp_min(1e-6), torch.zeros_like(closest))
+
+
 def convex_propagate(initial: Tensor, logits: Tensor, iterations: int, anchor: Tensor | None = None,
                      anchor_weight: Tensor | None = None) -> Tensor:
     """Spatial propagation whose every step is a convex combination (positive depths stay positive).

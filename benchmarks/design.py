@@ -1,0 +1,258 @@
+"""Design experiments after cpu-bench v2's first run (docs/benchmark.md, "Round 2"): the benchmark's
+training data and protocol, scored on its val split only, so that no test set steers the design.
+
+    python benchmarks/design.py data        # fullsyn-cpu's train + val scenes again, event_window=sweep
+    python benchmarks/design.py train --only eventdc-tiny-gate eventdc-tiny-sweep [--seed 0] [--jobs 2]
+    python benchmarks/design.py report      # -> runs/design/report.md
+
+Runs are configs/design/NAME.yaml at a seed: ``runs/design/NAME`` (seed 0) or ``NAME.seedS``. The
+report has three tables: the val RMSE of every design run beside cpu-bench's eventdc-tiny, its
+no-events twin and OGNI-DC (their committed val histories); how well each model's per-point score
+finds the misaligned LiDAR points (ROC AUC, by region); and, for a gated model, its val RMSE at other
+gates (the gate is a threshold at inference, so one training shows what dropping more or fewer points
+does). Scores are cached in benchmarks/results/design/, so the report rebuilds on a clone.
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime
+import json
+import os
+import platform
+import subprocess
+import sys
+import time
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+CONFIGS = ROOT / "configs" / "design"
+RUNS = ROOT / "runs" / "design"
+RESULTS = ROOT / "benchmarks" / "results" / "design"
+BENCH_RUNS = ROOT / "runs" / "cpu-bench"
+BENCH_RESULTS = ROOT / "benchmarks" / "results" / "cpu-bench"
+DATA = ROOT / "data" / "cpu-bench" / "fullsyn-cpu"
+SWEEP_DATA = ROOT / "data" / "cpu-bench" / "fullsyn-cpu-sweep"
+# fullsyn-cpu's train (0-239) and val (240-259) sequences; sequence k of a seed is the same scene anywhere.
+SWEEP_SYNTH = ["--seed", "0", "--sequences", "260", "--val-sequences", "20", "--test-sequences", "0",
+               "--frames-per-seq", "10", "event_window=sweep"]
+REFERENCES = ("eventdc-tiny", "eventdc-tiny.seed1", "eventdc-tiny-no-events", "eventdc-tiny-no-events.seed1",
+              "ognidc-cpu")
+REGIONS = ("lidar_fov", "lidar_fov_dynamic", "dynamic", "static")
+GATES = (0.15, 0.3, 0.6, 0.999)
+MAX_DEPTH_M = 80.0
+
+
+def _log(msg: str) -> None:
+    print(f"[{time.strftime('%H:%M:%S')}] {msg}", flush=True)
+
+
+def variants() -> list[str]:
+    return sorted(p.stem for p in CONFIGS.glob("[!_]*.yaml"))
+
+
+def cmd_data(args) -> None:
+    cmd = [sys.executable, "-m", "eventdc", "synth", "--preset", "fullsyn-cpu", "--out", str(SWEEP_DATA),
+           "--workers", str(args.workers), *SWEEP_SYNTH]
+    _log(" ".join(cmd[2:]))
+    subprocess.run(cmd, check=True, cwd=ROOT)
+
+
+def run_name(name: str, seed: int) -> str:
+    return name if seed == 0 else f"{name}.seed{seed}"
+
+
+def _train(item: tuple[str, int]) -> str:
+    from pilot import train_run  # benchmarks/pilot.py, beside this script
+
+    name, seed = item
+    run = run_name(name, seed)
+    return train_run(CONFIGS / f"{name}.yaml", RUNS / run, f"design-{run}", seed)
+
+
+def cmd_train(args) -> None:
+    unknown = sorted(set(args.only or []) - set(variants()))
+    if unknown:
+        raise SystemExit(f"unknown design variant(s) {unknown}; configs/design has {variants()}")
+    with ThreadPoolExecutor(args.jobs) as pool:
+        for message in pool.map(_train, [(n, args.seed) for n in (args.only or variants())]):
+            _log(message)
+
+
+def _history(run: str) -> list[dict] | None:
+    """A run's val history: the design run's own (copied to the results), else cpu-bench's committed one."""
+    own, kept = RUNS / run / "val_history.json", RESULTS / f"{run}.val_history.json"
+    if own.is_file():
+        from eventdc.io import write_text
+
+        write_text(kept, own.read_text())
+    for path in (kept, BENCH_RESULTS / f"{run}.val_history.json"):
+        if path.is_file():
+            return json.loads(path.read_text())
+    return None
+
+
+def _checkpoint(run: str) -> Path | None:
+    for path in (RUNS / run / "checkpoints" / "last.pt", BENCH_RUNS / run / "checkpoints" / "last.pt"):
+        if path.is_file():
+            return path
+    return None
+
+
+def roc_auc(score: np.ndarray, positive: np.ndarray) -> float:
+    """Area under the ROC curve of ``score`` for the ``positive`` labels (Mann-Whitney U, ties averaged)."""
+    order = np.argsort(score, kind="stable")
+    ranks = np.empty(len(score))
+    sorted_scores = score[order]
+    # Average ranks over ties, so that a constant score gives exactly 0.5.
+    _, first, counts = np.unique(sorted_scores, return_index=True, return_counts=True)
+    average = first + (counts + 1) / 2.0
+    ranks[order] = np.repeat(average, counts)
+    n_pos, n_neg = int(positive.sum()), int((~positive).sum())
+    if not n_pos or not n_neg:
+        return float("nan")
+    return float((ranks[positive].sum() - n_pos * (n_pos + 1) / 2) / (n_pos * n_neg))
+
+
+def _val_items(ckpt: Path, method) -> list[dict]:
+    """The val samples of the data a run was trained on (its config.yaml's data.root), decoded once."""
+    import yaml
+
+    from eventdc.runtime.data import build_eval_dataset
+
+    config = yaml.safe_load((ckpt.parents[1] / "config.yaml").read_text())
+    root = ROOT / config["data"]["root"]
+    dataset = build_eval_dataset(root, "val", method.data_config)
+    return [dataset[i] for i in range(len(dataset))]
+
+
+def detector_scores(run: str) -> dict | None:
+    """ROC AUC of the model's "this point is misaligned" score, on moving objects and elsewhere (cached)."""
+    import torch
+
+    from eventdc.losses import misaligned_points
+    from eventdc.runtime.scoring import load_method
+
+    cached = RESULTS / f"{run}.detector.json"
+    if cached.is_file():
+        return json.loads(cached.read_text())
+    ckpt = _checkpoint(run)
+    if ckpt is None:
+        return None
+    method = load_method(str(ckpt))
+    model = method.model.eval()
+    scores, labels, moving = [], [], []
+    with torch.no_grad():
+        for item in _val_items(ckpt, method):
+            out = model({k: item[k][None] for k in ("rgb", "sparse", "events")})
+            if "misalignment" not in out and "lidar_trust" not in out:
+                return None  # a model without a per-point score (a baseline)
+            score = out["misalignment"] if "misalignment" in out else 1 - out["lidar_trust"]
+            has = (item["sparse"] > 0) & (item["gt"] > 0) & (item["gt"] <= MAX_DEPTH_M)
+            scores.append(score[0][has].numpy())
+            labels.append(misaligned_points(item["sparse"], item["gt"])[has].numpy())
+            moving.append((item["motion"] > 0)[has].numpy())
+    s, y, m = (np.concatenate(v) for v in (scores, labels, moving))
+    result = {"score": "misalignment" if "misalignment" in out else "1 - lidar_trust"}
+    for name, sel in (("moving", m), ("static", ~m)):
+        result[name] = {"auc": roc_auc(s[sel], y[sel]), "misaligned_share": float(y[sel].mean()),
+                        "mean_score_misaligned": float(s[sel][y[sel]].mean()),
+                        "mean_score_aligned": float(s[sel][~y[sel]].mean())}
+    from eventdc.metrics import write_json
+
+    write_json(cached, result)
+    return result
+
+
+def gate_sweep(run: str) -> dict | None:
+    """Val RMSE by region of a gated model at each gate of ``GATES`` (cached)."""
+    from eventdc.metrics import write_json
+    from eventdc.runtime.scoring import evaluate, load_method
+
+    cached = RESULTS / f"{run}.gates.json"
+    if cached.is_file():
+        return json.loads(cached.read_text())
+    ckpt = _checkpoint(run)
+    if ckpt is None:
+        return None
+    method = load_method(str(ckpt))
+    head = getattr(method.model, "residual_head", None)
+    if head is None or not head.misalignment_gate:
+        return None
+    trained, items, result = head.misalignment_gate, _val_items(ckpt, method), {}
+    for gate in GATES:
+        head.misalignment_gate = gate
+        res = evaluate(method.model, items, event_channels=method.event_channels, max_depth=MAX_DEPTH_M,
+                       batch_size=4, progress=False)
+        result[f"{gate:g}"] = {r: res[r]["rmse_mm"] for r in REGIONS}
+    head.misalignment_gate = trained
+    result["trained_gate"] = trained
+    write_json(cached, result)
+    return result
+
+
+def cmd_report(args) -> None:
+    import torch
+
+    from eventdc.io import write_text
+
+    torch.set_num_threads(1)
+    design = sorted(p.name for p in RUNS.iterdir() if (p / "val_history.json").is_file()) if RUNS.is_dir() else []
+    design = sorted(set(design) | {p.name.split(".val_history")[0] for p in RESULTS.glob("*.val_history.json")})
+    runs = [*REFERENCES, *design]
+    stamp = f"{platform.machine()} CPU ({os.cpu_count()} cores), {datetime.date.today().isoformat()}"
+    lines = [f"Design round 2 (cpu-bench v2's val split, GT to 80 m, final weights): `python benchmarks/design.py "
+             f"report`, {stamp}. RMSE in mm; the first {len(REFERENCES)} rows are cpu-bench runs.", "",
+             "| run | steps | " + " | ".join(REGIONS) + " |", "|" + "---|" * (2 + len(REGIONS))]
+    for run in runs:
+        history = _history(run)
+        if history:
+            last = history[-1]
+            lines.append(f"| {run} | {last['step']} | " + " | ".join(
+                f"{last[f'{r}/rmse_mm']:.0f}" for r in REGIONS) + " |")
+    lines += ["", "How well a model's per-point score finds the misaligned LiDAR points (off the GT by more than "
+              "max(0.5 m, 5 %)): ROC AUC (0.5 = chance) and the mean score on misaligned / aligned points. The "
+              "score is the gate's misalignment probability, else 1 - the residual head's LiDAR trust.", "",
+              "| run | score | AUC moving | AUC static | moving: misaligned / aligned | static: misaligned / aligned |",
+              "|---|---|---|---|---|---|"]
+    for run in runs:
+        det = detector_scores(run) if _history(run) else None
+        if det:
+            mv, st = det["moving"], det["static"]
+            lines.append(f"| {run} | {det['score']} | {mv['auc']:.3f} | {st['auc']:.3f} | "
+                         f"{mv['mean_score_misaligned']:.2f} / {mv['mean_score_aligned']:.2f} | "
+                         f"{st['mean_score_misaligned']:.2f} / {st['mean_score_aligned']:.2f} |")
+    sweeps = {run: gate_sweep(run) for run in design}
+    sweeps = {k: v for k, v in sweeps.items() if v}
+    if sweeps:
+        lines += ["", "Gated models at other gates (a point is dropped when its misalignment probability exceeds "
+                  "the gate; 0.999 drops almost none). Val RMSE in mm.", "",
+                  "| run | gate | " + " | ".join(REGIONS) + " |", "|" + "---|" * (2 + len(REGIONS))]
+        for run, sweep in sweeps.items():
+            for gate in GATES:
+                row = sweep[f"{gate:g}"]
+                mark = " (trained)" if gate == sweep["trained_gate"] else ""
+                lines.append(f"| {run} | {gate:g}{mark} | " + " | ".join(f"{row[r]:.0f}" for r in REGIONS) + " |")
+    text = "\n".join(lines) + "\n"
+    write_text(RUNS / "report.md", text)
+    print(text)
+
+
+def main(argv: list[str] | None = None) -> None:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    sub = p.add_subparsers(dest="command", required=True)
+    sub.add_parser("data").add_argument("--workers", type=int, default=2)
+    t = sub.add_parser("train")
+    t.add_argument("--only", nargs="+", help="these variants (configs/design/NAME.yaml)")
+    t.add_argument("--seed", type=int, default=0)
+    t.add_argument("--jobs", type=int, default=2)
+    sub.add_parser("report")
+    args = p.parse_args(argv)
+    {"data": cmd_data, "train": cmd_train, "report": cmd_report}[args.command](args)
+
+
+if __name__ == "__main__":
+    main()

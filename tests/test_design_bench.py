@@ -1,0 +1,50 @@
+"""benchmarks/design.py: the detector's ROC AUC against the pairwise definition, and the design configs."""
+
+import importlib.util
+import itertools
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+@pytest.fixture(scope="module")
+def design():
+    spec = importlib.util.spec_from_file_location("design", ROOT / "benchmarks" / "design.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def _pairwise_auc(score, positive):
+    """P(score of a positive > score of a negative) + half the ties, over every pair (the definition)."""
+    pos, neg = score[positive], score[~positive]
+    wins = sum((p > n) + 0.5 * (p == n) for p, n in itertools.product(pos, neg))
+    return wins / (len(pos) * len(neg))
+
+
+def test_roc_auc_equals_the_pairwise_definition_with_ties(design):
+    rng = np.random.default_rng(0)
+    for _ in range(20):
+        score = rng.integers(0, 5, size=40).astype(float)  # many ties
+        positive = rng.random(40) < 0.3
+        assert design.roc_auc(score, positive) == pytest.approx(_pairwise_auc(score, positive))
+    assert design.roc_auc(np.ones(6), np.array([1, 0, 1, 0, 0, 0], bool)) == 0.5  # a constant score: chance
+    assert design.roc_auc(np.arange(4.0), np.array([0, 0, 1, 1], bool)) == 1.0
+    assert np.isnan(design.roc_auc(np.arange(3.0), np.zeros(3, bool)))  # no positive: undefined
+
+
+def test_design_configs_build_and_train_on_the_benchmark_data(design):
+    from eventdc.config import load_config
+    from eventdc.losses import build_loss
+    from eventdc.models import build_model
+
+    assert design.variants()
+    for name in design.variants():
+        cfg = load_config(design.CONFIGS / f"{name}.yaml")
+        assert cfg["train"]["steps"] == 2000 and cfg["val"]["region"] == "lidar_fov"  # cpu-bench's protocol
+        assert cfg["out_dir"] == f"runs/design/{name}"
+        build_model(cfg["model"]["name"], **cfg["model"].get("overrides", {}))
+        build_loss(cfg["loss"])
