@@ -6,11 +6,11 @@ training data and protocol, scored on its val split only, so that no test set st
     python benchmarks/design.py report      # -> runs/design/report.md
 
 Runs are configs/design/NAME.yaml at a seed: ``runs/design/NAME`` (seed 0) or ``NAME.seedS``. The
-report has three tables: the val RMSE of every design run beside cpu-bench's eventdc-tiny, its
+report has four tables: the val RMSE of every design run beside cpu-bench's eventdc-tiny, its
 no-events twin and OGNI-DC (their committed val histories); how well each model's per-point score
-finds the misaligned LiDAR points (ROC AUC, by region); and, for a gated model, its val RMSE at other
-gates (the gate is a threshold at inference, so one training shows what dropping more or fewer points
-does). Scores are cached in benchmarks/results/design/, so the report rebuilds on a clone.
+finds the misaligned LiDAR points (ROC AUC, by region); where each model's moving-object error lies
+relative to those points; and, for a gated model, its val RMSE at other gates (the gate is a
+threshold at inference, so one training shows what dropping more or fewer points does). Scores are cached in benchmarks/results/design/, so the report rebuilds on a clone.
 """
 
 from __future__ import annotations
@@ -41,6 +41,9 @@ SWEEP_SYNTH = ["--seed", "0", "--sequences", "260", "--val-sequences", "20", "--
                "--frames-per-seq", "10", "event_window=sweep"]
 REFERENCES = ("eventdc-tiny", "eventdc-tiny.seed1", "eventdc-tiny-no-events", "eventdc-tiny-no-events.seed1",
               "ognidc-cpu")
+# The reference runs that the detector and anatomy tables also diagnose (seed 0; the rest of their
+# rows is the val table).
+DIAGNOSED = ("eventdc-tiny", "eventdc-tiny-no-events", "ognidc-cpu")
 REGIONS = ("lidar_fov", "lidar_fov_dynamic", "dynamic", "static")
 GATES = (0.15, 0.3, 0.6, 0.999)
 MAX_DEPTH_M = 80.0
@@ -96,9 +99,14 @@ def _history(run: str) -> list[dict] | None:
 
 
 def _checkpoint(run: str) -> Path | None:
-    for path in (RUNS / run / "checkpoints" / "last.pt", BENCH_RUNS / run / "checkpoints" / "last.pt"):
-        if path.is_file():
-            return path
+    """A finished run's final weights (None while it trains: its last validation is short of its steps)."""
+    import yaml
+
+    for folder in (RUNS / run, BENCH_RUNS / run):
+        path, history = folder / "checkpoints" / "last.pt", folder / "val_history.json"
+        if path.is_file() and history.is_file():
+            steps = yaml.safe_load((folder / "config.yaml").read_text())["train"]["steps"]
+            return path if json.loads(history.read_text())[-1]["step"] >= steps else None
     return None
 
 
@@ -194,6 +202,53 @@ def gate_sweep(run: str) -> dict | None:
     return result
 
 
+def error_anatomy(run: str) -> dict | None:
+    """Where a model's moving-object error is (cached): the squared error on ``lidar_fov_dynamic`` (GT
+    to 80 m, pooled over the val split) within 2 px of a misaligned point, 3-6 px from one, and
+    farther; and how many misaligned points on moving objects lie behind / in front of their GT."""
+    import torch
+    import torch.nn.functional as F
+
+    from eventdc.losses import misaligned_points
+    from eventdc.metrics import lidar_fov_mask, write_json
+    from eventdc.runtime.scoring import load_method
+
+    cached = RESULTS / f"{run}.anatomy.json"
+    if cached.is_file():
+        return json.loads(cached.read_text())
+    ckpt = _checkpoint(run)
+    if ckpt is None:
+        return None
+    method = load_method(str(ckpt))
+    model = method.model.eval()
+    bands = {"within 2 px": [0.0, 0], "3-6 px": [0.0, 0], "farther": [0.0, 0]}
+    behind = in_front = 0
+    with torch.no_grad():
+        for item in _val_items(ckpt, method):
+            gt, sparse, moving = item["gt"], item["sparse"], item["motion"] > 0
+            fov = lidar_fov_mask(sparse[0].numpy())
+            if fov is None:
+                continue
+            pred = model({k: item[k][None] for k in ("rgb", "sparse", "events")})["pred"][0]
+            region = moving & (gt > 0) & (gt <= MAX_DEPTH_M) & torch.from_numpy(fov)[None]
+            off = misaligned_points(sparse, gt)
+            near2 = F.max_pool2d(off.float()[None], 5, 1, 2)[0] > 0
+            near6 = F.max_pool2d(off.float()[None], 13, 1, 6)[0] > 0
+            err2 = (pred - gt) ** 2
+            for name, sel in (("within 2 px", region & near2), ("3-6 px", region & near6 & ~near2),
+                              ("farther", region & ~near6)):
+                bands[name][0] += float(err2[sel].sum())
+                bands[name][1] += int(sel.sum())
+            behind += int((off & moving & (sparse > gt)).sum())
+            in_front += int((off & moving & (sparse < gt)).sum())
+    total_sse, total_px = sum(v[0] for v in bands.values()), sum(v[1] for v in bands.values())
+    result = {"bands": {k: {"pixel_share": n / max(1, total_px), "sse_share": e / max(1e-12, total_sse),
+                            "rmse_mm": 1000 * float(np.sqrt(e / max(1, n)))} for k, (e, n) in bands.items()},
+              "misaligned_moving_behind": behind, "misaligned_moving_in_front": in_front}
+    write_json(cached, result)
+    return result
+
+
 def cmd_report(args) -> None:
     import torch
 
@@ -209,7 +264,7 @@ def cmd_report(args) -> None:
              "| run | steps | " + " | ".join(REGIONS) + " |", "|" + "---|" * (2 + len(REGIONS))]
     for run in runs:
         history = _history(run)
-        if history:
+        if history and (_checkpoint(run) or not (RUNS / run).is_dir()):
             last = history[-1]
             lines.append(f"| {run} | {last['step']} | " + " | ".join(
                 f"{last[f'{r}/rmse_mm']:.0f}" for r in REGIONS) + " |")
@@ -218,13 +273,28 @@ def cmd_report(args) -> None:
               "score is the gate's misalignment probability, else 1 - the residual head's LiDAR trust.", "",
               "| run | score | AUC moving | AUC static | moving: misaligned / aligned | static: misaligned / aligned |",
               "|---|---|---|---|---|---|"]
-    for run in runs:
-        det = detector_scores(run) if _history(run) else None
+    diagnosed = [*DIAGNOSED, *design]
+    for run in diagnosed:
+        det = detector_scores(run)
         if det:
             mv, st = det["moving"], det["static"]
             lines.append(f"| {run} | {det['score']} | {mv['auc']:.3f} | {st['auc']:.3f} | "
                          f"{mv['mean_score_misaligned']:.2f} / {mv['mean_score_aligned']:.2f} | "
                          f"{st['mean_score_misaligned']:.2f} / {st['mean_score_aligned']:.2f} |")
+    anatomy = {run: error_anatomy(run) for run in diagnosed}
+    anatomy = {k: v for k, v in anatomy.items() if v}
+    if anatomy:
+        first = next(iter(anatomy.values()))
+        lines += ["", "Where the moving-object error is: the squared error on lidar_fov_dynamic (pooled over the val "
+                  "split) by distance to the nearest misaligned LiDAR point. Share of the pixels / share of the "
+                  "squared error / RMSE (mm) in each band. Of the misaligned points on moving objects, "
+                  f"{first['misaligned_moving_behind']} lie behind their GT (a background return on the object) and "
+                  f"{first['misaligned_moving_in_front']} in front of it.", "",
+                  "| run | within 2 px | 3-6 px | farther |", "|---|---|---|---|"]
+        for run, res in anatomy.items():
+            cells = [f"{b['pixel_share'] * 100:.0f} % / {b['sse_share'] * 100:.0f} % / {b['rmse_mm']:.0f}"
+                     for b in res["bands"].values()]
+            lines.append(f"| {run} | " + " | ".join(cells) + " |")
     sweeps = {run: gate_sweep(run) for run in design}
     sweeps = {k: v for k, v in sweeps.items() if v}
     if sweeps:
