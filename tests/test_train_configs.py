@@ -8,7 +8,7 @@ from eventdc.config import load_config
 from eventdc.models import list_models
 
 CONFIGS = sorted(p for p in (Path(__file__).resolve().parents[1] / "configs").glob("*/*.yaml")
-                 if not p.parent.name.startswith("_") and p.parent.name not in ("cpu-bench", "pilot"))
+                 if not p.parent.name.startswith("_") and p.parent.name not in ("cpu-bench", "pilot", "design"))
 PILOT = sorted((Path(__file__).resolve().parents[1] / "configs" / "pilot").glob("[!_]*.yaml"))
 BENCH = sorted((Path(__file__).resolve().parents[1] / "configs" / "cpu-bench").glob("[!_]*.yaml"))
 PRESETS = ("eventdc", "eventdc-half", "eventdc-quarter", "eventdc-effb0", "eventdc-tiny")
