@@ -16,8 +16,8 @@ error on fullsyn-cpu) and ``L_str`` is negligible beside it. ``unit_m`` measures
 
 ``L_mis`` (ours, beyond the paper; off by default) trains a model's ``misalignment`` output (the residual
 head's per-point probability that a LiDAR point is off the GT at its pixel, which its misalignment
-gate uses) by binary cross-entropy against the GT's answer. The dense loss alone gives it no usable
-signal: the few misaligned points of a moving object are a small term (docs/model.md).
+gate uses) by binary cross-entropy against the GT's answer. It is the probability's only training
+signal: the gate is a hard threshold, so no gradient of the depth loss reaches it (docs/model.md).
 """
 
 from __future__ import annotations

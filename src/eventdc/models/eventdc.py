@@ -47,10 +47,10 @@ class EventDCConfig:
     propagation_steps: int = 0  # residual head: convex propagation steps after the replacement
     lidar_trust: bool = True  # residual head: learn how much to trust each LiDAR point (False: keep all)
     # Residual head: > 0 predicts each point's probability of being misaligned (loss.w_mis trains it) and
-    # drops the points above this probability before the fill (ours; docs/model.md, "Misalignment gate").
+    # drops the points above this probability before the fill (ours; docs/model.md, "Misaligned LiDAR points").
     misalignment_gate: float = 0.0
     # Residual head: k > 0 starts a measured pixel's correction from the closest point of its k×k window
-    # (odd k), so that a distrusted point takes its nearest neighbour's depth (ours; docs/model.md).
+    # (odd k), so that a distrusted point takes its nearest neighbour's depth (ours; same section).
     point_fallback: int = 0
     # Ablation switches (the paper's variants i-ix) and the early-fusion control.
     use_events: bool = True
