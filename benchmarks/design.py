@@ -15,15 +15,13 @@ threshold at inference, so one training shows what dropping more or fewer points
 
 from __future__ import annotations
 
-import argparse
 import datetime
+import functools
 import json
 import os
 import platform
 import subprocess
 import sys
-import time
-from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import numpy as np
@@ -49,8 +47,8 @@ GATES = (0.15, 0.3, 0.6, 0.999)
 MAX_DEPTH_M = 80.0
 
 
-def _log(msg: str) -> None:
-    print(f"[{time.strftime('%H:%M:%S')}] {msg}", flush=True)
+# benchmarks/pilot.py, beside this script, has the suite plumbing; imported where needed, so that the
+# tests can load this file without benchmarks/ on the path.
 
 
 def variants() -> list[str]:
@@ -58,9 +56,11 @@ def variants() -> list[str]:
 
 
 def cmd_data(args) -> None:
+    from pilot import log
+
     cmd = [sys.executable, "-m", "eventdc", "synth", "--preset", "fullsyn-cpu", "--out", str(SWEEP_DATA),
            "--workers", str(args.workers), *SWEEP_SYNTH]
-    _log(" ".join(cmd[2:]))
+    log(" ".join(cmd[2:]))
     subprocess.run(cmd, check=True, cwd=ROOT)
 
 
@@ -69,7 +69,7 @@ def run_name(name: str, seed: int) -> str:
 
 
 def _train(item: tuple[str, int]) -> str:
-    from pilot import train_run  # benchmarks/pilot.py, beside this script
+    from pilot import train_run
 
     name, seed = item
     run = run_name(name, seed)
@@ -77,22 +77,14 @@ def _train(item: tuple[str, int]) -> str:
 
 
 def cmd_train(args) -> None:
-    unknown = sorted(set(args.only or []) - set(variants()))
-    if unknown:
-        raise SystemExit(f"unknown design variant(s) {unknown}; configs/design has {variants()}")
-    with ThreadPoolExecutor(args.jobs) as pool:
-        for message in pool.map(_train, [(n, args.seed) for n in (args.only or variants())]):
-            _log(message)
+    from pilot import train_variants
+
+    train_variants(CONFIGS, args, _train)
 
 
 def _history(run: str) -> list[dict] | None:
-    """A run's val history: the design run's own (copied to the results), else cpu-bench's committed one."""
-    own, kept = RUNS / run / "val_history.json", RESULTS / f"{run}.val_history.json"
-    if own.is_file():
-        from eventdc.io import write_text
-
-        write_text(kept, own.read_text())
-    for path in (kept, BENCH_RESULTS / f"{run}.val_history.json"):
+    """A run's val history: the design run's (as kept in the results), else cpu-bench's committed one."""
+    for path in (RESULTS / f"{run}.val_history.json", BENCH_RESULTS / f"{run}.val_history.json"):
         if path.is_file():
             return json.loads(path.read_text())
     return None
@@ -126,105 +118,103 @@ def roc_auc(score: np.ndarray, positive: np.ndarray) -> float:
 
 
 def _val_items(ckpt: Path, method) -> list[dict]:
-    """The val samples of the data a run was trained on (its config.yaml's data.root), decoded once."""
+    """The val samples of the data a run was trained on (its config.yaml's data.root), decoded once per
+    folder and data config for the whole report (the diagnoses of every run share them)."""
     import yaml
 
+    config = yaml.safe_load((ckpt.parents[1] / "config.yaml").read_text())
+    return _decoded_val(str(ROOT / config["data"]["root"]), json.dumps(method.data_config, sort_keys=True))
+
+
+@functools.lru_cache(maxsize=2)  # the benchmark's data and the sweep re-render: ~0.3 GB each
+def _decoded_val(root: str, data_config: str) -> list[dict]:
     from eventdc.runtime.data import build_eval_dataset
 
-    config = yaml.safe_load((ckpt.parents[1] / "config.yaml").read_text())
-    root = ROOT / config["data"]["root"]
-    dataset = build_eval_dataset(root, "val", method.data_config)
+    dataset = build_eval_dataset(root, "val", json.loads(data_config))
     return [dataset[i] for i in range(len(dataset))]
 
 
-def detector_scores(run: str) -> dict | None:
-    """ROC AUC of the model's "this point is misaligned" score, on moving objects and elsewhere (cached)."""
-    import torch
-
-    from eventdc.losses import misaligned_points
+def _diagnosis(run: str, kind: str, compute) -> dict | None:
+    """``compute(method, items)`` of a finished run, cached as ``RESULTS/RUN.KIND.json``; ``items()``
+    decodes the val samples. None for a run still training or one ``compute`` does not apply to."""
+    from eventdc.metrics import write_json
     from eventdc.runtime.scoring import load_method
 
-    cached = RESULTS / f"{run}.detector.json"
+    cached = RESULTS / f"{run}.{kind}.json"
     if cached.is_file():
         return json.loads(cached.read_text())
     ckpt = _checkpoint(run)
     if ckpt is None:
         return None
     method = load_method(str(ckpt))
+    result = compute(method, lambda: _val_items(ckpt, method))
+    if result is not None:
+        write_json(cached, result)
+    return result
+
+
+def _detector(method, items) -> dict | None:
+    """ROC AUC of the model's "this point is misaligned" score, on moving objects and elsewhere."""
+    import torch
+
+    from eventdc.losses import misaligned_points
+
+    head = getattr(method.model, "residual_head", None)
+    if head is None:
+        return None  # no per-point score (a baseline, or the paper's head)
+    kind = "misalignment" if head.misalignment_gate else "1 - lidar_trust"
     model = method.model.eval()
     scores, labels, moving = [], [], []
     with torch.no_grad():
-        for item in _val_items(ckpt, method):
+        for item in items():
             out = model({k: item[k][None] for k in ("rgb", "sparse", "events")})
-            if "misalignment" not in out and "lidar_trust" not in out:
-                return None  # a model without a per-point score (a baseline)
-            score = out["misalignment"] if "misalignment" in out else 1 - out["lidar_trust"]
+            score = out["misalignment"] if head.misalignment_gate else 1 - out["lidar_trust"]
             has = (item["sparse"] > 0) & (item["gt"] > 0) & (item["gt"] <= MAX_DEPTH_M)
             scores.append(score[0][has].numpy())
             labels.append(misaligned_points(item["sparse"], item["gt"])[has].numpy())
             moving.append((item["motion"] > 0)[has].numpy())
     s, y, m = (np.concatenate(v) for v in (scores, labels, moving))
-    result = {"score": "misalignment" if "misalignment" in out else "1 - lidar_trust"}
+    result = {"score": kind}
     for name, sel in (("moving", m), ("static", ~m)):
         result[name] = {"auc": roc_auc(s[sel], y[sel]), "misaligned_share": float(y[sel].mean()),
                         "mean_score_misaligned": float(s[sel][y[sel]].mean()),
                         "mean_score_aligned": float(s[sel][~y[sel]].mean())}
-    from eventdc.metrics import write_json
-
-    write_json(cached, result)
     return result
 
 
-def gate_sweep(run: str) -> dict | None:
-    """Val RMSE by region of a gated model at each gate of ``GATES`` (cached)."""
-    from eventdc.metrics import write_json
-    from eventdc.runtime.scoring import evaluate, load_method
+def _gate_sweep(method, items) -> dict | None:
+    """Val RMSE by region of a gated model at each gate of ``GATES``."""
+    from eventdc.runtime.scoring import evaluate
 
-    cached = RESULTS / f"{run}.gates.json"
-    if cached.is_file():
-        return json.loads(cached.read_text())
-    ckpt = _checkpoint(run)
-    if ckpt is None:
-        return None
-    method = load_method(str(ckpt))
     head = getattr(method.model, "residual_head", None)
     if head is None or not head.misalignment_gate:
         return None
-    trained, items, result = head.misalignment_gate, _val_items(ckpt, method), {}
+    trained, samples, result = head.misalignment_gate, items(), {}
     for gate in GATES:
         head.misalignment_gate = gate
-        res = evaluate(method.model, items, event_channels=method.event_channels, max_depth=MAX_DEPTH_M,
+        res = evaluate(method.model, samples, event_channels=method.event_channels, max_depth=MAX_DEPTH_M,
                        batch_size=4, progress=False)
         result[f"{gate:g}"] = {r: res[r]["rmse_mm"] for r in REGIONS}
     head.misalignment_gate = trained
     result["trained_gate"] = trained
-    write_json(cached, result)
     return result
 
 
-def error_anatomy(run: str) -> dict | None:
-    """Where a model's moving-object error is (cached): the squared error on ``lidar_fov_dynamic`` (GT
-    to 80 m, pooled over the val split) within 2 px of a misaligned point, 3-6 px from one, and
-    farther; and how many misaligned points on moving objects lie behind / in front of their GT."""
+def _anatomy(method, items) -> dict:
+    """Where a model's moving-object error is: the squared error on ``lidar_fov_dynamic`` (GT to 80 m,
+    pooled over the val split) within 2 px of a misaligned point, 3-6 px from one, and farther; and
+    how many misaligned points on moving objects lie behind / in front of their GT."""
     import torch
     import torch.nn.functional as F
 
     from eventdc.losses import misaligned_points
-    from eventdc.metrics import lidar_fov_mask, write_json
-    from eventdc.runtime.scoring import load_method
+    from eventdc.metrics import lidar_fov_mask
 
-    cached = RESULTS / f"{run}.anatomy.json"
-    if cached.is_file():
-        return json.loads(cached.read_text())
-    ckpt = _checkpoint(run)
-    if ckpt is None:
-        return None
-    method = load_method(str(ckpt))
     model = method.model.eval()
     bands = {"within 2 px": [0.0, 0], "3-6 px": [0.0, 0], "farther": [0.0, 0]}
     behind = in_front = 0
     with torch.no_grad():
-        for item in _val_items(ckpt, method):
+        for item in items():
             gt, sparse, moving = item["gt"], item["sparse"], item["motion"] > 0
             fov = lidar_fov_mask(sparse[0].numpy())
             if fov is None:
@@ -242,11 +232,9 @@ def error_anatomy(run: str) -> dict | None:
             behind += int((off & moving & (sparse > gt)).sum())
             in_front += int((off & moving & (sparse < gt)).sum())
     total_sse, total_px = sum(v[0] for v in bands.values()), sum(v[1] for v in bands.values())
-    result = {"bands": {k: {"pixel_share": n / max(1, total_px), "sse_share": e / max(1e-12, total_sse),
-                            "rmse_mm": 1000 * float(np.sqrt(e / max(1, n)))} for k, (e, n) in bands.items()},
-              "misaligned_moving_behind": behind, "misaligned_moving_in_front": in_front}
-    write_json(cached, result)
-    return result
+    return {"bands": {k: {"pixel_share": n / max(1, total_px), "sse_share": e / max(1e-12, total_sse),
+                          "rmse_mm": 1000 * float(np.sqrt(e / max(1, n)))} for k, (e, n) in bands.items()},
+            "misaligned_moving_behind": behind, "misaligned_moving_in_front": in_front}
 
 
 def cmd_report(args) -> None:
@@ -255,8 +243,9 @@ def cmd_report(args) -> None:
     from eventdc.io import write_text
 
     torch.set_num_threads(1)
-    design = sorted(p.name for p in RUNS.iterdir() if (p / "val_history.json").is_file()) if RUNS.is_dir() else []
-    design = sorted(set(design) | {p.name.split(".val_history")[0] for p in RESULTS.glob("*.val_history.json")})
+    for own in RUNS.glob("*/val_history.json"):  # kept, so that the report rebuilds on a clone
+        write_text(RESULTS / f"{own.parent.name}.val_history.json", own.read_text())
+    design = sorted(p.name[:-len(".val_history.json")] for p in RESULTS.glob("*.val_history.json"))
     runs = [*REFERENCES, *design]
     stamp = f"{platform.machine()} CPU ({os.cpu_count()} cores), {datetime.date.today().isoformat()}"
     lines = [f"Design round 2 (cpu-bench v2's val split, GT to 80 m, final weights): `python benchmarks/design.py "
@@ -275,13 +264,13 @@ def cmd_report(args) -> None:
               "|---|---|---|---|---|---|"]
     diagnosed = [*DIAGNOSED, *design]
     for run in diagnosed:
-        det = detector_scores(run)
+        det = _diagnosis(run, "detector", _detector)
         if det:
             mv, st = det["moving"], det["static"]
             lines.append(f"| {run} | {det['score']} | {mv['auc']:.3f} | {st['auc']:.3f} | "
                          f"{mv['mean_score_misaligned']:.2f} / {mv['mean_score_aligned']:.2f} | "
                          f"{st['mean_score_misaligned']:.2f} / {st['mean_score_aligned']:.2f} |")
-    anatomy = {run: error_anatomy(run) for run in diagnosed}
+    anatomy = {run: _diagnosis(run, "anatomy", _anatomy) for run in diagnosed}
     anatomy = {k: v for k, v in anatomy.items() if v}
     if anatomy:
         first = next(iter(anatomy.values()))
@@ -295,7 +284,7 @@ def cmd_report(args) -> None:
             cells = [f"{b['pixel_share'] * 100:.0f} % / {b['sse_share'] * 100:.0f} % / {b['rmse_mm']:.0f}"
                      for b in res["bands"].values()]
             lines.append(f"| {run} | " + " | ".join(cells) + " |")
-    sweeps = {run: gate_sweep(run) for run in design}
+    sweeps = {run: _diagnosis(run, "gates", _gate_sweep) for run in design}
     sweeps = {k: v for k, v in sweeps.items() if v}
     if sweeps:
         lines += ["", "Gated models at other gates (a point is dropped when its misalignment probability exceeds "
@@ -312,16 +301,9 @@ def cmd_report(args) -> None:
 
 
 def main(argv: list[str] | None = None) -> None:
-    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    sub = p.add_subparsers(dest="command", required=True)
-    sub.add_parser("data").add_argument("--workers", type=int, default=2)
-    t = sub.add_parser("train")
-    t.add_argument("--only", nargs="+", help="these variants (configs/design/NAME.yaml)")
-    t.add_argument("--seed", type=int, default=0)
-    t.add_argument("--jobs", type=int, default=2)
-    sub.add_parser("report")
-    args = p.parse_args(argv)
-    {"data": cmd_data, "train": cmd_train, "report": cmd_report}[args.command](args)
+    from pilot import suite_main
+
+    suite_main(argv, __doc__, CONFIGS, {"data": cmd_data, "train": cmd_train, "report": cmd_report})
 
 
 if __name__ == "__main__":

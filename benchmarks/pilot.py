@@ -39,17 +39,22 @@ REGIONS = ("lidar_fov", "lidar_fov_dynamic", "dynamic", "static")
 EVENTDC_CLI = [sys.executable, "-m", "eventdc"]
 
 
-def _log(msg: str) -> None:
+def log(msg: str) -> None:
     print(f"[{time.strftime('%H:%M:%S')}] {msg}", flush=True)
 
 
+def suite_variants(configs: Path) -> list[str]:
+    """The variants of a suite: the configs in its folder, without the ``_``-prefixed shared ones."""
+    return sorted(p.stem for p in configs.glob("[!_]*.yaml"))
+
+
 def variants() -> list[str]:
-    return sorted(p.stem for p in CONFIGS.glob("[!_]*.yaml"))
+    return suite_variants(CONFIGS)
 
 
 def cmd_data(args) -> None:
     cmd = EVENTDC_CLI + ["synth", "--preset", "fullsyn-cpu", "--out", str(DATA), "--workers", str(args.workers), *SYNTH]
-    _log(" ".join(cmd[2:]))
+    log(" ".join(cmd[2:]))
     subprocess.run(cmd, check=True, cwd=ROOT)
 
 
@@ -73,13 +78,20 @@ def _train(item: tuple[str, int]) -> str:
     return train_run(CONFIGS / f"{name}.yaml", RUNS / f"{name}.seed{seed}", f"pilot-{name}.seed{seed}", seed)
 
 
-def cmd_train(args) -> None:
-    unknown = sorted(set(args.only or []) - set(variants()))
+def train_variants(configs: Path, args, train_one) -> None:
+    """``train_one((name, seed))`` for ``args.only`` (default: every variant of ``configs``), ``args.jobs``
+    side by side."""
+    known = suite_variants(configs)
+    unknown = sorted(set(args.only or []) - set(known))
     if unknown:
-        raise SystemExit(f"unknown pilot variant(s) {unknown}; configs/pilot has {variants()}")
+        raise SystemExit(f"unknown variant(s) {unknown}; configs/{configs.name} has {known}")
     with ThreadPoolExecutor(args.jobs) as pool:
-        for message in pool.map(_train, [(n, args.seed) for n in (args.only or variants())]):
-            _log(message)
+        for message in pool.map(train_one, [(n, args.seed) for n in (args.only or known)]):
+            log(message)
+
+
+def cmd_train(args) -> None:
+    train_variants(CONFIGS, args, _train)
 
 
 def _score(run: str) -> dict[str, float]:
@@ -150,17 +162,22 @@ def cmd_report(args) -> None:
     print(text)
 
 
-def main(argv: list[str] | None = None) -> None:
-    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+def suite_main(argv: list[str] | None, doc: str, configs: Path, handlers: dict) -> None:
+    """The ``data`` / ``train`` / ``report`` command line of a design suite (this pilot, design.py)."""
+    p = argparse.ArgumentParser(description=doc, formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = p.add_subparsers(dest="command", required=True)
     sub.add_parser("data").add_argument("--workers", type=int, default=2)
     t = sub.add_parser("train")
-    t.add_argument("--only", nargs="+", help="these variants (configs/pilot/NAME.yaml)")
+    t.add_argument("--only", nargs="+", help=f"these variants (configs/{configs.name}/NAME.yaml)")
     t.add_argument("--seed", type=int, default=0)
     t.add_argument("--jobs", type=int, default=2)
     sub.add_parser("report")
     args = p.parse_args(argv)
-    {"data": cmd_data, "train": cmd_train, "report": cmd_report}[args.command](args)
+    handlers[args.command](args)
+
+
+def main(argv: list[str] | None = None) -> None:
+    suite_main(argv, __doc__, CONFIGS, {"data": cmd_data, "train": cmd_train, "report": cmd_report})
 
 
 if __name__ == "__main__":

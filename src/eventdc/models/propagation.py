@@ -15,6 +15,11 @@ def neighbours_3x3(x: Tensor) -> Tensor:
     return torch.cat((patches[:, :4], patches[:, 5:]), 1)
 
 
+def _reciprocal_or_zero(x: Tensor) -> Tensor:
+    """1/x where x > 0, else 0: depth to inverse depth and back, with 0 meaning "no point" both ways."""
+    return torch.where(x > 0, 1.0 / x.clamp_min(1e-6), torch.zeros_like(x))
+
+
 def closest_depth_fill(sparse: Tensor, levels: int = 5) -> tuple[Tensor, Tensor]:
     """Dense depth from sparse depth (B×1×H×W, 0 = none), with no learned weights.
 
@@ -24,8 +29,7 @@ def closest_depth_fill(sparse: Tensor, levels: int = 5) -> tuple[Tensor, Tensor]
     Returns the fill (B×1×H×W, same unit as ``sparse``; 0 only for an image without points) and
     ``has_points`` (B×1×1×1, 1 where the image has at least one point).
     """
-    inverse = torch.where(sparse > 0, 1.0 / sparse.clamp_min(1e-6), torch.zeros_like(sparse))
-    pyramid = [inverse]
+    pyramid = [_reciprocal_or_zero(sparse)]
     for _ in range(levels):
         pyramid.append(F.max_pool2d(pyramid[-1], 2, ceil_mode=True))
     top = pyramid[-1]
@@ -37,16 +41,13 @@ def closest_depth_fill(sparse: Tensor, levels: int = 5) -> tuple[Tensor, Tensor]
         parent = F.interpolate(filled, scale_factor=2.0, mode="nearest")[..., :finer.shape[-2], :finer.shape[-1]]
         filled = torch.where(finer > 0, finer, parent)
     has_points = (count > 0).to(sparse.dtype)
-    depth = torch.where(filled > 0, 1.0 / filled.clamp_min(1e-6), torch.zeros_like(filled))
-    return depth, has_points
+    return _reciprocal_or_zero(filled), has_points
 
 
 def closest_in_window(sparse: Tensor, size: int) -> Tensor:
     """The closest point of each pixel's ``size``×``size`` window of sparse depth (B×1×H×W, 0 = none;
     0 where the window has no point): a max-pool of the inverse depth."""
-    inverse = torch.where(sparse > 0, 1.0 / sparse.clamp_min(1e-6), torch.zeros_like(sparse))
-    closest = F.max_pool2d(inverse, size, stride=1, padding=size // 2)
-    return torch.where(closest > 0, 1.0 / closest.clamp_min(1e-6), torch.zeros_like(closest))
+    return _reciprocal_or_zero(F.max_pool2d(_reciprocal_or_zero(sparse), size, stride=1, padding=size // 2))
 
 
 def convex_propagate(initial: Tensor, logits: Tensor, iterations: int, anchor: Tensor | None = None,
