@@ -164,3 +164,48 @@ def test_voxel_bins_span_the_event_window_not_the_events(tmp_path, rng):
     span = build_dataset("eventdc", root=tmp_path, split="train",
                          representation={"name": "voxel", "normalize": False, "time_span": "events"})[0]["events"]
     assert span[0, 1, 1] == 1.0 and span[4, 2, 2] == 1.0  # first and last event at the end bins
+
+
+# A LiDAR x forward, y left, z up, at the camera centre: camera (x right, y down, z forward).
+CAMERA_FROM_LIDAR = np.array([[0.0, -1, 0, 0], [0, 0, -1, 0], [1, 0, 0, 0], [0, 0, 0, 1]])
+
+
+def write_swept_dataset(root, rng, sweep, h=32, w=48):
+    writer = DatasetWriter(root, make_meta("unit", w, h, (-15000, 15000)))
+    K = np.array([[40.0, 0, 23.5], [0, 40.0, 15.5], [0, 0, 1]])
+    seq = writer.sequence("seq_a", K, {"camera_from_lidar": CAMERA_FROM_LIDAR}, lidar_sweep=sweep)
+    s = make_sample(rng, h, w)
+    seq.add_sample(0, s["rgb"], s["sparse"], s["gt"], 20000, motion=s["motion"])
+    seq.write_events(EventStream(np.array([1]), np.array([1]), np.array([20000]), np.array([1]), w, h))
+    writer.write_splits({"train": ["seq_a/000000"]})
+    writer.finish()
+    return s, K
+
+
+def test_lidar_sweep_gives_each_point_its_capture_instant(tmp_path, rng):
+    # Closed form for this rig: a point at column u has azimuth -atan((u - cx) / f), and the sweep
+    # (clockwise, 10 Hz) passes azimuth 0 latency before the image.
+    s, K = write_swept_dataset(tmp_path, rng, {"rate_hz": 10.0, "latency_us": 20000})
+    raw = EventDCLayout(tmp_path).read_sample(EventDCLayout(tmp_path).split("train")[0])
+    v, u = np.nonzero(s["sparse"] > 0)
+    expected = -0.02 + np.arctan((u - K[0, 2]) / K[0, 0]) / (2 * np.pi * 10.0)
+    np.testing.assert_allclose(raw["sparse_time"][v, u], expected, atol=1e-7)
+    assert (raw["sparse_time"][s["sparse"] == 0] == 0).all()
+    # It is an image of the sample: cropped and flipped with the depth it belongs to.
+    out = Augment(crop_size=(16, 24), hflip=True, brightness=0, contrast=0, saturation=0)
+    for seed in range(4):
+        aug = out(raw, np.random.default_rng(seed))
+        assert np.array_equal(aug["sparse_time"] != 0, aug["sparse"] > 0)
+        assert np.isin(aug["sparse_time"][aug["sparse"] > 0], raw["sparse_time"][v, u]).all()
+    sample = EventDCDataset(tmp_path, "train", representation="counts")[0]
+    assert sample["sparse_time"].shape == (1, 32, 48)
+
+
+def test_lidar_sweep_errors_name_the_calibration(tmp_path, rng):
+    write_swept_dataset(tmp_path, rng, None)
+    layout = EventDCLayout(tmp_path)
+    assert "sparse_time" not in layout.read_sample(layout.split("train")[0])  # no sweep, no instants
+    calib = tmp_path / "seq_a" / "calib.yaml"
+    calib.write_text(calib.read_text() + "lidar_sweep: {rate_hz: fast}\n")
+    with pytest.raises(EventDCError, match=r"calib\.yaml: lidar_sweep needs numbers rate_hz, latency_us"):
+        EventDCLayout(tmp_path).read_sample(layout.split("train")[0])

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from eventdc.errors import EventDCError
-from eventdc.geometry import project_to_pixels
+from eventdc.geometry import project_points, project_to_pixels, sweep_times
 from eventdc.synth import render as R
 from eventdc.synth.config import make_config
 from eventdc.synth.engine import SequenceEngine, frame_time_us
@@ -248,6 +248,26 @@ def test_lidar_points_on_a_moving_object_lag_by_velocity_times_latency():
     # The engine's own ground truth of the misalignment agrees with the closed form.
     ut, _, _ = project_to_pixels(scan.true_cam[on_box], eng.K)
     np.testing.assert_allclose(ut - u, predicted_shift, rtol=0.03, atol=0.02)
+
+
+def test_sweep_times_from_the_sparse_image_match_the_engine_column_instants():
+    # The reader's sweep model (geometry.sweep_times, from pixel, depth, K and the extrinsic) against the
+    # engine's own column instant of each return, with the LiDAR offset from the camera (parallax) and
+    # ego motion; the bound is half a pixel of azimuth plus half a column of the sweep.
+    cfg = small(lidar_latency_us=20000, lidar_dropout=0.0)
+    eng = SequenceEngine(cfg, 3, 0, 1)
+    t_img = frame_time_us(cfg, 0)
+    scan = eng.lidar.scan(t_img, np.random.default_rng(0))
+    sparse = project_points(scan.points_cam, eng.K, H, W)
+    truth = project_points(scan.points_cam, eng.K, H, W, values=(scan.time_us - t_img) * 1e-6)
+    got = sweep_times(sparse, eng.K, eng.lidar.T_cl, cfg.lidar_rate_hz, cfg.lidar_latency_us)
+    has = sparse > 0
+    assert has.sum() > 500 and (got[~has] == 0).all()
+    rate = cfg.lidar_rate_hz
+    bound = math.atan(0.5 / eng.K[0, 0]) / (2 * math.pi * rate) + 0.5 / (cfg.lidar_columns * rate)
+    assert np.abs(got[has] - truth[has]).max() <= bound
+    # A 90 degree image is a quarter of the 100 ms sweep, centred on the instant 20 ms before the image.
+    assert truth[has].min() == pytest.approx(-0.0325, abs=1e-3) and truth[has].max() == pytest.approx(-0.0075, abs=1e-3)
 
 
 def test_beam_subset_keeps_every_kth_beam():

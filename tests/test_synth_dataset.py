@@ -1,5 +1,6 @@
 """``eventdc synth``: layout, determinism across workers and shards, resume, merge, refusals."""
 
+import shutil
 from pathlib import Path
 
 import numpy as np
@@ -52,6 +53,22 @@ def test_cli_writes_a_finished_readable_dataset(reference):
     assert not list(reference.rglob(".events"))  # event parts are gone once events.h5 is written
     K = layout.calib("seq_00000")["K"]
     assert K[0, 0] == pytest.approx(32.0) and K[0, 2] == pytest.approx(31.5)
+    # calib.yaml records the sweep, so the reader gives each LiDAR point its instant (tests/test_synth.py
+    # checks the instants against the engine's column times).
+    assert read_yaml(reference / "seq_00000" / "calib.yaml")["lidar_sweep"] == {"rate_hz": 10.0, "latency_us": 10000.0}
+    assert np.array_equal(sample["sparse_time"] != 0, sample["sparse"] > 0)
+
+
+def test_datasets_written_before_calib_had_the_sweep_take_it_from_synth_yaml(reference, tmp_path):
+    old = tmp_path / "old"
+    shutil.copytree(reference, old)
+    for calib in old.glob("seq_*/calib.yaml"):
+        data = read_yaml(calib)
+        del data["lidar_sweep"]
+        write_yaml(calib, data)
+    ref = EventDCLayout(reference).split("all")[1]
+    np.testing.assert_array_equal(EventDCLayout(old).read_sample(ref)["sparse_time"],
+                                  EventDCLayout(reference).read_sample(ref)["sparse_time"])
 
 
 def test_same_bytes_with_two_workers_and_with_shards(reference, tmp_path):

@@ -117,3 +117,31 @@ def invert_pose(T: np.ndarray) -> np.ndarray:
     T = np.asarray(T, dtype=np.float64)
     R, t = T[:3, :3], T[:3, 3]
     return make_pose(R.T, -R.T @ t)
+
+
+def sweep_times(sparse: np.ndarray, K: np.ndarray, camera_from_lidar: np.ndarray, rate_hz: float,
+                latency_us: float) -> np.ndarray:
+    """Capture instant of each sparse-depth point of a rotating LiDAR, in seconds relative to the
+    image (negative: before it), as an ``(H, W)`` float32 image; 0 where ``sparse`` has no point.
+
+    The sweep model: the LiDAR turns clockwise seen from above (its azimuth ``atan2(y, x)`` in the
+    LiDAR frame decreases, as Velodyne and Ouster units do) at ``rate_hz`` and passes azimuth 0 (its
+    x axis) ``latency_us`` before the image. A point's azimuth comes from back-projecting its pixel
+    with its depth, so the instant is exact up to the pixel's quantisation.
+    """
+    sparse = np.asarray(sparse)
+    K = np.asarray(K, dtype=np.float64)
+    if sparse.ndim != 2:
+        raise EventDCError(f"sparse depth must be H x W, got shape {sparse.shape}")
+    if K.shape != (3, 3) or np.asarray(camera_from_lidar).shape != (4, 4):
+        raise EventDCError("sweep_times needs K (3x3) and camera_from_lidar (4x4)")
+    if not rate_hz > 0:
+        raise EventDCError(f"the LiDAR rate must be > 0 Hz, got {rate_hz}")
+    v, u = np.nonzero(sparse > 0)
+    z = sparse[v, u].astype(np.float64)
+    rays = np.linalg.solve(K, np.stack([u, v, np.ones_like(u)]).astype(np.float64))  # 3 x N
+    points_lidar = transform_points((rays * z).T, invert_pose(camera_from_lidar))
+    azimuth = np.arctan2(points_lidar[:, 1], points_lidar[:, 0])
+    out = np.zeros(sparse.shape, np.float32)
+    out[v, u] = -float(latency_us) * 1e-6 - azimuth / (2 * np.pi * float(rate_hz))
+    return out

@@ -21,7 +21,9 @@ class EventDCDataset(Dataset):
 
     Keys: ``rgb`` 3xHxW float in [0, 1]; ``sparse``, ``gt`` 1xHxW metres (0 = none); ``valid``
     1xHxW bool (gt > 0); ``motion`` 1xHxW float (zeros when the dataset has no masks); ``events``
-    CxHxW from ``representation``; ``K`` 3x3; ``meta`` (sequence, index, timestamp_us).
+    CxHxW from ``representation``; ``K`` 3x3; ``meta`` (sequence, index, timestamp_us); and
+    ``sparse_time`` 1xHxW s (each LiDAR point's instant relative to the image) when the dataset's
+    calibration has a ``lidar_sweep``.
     ``augment(sample, rng)`` acts on the raw sample; its rng depends only on (seed, epoch, index),
     so results do not depend on worker count.
     """
@@ -65,7 +67,7 @@ def to_tensors(sample: dict, representation: Representation) -> dict:
         events = represent_events(sample, representation)["events"]
     events = events.tensor if isinstance(events, EventGrid) else representation(events, H, W)
     gt = torch.from_numpy(np.ascontiguousarray(sample["gt"], dtype=np.float32))[None]
-    return {
+    out = {
         "rgb": torch.from_numpy(np.ascontiguousarray(sample["rgb"].transpose(2, 0, 1))).float() / 255.0,
         "sparse": torch.from_numpy(np.ascontiguousarray(sample["sparse"], dtype=np.float32))[None],
         "gt": gt,
@@ -76,3 +78,6 @@ def to_tensors(sample: dict, representation: Representation) -> dict:
         "K": torch.from_numpy(np.asarray(sample["K"], dtype=np.float32)),
         "meta": {"sequence": sample["sequence"], "index": sample["index"], "timestamp_us": sample["timestamp_us"]},
     }
+    if sample.get("sparse_time") is not None:
+        out["sparse_time"] = torch.from_numpy(np.ascontiguousarray(sample["sparse_time"], dtype=np.float32))[None]
+    return out

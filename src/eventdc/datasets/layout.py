@@ -9,7 +9,7 @@
     ROOT/SEQUENCE/instance/NNNNNN.png         optional uint8/uint16 instance ids
     ROOT/SEQUENCE/events.h5                   DSEC layout, Blosc-zstd
     ROOT/SEQUENCE/timestamps.txt              "NNNNNN t_us" per line, RGB mid-exposure time
-    ROOT/SEQUENCE/calib.yaml                  K (3x3), optional extrinsics
+    ROOT/SEQUENCE/calib.yaml                  K (3x3), optional extrinsics and lidar_sweep
 
 Every file is written atomically; ``timestamps.txt`` is written last for each sample, so a sample
 is complete exactly when its line is there (interrupted runs resume from it).
@@ -25,6 +25,7 @@ from typing import Any, Iterable
 import numpy as np
 
 from eventdc.errors import EventDCError
+from eventdc.geometry import sweep_times
 from eventdc.events.formats.dsec import DsecEventFile, DsecWriter
 from eventdc.events.stream import EventStream
 from eventdc.io import (read_depth, read_mask, read_rgb, read_yaml, write_depth, write_mask, write_rgb,
@@ -33,6 +34,9 @@ from eventdc.io import (read_depth, read_mask, read_rgb, read_yaml, write_depth,
 SPLITS = ("train", "val", "test")
 LAYOUT_VERSION = 1
 REQUIRED_META = ("name", "width", "height", "depth_unit", "event_window_us")
+# calib.yaml's rotating-LiDAR timing (geometry.sweep_times): revolutions per second, and how long
+# before the image the sweep passes the LiDAR's forward axis.
+SWEEP_KEYS = ("rate_hz", "latency_us")
 
 
 def frame_name(index: int) -> str:
@@ -50,7 +54,8 @@ def make_meta(name: str, width: int, height: int, event_window_us: tuple[int, in
 class SequenceWriter:
     """Writes one sequence folder; samples may arrive in any order, events in time order."""
 
-    def __init__(self, root: Path, name: str, K: np.ndarray, extrinsics: dict | None = None):
+    def __init__(self, root: Path, name: str, K: np.ndarray, extrinsics: dict | None = None,
+                 lidar_sweep: dict | None = None):
         self.dir = root / name
         self.name = name
         self.dir.mkdir(parents=True, exist_ok=True)
@@ -60,6 +65,8 @@ class SequenceWriter:
         calib = {"K": K.tolist()}
         if extrinsics:
             calib["extrinsics"] = {k: np.asarray(v, dtype=np.float64).tolist() for k, v in extrinsics.items()}
+        if lidar_sweep:
+            calib["lidar_sweep"] = {k: float(lidar_sweep[k]) for k in SWEEP_KEYS}
         write_yaml(self.dir / "calib.yaml", calib)
         self._timestamps = read_timestamps(self.dir / "timestamps.txt") if (self.dir / "timestamps.txt").exists() else {}
 
@@ -110,10 +117,11 @@ class DatasetWriter:
             raise EventDCError(f"meta lacks {missing}", self.root / "meta.yaml")
         self.meta = meta
 
-    def sequence(self, name: str, K: np.ndarray, extrinsics: dict | None = None) -> SequenceWriter:
+    def sequence(self, name: str, K: np.ndarray, extrinsics: dict | None = None,
+                 lidar_sweep: dict | None = None) -> SequenceWriter:
         if not name or "/" in name or name in ("splits",):
             raise EventDCError(f"invalid sequence name {name!r}", self.root)
-        return SequenceWriter(self.root, name, K, extrinsics)
+        return SequenceWriter(self.root, name, K, extrinsics, lidar_sweep)
 
     def write_splits(self, splits: dict[str, list[str]]) -> None:
         for split, items in splits.items():
@@ -208,14 +216,33 @@ class EventDCLayout:
             if K.shape != (3, 3):
                 raise EventDCError(f"K must be a 3x3 matrix, got shape {K.shape}", path)
             calib["K"] = K
+            sweep = calib.get("lidar_sweep") or self._synth_sweep()
+            if sweep is not None:
+                missing = [k for k in SWEEP_KEYS if not isinstance(sweep.get(k), (int, float))]
+                if missing or "camera_from_lidar" not in (calib.get("extrinsics") or {}):
+                    raise EventDCError(f"lidar_sweep needs numbers {', '.join(SWEEP_KEYS)} and "
+                                       f"extrinsics.camera_from_lidar (missing: {missing or 'the extrinsic'})", path)
+                calib["lidar_sweep"] = sweep
             self._calib[sequence] = calib
         return self._calib[sequence]
+
+    def _synth_sweep(self) -> dict | None:
+        """The sweep of an engine dataset written before calib.yaml carried it, from its synth.yaml."""
+        path = self.root / "synth.yaml"
+        if not path.is_file():
+            return None
+        cfg = (read_yaml(path) or {}).get("config") or {}
+        if "lidar_rate_hz" not in cfg:
+            return None
+        return {"rate_hz": cfg["lidar_rate_hz"], "latency_us": cfg["lidar_latency_us"]}
 
     def events_file(self, sequence: str) -> DsecEventFile:
         return DsecEventFile(self.root / sequence / "events.h5")
 
     def read_sample(self, ref: SampleRef, events: DsecEventFile | None = None) -> dict[str, Any]:
-        """Raw sample: numpy images (metres for depth), the event window as an EventStream, K."""
+        """Raw sample: numpy images (metres for depth), the event window as an EventStream, K, and
+        ``sparse_time`` (each point's capture instant, s relative to the image) when the calibration
+        has a ``lidar_sweep``."""
         d = self.root / ref.sequence
         name = frame_name(ref.index) + ".png"
         stamps = self.timestamps(ref.sequence)
@@ -244,7 +271,12 @@ class EventDCLayout:
         finally:
             if own:
                 events.close()
-        return {"rgb": rgb, "sparse": sparse, "gt": gt, "motion": motion, "events": window,
-                "event_window_us": (t_us + int(lo), t_us + int(hi)),
-                "K": self.calib(ref.sequence)["K"].copy(), "timestamp_us": t_us,
-                "sequence": ref.sequence, "index": ref.index}
+        calib = self.calib(ref.sequence)
+        sample = {"rgb": rgb, "sparse": sparse, "gt": gt, "motion": motion, "events": window,
+                  "event_window_us": (t_us + int(lo), t_us + int(hi)),
+                  "K": calib["K"].copy(), "timestamp_us": t_us, "sequence": ref.sequence, "index": ref.index}
+        if "lidar_sweep" in calib:
+            sweep = calib["lidar_sweep"]
+            sample["sparse_time"] = sweep_times(sparse, calib["K"], np.asarray(calib["extrinsics"]["camera_from_lidar"]),
+                                                sweep["rate_hz"], sweep["latency_us"])
+        return sample

@@ -14,7 +14,7 @@ import numpy as np
 
 from eventdc.errors import EventDCError
 
-_IMAGE_KEYS = ("rgb", "sparse", "gt", "motion")
+_IMAGE_KEYS = ("rgb", "sparse", "gt", "motion", "sparse_time")
 
 
 class EventGrid:

@@ -17,7 +17,7 @@ from eventdc.errors import EventDCError
 DEFAULT_WINDOW_US = (-15000, 15000)  # the event window of checkpoints that record none (+-15 ms)
 
 # Inputs a model reads, and how each is padded.
-_PAD_MODE = {"rgb": "replicate", "sparse": "constant", "events": "constant"}
+_PAD_MODE = {"rgb": "replicate", "sparse": "constant", "events": "constant", "sparse_time": "constant"}
 
 
 def padded_size(height: int, width: int, multiple: int = 32) -> tuple[int, int]:

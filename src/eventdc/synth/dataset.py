@@ -141,7 +141,7 @@ def claim_folder(root: Path, params: dict) -> None:
 
 
 def _sequence_writer(root: Path, engine: SequenceEngine, name: str) -> SequenceWriter:
-    return SequenceWriter(root, name, engine.K, engine.extrinsics)
+    return SequenceWriter(root, name, engine.K, engine.extrinsics, engine.lidar_sweep)
 
 
 def sequence_complete(root: Path, name: str) -> bool:

@@ -78,6 +78,12 @@ class SequenceEngine:
             out["events_from_camera"] = T
         return out
 
+    @property
+    def lidar_sweep(self) -> dict[str, float]:
+        """The sweep timing calib.yaml records (layout.SWEEP_KEYS), from which a reader derives each
+        point's instant (geometry.sweep_times)."""
+        return {"rate_hz": self.cfg.lidar_rate_hz, "latency_us": self.cfg.lidar_latency_us}
+
     def sample(self, frame: int) -> Sample:
         cfg, sc = self.cfg, self.scene
         t = frame_time_us(cfg, frame)
