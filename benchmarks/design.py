@@ -1,5 +1,6 @@
-"""Design experiments after cpu-bench v2's first run (docs/benchmark.md, "Round 2"): the benchmark's
-training data and protocol, scored on its val split only, so that no test set steers the design.
+"""Design experiments after cpu-bench v2's first run (docs/benchmark.md, "Rounds 2 and 3"): the
+benchmark's training data and protocol, scored on its val split only, so that no test set steers the
+design.
 
     python benchmarks/design.py data        # fullsyn-cpu's train + val scenes again, event_window=sweep
     python benchmarks/design.py train --only eventdc-tiny-gate eventdc-tiny-sweep [--seed 0] [--jobs 2]
@@ -9,8 +10,11 @@ Runs are configs/design/NAME.yaml at a seed: ``runs/design/NAME`` (seed 0) or ``
 report has four tables: the val RMSE of every design run beside cpu-bench's eventdc-tiny, its
 no-events twin and OGNI-DC (their committed val histories); how well each model's per-point score
 finds the misaligned LiDAR points (ROC AUC, by region); where each model's moving-object error lies
-relative to those points; and, for a gated model, its val RMSE at other gates (the gate is a
-threshold at inference, so one training shows what dropping more or fewer points does). Scores are cached in benchmarks/results/design/, so the report rebuilds on a clone.
+relative to those points; for a gated model, its val RMSE at other gates (the gate is a threshold
+at inference, so one training shows what dropping more or fewer points does); round 3: what a perfect
+motion mask would let a model gain by taking the closest LiDAR point on moving objects, and how well
+the motion-fill models find the moving objects. Scores are cached in benchmarks/results/design/, so
+the report rebuilds on a clone.
 """
 
 from __future__ import annotations
@@ -37,11 +41,13 @@ SWEEP_DATA = ROOT / "data" / "cpu-bench" / "fullsyn-cpu-sweep"
 # fullsyn-cpu's train (0-239) and val (240-259) sequences; sequence k of a seed is the same scene anywhere.
 SWEEP_SYNTH = ["--seed", "0", "--sequences", "260", "--val-sequences", "20", "--test-sequences", "0",
                "--frames-per-seq", "10", "event_window=sweep"]
-REFERENCES = ("eventdc-tiny", "eventdc-tiny.seed1", "eventdc-tiny-no-events", "eventdc-tiny-no-events.seed1",
+# cpu-bench v2's eventdc-tiny before round 3 (no motion fill) and its twin, as trained then (their val
+# histories and diagnoses are kept in RESULTS as *-v2*), and OGNI-DC, the best RGB-D baseline on val.
+REFERENCES = ("eventdc-tiny-v2", "eventdc-tiny-v2.seed1", "eventdc-tiny-v2-no-events", "eventdc-tiny-v2-no-events.seed1",
               "ognidc-cpu")
 # The reference runs that the detector and anatomy tables also diagnose (seed 0; the rest of their
 # rows is the val table).
-DIAGNOSED = ("eventdc-tiny", "eventdc-tiny-no-events", "ognidc-cpu")
+DIAGNOSED = ("eventdc-tiny-v2", "eventdc-tiny-v2-no-events", "ognidc-cpu")
 REGIONS = ("lidar_fov", "lidar_fov_dynamic", "dynamic", "static")
 GATES = (0.15, 0.3, 0.6, 0.999)
 MAX_DEPTH_M = 80.0
@@ -153,6 +159,61 @@ def _diagnosis(run: str, kind: str, compute) -> dict | None:
     return result
 
 
+def _batch(item: dict) -> dict:
+    """A decoded val sample as a batch of one (every input a model may read)."""
+    return {k: v[None] for k, v in item.items() if hasattr(v, "shape")}
+
+
+def _moving_detector(method, items) -> dict | None:
+    """ROC AUC of a motion-fill model's per-pixel "moving object" probability against the motion masks,
+    over the pixels with GT, and its mean on moving / static pixels."""
+    import torch
+
+    head = getattr(method.model, "residual_head", None)
+    if head is None or not getattr(head, "motion_fill", 0):
+        return None
+    model = method.model.eval()
+    scores, labels = [], []
+    with torch.no_grad():
+        for item in items():
+            has = (item["gt"] > 0) & (item["gt"] <= MAX_DEPTH_M)
+            scores.append(model(_batch(item))["moving"][0][has].numpy())
+            labels.append((item["motion"] > 0)[has].numpy())
+    s, y = np.concatenate(scores), np.concatenate(labels)
+    return {"auc": roc_auc(s, y), "moving_share": float(y.mean()), "mean_moving": float(s[y].mean()),
+            "mean_static": float(s[~y].mean())}
+
+
+def _selection_oracle(method, items) -> dict:
+    """Val RMSE by region (the benchmark's per-image metrics) of the model's prediction with, on the
+    GT moving pixels only, IP-Basic's fill or the closest point of a 5x5 window (else the closest-
+    depth fill) instead: what a perfect motion mask would let a model gain by switching to the
+    closest-point rule on moving objects."""
+    import torch
+
+    from eventdc.metrics import MetricAccumulator
+    from eventdc.models import build_model
+    from eventdc.models.propagation import closest_depth_fill, closest_in_window
+    from eventdc.runtime.scoring import quantize_depth
+
+    model, ipbasic = method.model.eval(), build_model("ipbasic-extrapolate").eval()
+    names = ("model", "ipbasic-extrapolate", "closest 5x5", "model, ipbasic on moving", "model, closest 5x5 on moving")
+    accumulators = {n: MetricAccumulator(max_depth=MAX_DEPTH_M) for n in names}
+    with torch.no_grad():
+        for item in items():
+            batch = _batch(item)
+            sparse, moving = batch["sparse"], batch["motion"] > 0
+            pred, filled = model(batch)["pred"], ipbasic(batch)["pred"]
+            closest = closest_in_window(sparse, 5)
+            closest = torch.where(closest > 0, closest, closest_depth_fill(sparse)[0])
+            preds = (pred, filled, closest, torch.where(moving, filled, pred), torch.where(moving, closest, pred))
+            gt, mask = item["gt"][0].numpy(), moving[0, 0].numpy()
+            points = quantize_depth(sparse[0, 0].numpy())
+            for name, p in zip(names, preds):
+                accumulators[name].add(quantize_depth(p[0, 0].numpy()), gt, mask, points)
+    return {n: {r: acc.result()[r]["rmse_mm"] for r in REGIONS} for n, acc in accumulators.items()}
+
+
 def _detector(method, items) -> dict | None:
     """ROC AUC of the model's "this point is misaligned" score, on moving objects and elsewhere."""
     import torch
@@ -167,7 +228,7 @@ def _detector(method, items) -> dict | None:
     scores, labels, moving = [], [], []
     with torch.no_grad():
         for item in items():
-            out = model({k: item[k][None] for k in ("rgb", "sparse", "events")})
+            out = model(_batch(item))
             score = out["misalignment"] if head.misalignment_gate else 1 - out["lidar_trust"]
             has = (item["sparse"] > 0) & (item["gt"] > 0) & (item["gt"] <= MAX_DEPTH_M)
             scores.append(score[0][has].numpy())
@@ -219,7 +280,7 @@ def _anatomy(method, items) -> dict:
             fov = lidar_fov_mask(sparse[0].numpy())
             if fov is None:
                 continue
-            pred = model({k: item[k][None] for k in ("rgb", "sparse", "events")})["pred"][0]
+            pred = model(_batch(item))["pred"][0]
             region = moving & (gt > 0) & (gt <= MAX_DEPTH_M) & torch.from_numpy(fov)[None]
             off = misaligned_points(sparse, gt)
             near2 = F.max_pool2d(off.float()[None], 5, 1, 2)[0] > 0
@@ -246,10 +307,12 @@ def cmd_report(args) -> None:
     for own in RUNS.glob("*/val_history.json"):  # kept, so that the report rebuilds on a clone
         write_text(RESULTS / f"{own.parent.name}.val_history.json", own.read_text())
     design = sorted(p.name[:-len(".val_history.json")] for p in RESULTS.glob("*.val_history.json"))
+    design = [run for run in design if run not in REFERENCES]
     runs = [*REFERENCES, *design]
     stamp = f"{platform.machine()} CPU ({os.cpu_count()} cores), {datetime.date.today().isoformat()}"
-    lines = [f"Design round 2 (cpu-bench v2's val split, GT to 80 m, final weights): `python benchmarks/design.py "
-             f"report`, {stamp}. RMSE in mm; the first {len(REFERENCES)} rows are cpu-bench runs.", "",
+    lines = [f"Design rounds 2 and 3 (cpu-bench v2's val split, GT to 80 m, final weights): `python benchmarks/design.py "
+             f"report`, {stamp}. RMSE in mm; the first {len(REFERENCES)} rows are cpu-bench runs (eventdc-tiny-v2: "
+             f"eventdc-tiny before round 3; eventdc-tiny-motion-last is today's preset).", "",
              "| run | steps | " + " | ".join(REGIONS) + " |", "|" + "---|" * (2 + len(REGIONS))]
     for run in runs:
         history = _history(run)
@@ -284,6 +347,23 @@ def cmd_report(args) -> None:
             cells = [f"{b['pixel_share'] * 100:.0f} % / {b['sse_share'] * 100:.0f} % / {b['rmse_mm']:.0f}"
                      for b in res["bands"].values()]
             lines.append(f"| {run} | " + " | ".join(cells) + " |")
+    oracle = _diagnosis("eventdc-tiny-v2", "oracle", _selection_oracle)
+    if oracle:
+        lines += ["", "Round 3. What a perfect motion mask would give: eventdc-tiny-v2 (seed 0) with, on the "
+                  "GT moving pixels only, IP-Basic's fill or the closest point of each pixel's 5x5 window instead of "
+                  "its prediction. Val RMSE in mm.", "",
+                  "| prediction | " + " | ".join(REGIONS) + " |", "|" + "---|" * (1 + len(REGIONS))]
+        for name, row in oracle.items():
+            lines.append(f"| {name} | " + " | ".join(f"{row[r]:.0f}" for r in REGIONS) + " |")
+    movers = {run: _diagnosis(run, "moving", _moving_detector) for run in design}
+    movers = {k: v for k, v in movers.items() if v}
+    if movers:
+        lines += ["", "How well a motion-fill model's per-pixel moving-object probability finds the moving objects "
+                  "(the motion masks; pixels with GT): ROC AUC and its mean on moving / static pixels.", "",
+                  "| run | AUC | moving pixels | mean on moving / static |", "|---|---|---|---|"]
+        for run, res in movers.items():
+            lines.append(f"| {run} | {res['auc']:.3f} | {res['moving_share'] * 100:.1f} % | "
+                         f"{res['mean_moving']:.2f} / {res['mean_static']:.2f} |")
     sweeps = {run: _diagnosis(run, "gates", _gate_sweep) for run in design}
     sweeps = {k: v for k, v in sweeps.items() if v}
     if sweeps:

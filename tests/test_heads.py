@@ -75,7 +75,7 @@ def test_ldf_is_the_identity_at_initialisation():
 def test_residual_head_keeps_the_measured_depth_and_stays_positive(steps):
     torch.manual_seed(0)
     x = _sample()
-    kept = build_model("eventdc-tiny", head="residual", propagation_steps=steps, lidar_trust=False).eval()
+    kept = build_model("eventdc-tiny", head="residual", propagation_steps=steps, lidar_trust=False, motion_fill=0).eval()
     with torch.no_grad():
         for p in kept.residual_head.out.parameters():  # an arbitrary, non-zero head
             p.normal_(0, 0.5)
@@ -92,7 +92,7 @@ def test_residual_head_keeps_the_measured_depth_and_stays_positive(steps):
 def test_residual_head_starts_from_the_fill_with_the_lidar_trusted():
     torch.manual_seed(0)
     x = _sample(density=0.02)
-    model = build_model("eventdc-tiny", head="residual").eval()
+    model = build_model("eventdc-tiny", head="residual", motion_fill=0).eval()
     with torch.no_grad():
         out = model(x)
     fill, _ = closest_depth_fill(x["sparse"] / model.config.depth_scale)
@@ -108,7 +108,7 @@ def test_residual_head_trust_learns_to_move_a_wrong_point():
     x = _sample(b=2, h=64, w=64, density=0.0)
     x["sparse"][:, 0, 16, 16] = 40.0  # a misaligned point; the truth is 10 m everywhere
     gt = torch.full_like(x["sparse"], 10.0)
-    model = build_model("eventdc-tiny", head="residual")
+    model = build_model("eventdc-tiny", head="residual", motion_fill=0)
     opt = torch.optim.Adam(model.parameters(), 1e-3)
     for _ in range(60):
         loss = ((model(x)["pred"] - gt) ** 2).mean()
@@ -128,8 +128,8 @@ def test_misalignment_gate_drops_the_points_it_finds_misaligned():
     torch.manual_seed(0)
     x = _sample(b=1, h=32, w=32, density=0.0)
     x["sparse"][0, 0, 4, 4], x["sparse"][0, 0, 20, 20] = 5.0, 30.0
-    plain = build_model("eventdc-tiny").eval()
-    gated = build_model("eventdc-tiny", misalignment_gate=0.3).eval()
+    plain = build_model("eventdc-tiny", motion_fill=0).eval()
+    gated = build_model("eventdc-tiny", misalignment_gate=0.3, motion_fill=0).eval()
     shared = {k: v for k, v in plain.state_dict().items() if not k.startswith("residual_head.out.")}
     gated.load_state_dict(shared, strict=False)
     with torch.no_grad():
@@ -151,8 +151,9 @@ def test_misalignment_gate_is_checked():
     from eventdc.errors import EventDCError
 
     for bad in ({"misalignment_gate": 1.0}, {"misalignment_gate": -0.1}, {"misalignment_gate": 0.3, "head": "paper"},
-                {"point_fallback": 4}, {"point_fallback": -1}, {"point_fallback": 5, "head": "paper"}):
-        with pytest.raises(EventDCError, match="misalignment_gate|point_fallback"):
+                {"point_fallback": 4}, {"point_fallback": -1}, {"point_fallback": 5, "head": "paper"},
+                {"motion_fill": 2}, {"motion_fill": 5, "head": "paper"}):
+        with pytest.raises(EventDCError, match="misalignment_gate|point_fallback|motion_fill"):
             build_model("eventdc-tiny", **bad)
 
 
@@ -175,9 +176,35 @@ def test_point_fallback_sends_a_distrusted_point_to_its_closest_neighbour():
     x = _sample(b=1, h=32, w=32, density=0.0)
     x["sparse"][0, 0, 10, 10], x["sparse"][0, 0, 10, 12] = 40.0, 8.0
     for k, expected in ((0, 40.0), (5, 8.0)):
-        model = build_model("eventdc-tiny", point_fallback=k, propagation_steps=0).eval()
+        model = build_model("eventdc-tiny", point_fallback=k, propagation_steps=0, motion_fill=0).eval()
         with torch.no_grad():
             model.residual_head.out.bias[1] = -30.0  # distrust every point
             out = model(x)
         assert float(out["pred"][0, 0, 10, 10]) == pytest.approx(expected, rel=1e-4)
         assert float(out["pred"][0, 0, 10, 12]) == pytest.approx(8.0, rel=1e-4)  # the near point is its own closest
+
+
+def test_motion_fill_takes_the_closest_point_where_the_head_sees_motion():
+    """Where the moving-object probability is 1, a pixel's depth is the closest point of its 5x5 window
+    and the LiDAR point is not kept (a background return on a moving object gives way to the object's
+    point beside it); where it is 0, the head is the plain residual head. The probability starts near 0."""
+    torch.manual_seed(0)
+    x = _sample(b=1, h=32, w=32, density=0.0)
+    x["sparse"][0, 0, 10, 10], x["sparse"][0, 0, 10, 12] = 40.0, 8.0
+    model = build_model("eventdc-tiny", motion_fill=5, propagation_steps=0).eval()
+    plain = build_model("eventdc-tiny", propagation_steps=0, motion_fill=0).eval()
+    head = model.residual_head
+    assert head.n_out == plain.residual_head.n_out + 1
+    with torch.no_grad():
+        start = model(x)
+        assert float(start["moving"].max()) == pytest.approx(float(torch.sigmoid(torch.tensor(-3.0))))
+        for bias, expected in ((-30.0, 40.0), (30.0, 8.0)):
+            head.out.bias[head._moving_channel] = bias
+            out = model(x)
+            assert float(out["pred"][0, 0, 10, 10]) == pytest.approx(expected, rel=1e-4)
+            assert float(out["pred"][0, 0, 10, 12]) == pytest.approx(8.0, rel=1e-4)  # its own closest point
+        # With no motion anywhere the output is the plain head's (same weights elsewhere).
+        head.out.bias[head._moving_channel] = -80.0
+        state = {k: v for k, v in model.state_dict().items() if not k.startswith("residual_head.out.")}
+        plain.load_state_dict(state, strict=False)
+        torch.testing.assert_close(model(x)["pred"], plain(x)["pred"])

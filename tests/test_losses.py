@@ -139,3 +139,19 @@ def test_misalignment_term_follows_the_weight_and_needs_the_model_output():
         build_loss({"w_str": 0, "w_mot": 0, "w_mis": 1.0})(out, {"gt": gt})
     with pytest.raises(EventDCError, match="w_mis"):
         build_loss({"w_mis": -1})
+
+
+def test_moving_loss_closed_form_and_weight():
+    from eventdc.losses import moving_loss
+
+    motion = torch.tensor([[[[1.0, 0.0]]], [[[0.0, 0.0]]]])
+    prob = torch.tensor([[[[0.8, 0.4]]], [[[0.5, 0.1]]]])
+    image0 = (-torch.log(torch.tensor(0.8)) - torch.log(torch.tensor(0.6))) / 2
+    image1 = (-torch.log(torch.tensor(0.5)) - torch.log(torch.tensor(0.9))) / 2
+    assert float(moving_loss(prob, motion)) == pytest.approx(float(image0 + image1) / 2)
+    gt = torch.full((2, 1, 1, 2), 10.0)
+    out = {"pred": gt.clone(), "moving": prob}
+    total, terms = build_loss({"w_str": 0, "w_mot": 0, "w_moving": 0.5})(out, {"gt": gt, "motion": motion})
+    assert float(total) == pytest.approx(0.5 * float(terms["moving"]))  # L_re is 0
+    with pytest.raises(EventDCError, match="motion"):
+        build_loss({"w_str": 0, "w_mot": 0, "w_moving": 1.0})(out, {"gt": gt})

@@ -3,4 +3,4 @@
 base: [_protocol.yaml]
 name: cpu-bench-eventdc-tiny-paper-head
 out_dir: runs/cpu-bench/eventdc-tiny-paper-head
-model: {name: eventdc-tiny, overrides: {head: paper, full_resolution_head: false, head_blocks: 0}}
+model: {name: eventdc-tiny, overrides: {head: paper, full_resolution_head: false, head_blocks: 0, motion_fill: 0}}

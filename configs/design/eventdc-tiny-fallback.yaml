@@ -3,4 +3,4 @@
 base: [_protocol.yaml]
 name: design-eventdc-tiny-fallback
 out_dir: runs/design/eventdc-tiny-fallback
-model: {name: eventdc-tiny, overrides: {point_fallback: 5}}
+model: {name: eventdc-tiny, overrides: {motion_fill: 0, point_fallback: 5}}

@@ -4,4 +4,4 @@ base: [_protocol.yaml]
 name: design-eventdc-tiny-sweep
 out_dir: runs/design/eventdc-tiny-sweep
 data: {root: data/cpu-bench/fullsyn-cpu-sweep}
-model: {name: eventdc-tiny}
+model: {name: eventdc-tiny, overrides: {motion_fill: 0}}

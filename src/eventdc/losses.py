@@ -1,4 +1,5 @@
-"""EventDC's losses (docs/model.md, "Losses"): ``L = L_re + w_str·L_str + w_mot·L_mot (+ w_mis·L_mis)``.
+"""EventDC's losses (docs/model.md, "Losses"): ``L = L_re + w_str·L_str + w_mot·L_mot (+ w_mis·L_mis
++ w_moving·L_moving)``.
 
 ``build_loss(config)`` gives a module called as ``loss(output, sample) -> (total, terms)``, where
 ``output`` is a model's dict and ``sample`` the batch dict (``gt``, optional ``valid``). Terms whose
@@ -18,6 +19,9 @@ error on fullsyn-cpu) and ``L_str`` is negligible beside it. ``unit_m`` measures
 head's per-point probability that a LiDAR point is off the GT at its pixel, which its misalignment
 gate uses) by binary cross-entropy against the GT's answer. It is the probability's only training
 signal: the gate is a hard threshold, so no gradient of the depth loss reaches it (docs/model.md).
+``L_moving`` (ours; off by default) trains a model's ``moving`` output (the residual head's per-pixel
+probability of a moving object, which its motion fill blends by) against the data's motion masks; the
+depth loss reaches it too, through the blend. It needs a dataset with masks (the data engine's have).
 """
 
 from __future__ import annotations
@@ -40,9 +44,10 @@ class LossConfig:
     unit_m: float = 1.0  # depth errors in this unit (m); the paper: metres
     max_depth_m: float = 0.0  # > 0: GT beyond this depth is not supervised; 0: every valid pixel
     w_mis: float = 0.0  # > 0: train output["misalignment"] against each point's misalignment (L_mis)
+    w_moving: float = 0.0  # > 0: train output["moving"] against the batch's motion masks (L_moving)
 
     def validate(self) -> "LossConfig":
-        for name in ("w_re", "w_str", "w_mot", "max_depth_m", "w_mis"):
+        for name in ("w_re", "w_str", "w_mot", "max_depth_m", "w_mis", "w_moving"):
             value = getattr(self, name)
             if not math.isfinite(value) or value < 0:
                 raise EventDCError(f"loss.{name} must be a finite number >= 0, got {value}")
@@ -127,6 +132,15 @@ def misalignment_loss(prob: Tensor, sparse: Tensor, gt: Tensor, valid: Tensor) -
     return _per_image_mean(bce, points.float())
 
 
+def moving_loss(prob: Tensor, motion: Tensor) -> Tensor:
+    """``L_moving``: binary cross-entropy of a per-pixel "on a moving object" probability against the
+    motion mask (> 0: moving), over every pixel; per image, then over the batch."""
+    target = (motion > 0).to(prob.dtype)
+    p = prob.clamp(1e-6, 1 - 1e-6)
+    bce = -(target * torch.log(p) + (1 - target) * torch.log(1 - p))
+    return _per_image_mean(bce, torch.ones_like(bce))
+
+
 class EventDCLoss(nn.Module):
     def __init__(self, config: LossConfig):
         super().__init__()
@@ -146,6 +160,10 @@ class EventDCLoss(nn.Module):
             if "sparse" not in sample:
                 raise EventDCError("loss.w_mis needs the batch's 'sparse' depth")
             terms["mis"] = misalignment_loss(output["misalignment"], sample["sparse"], gt, valid)
+        if cfg.w_moving and output.get("moving") is not None:
+            if "motion" not in sample:
+                raise EventDCError("loss.w_moving needs the batch's 'motion' masks (a dataset with motion/)")
+            terms["moving"] = moving_loss(output["moving"], sample["motion"])
         if cfg.unit_m != 1.0:
             pred, gt = pred / cfg.unit_m, gt / cfg.unit_m
         if cfg.w_re:
@@ -158,13 +176,13 @@ class EventDCLoss(nn.Module):
             raise EventDCError("every loss term is off or inapplicable to this model's output")
         for name, value in (output.get("aux_losses") or {}).items():
             terms[f"aux_{name}"] = value
-        weights = {"re": cfg.w_re, "str": cfg.w_str, "mot": cfg.w_mot, "mis": cfg.w_mis}
+        weights = {"re": cfg.w_re, "str": cfg.w_str, "mot": cfg.w_mot, "mis": cfg.w_mis, "moving": cfg.w_moving}
         total = sum(weights.get(k, 1.0) * v for k, v in terms.items())
         return total, {k: v.detach() for k, v in terms.items()}
 
 
 def build_loss(config: dict | LossConfig | None = None) -> EventDCLoss:
-    """Loss from a config dict (``{w_re, w_str, w_mot, w_mis, unit_m, max_depth_m}``; a weight of 0
+    """Loss from a config dict (``{w_re, w_str, w_mot, w_mis, w_moving, unit_m, max_depth_m}``; a weight of 0
     turns that term off)."""
     if isinstance(config, LossConfig):
         return EventDCLoss(config.validate())
@@ -181,4 +199,4 @@ def build_loss(config: dict | LossConfig | None = None) -> EventDCLoss:
 
 
 __all__ = ["LossConfig", "build_loss", "reconstruction_loss", "structure_loss", "motion_loss", "misalignment_loss",
-           "misaligned_points"]
+           "misaligned_points", "moving_loss"]

@@ -22,6 +22,7 @@ from eventdc.models.registry import register_model
 BACKBONES = ("resnet", "effb0")
 EVENT_FUSIONS = ("modulate", "early")
 HEADS = ("paper", "residual")
+POINT_TIME_UNIT_S = 0.01  # sparse_time in units of 10 ms inside the network: O(1) for a 10-20 Hz LiDAR
 
 
 @dataclass
@@ -52,6 +53,15 @@ class EventDCConfig:
     # Residual head: k > 0 starts a measured pixel's correction from the closest point of its k×k window
     # (odd k), so that a distrusted point takes its nearest neighbour's depth (ours; same section).
     point_fallback: int = 0
+    # Ours: also read each LiDAR point's capture instant relative to the image (input ``sparse_time``,
+    # s; the datasets derive it from calib.yaml's lidar_sweep). A rotating LiDAR takes its columns tens
+    # of ms apart, so how far a point on a moving object has drifted depends on its place in the sweep,
+    # which a translation-invariant network cannot see. It enters the depth encoder and the guidance.
+    point_time: bool = False
+    # Residual head: k > 0 predicts each pixel's probability of lying on a moving object (loss.w_moving
+    # trains it against the data's motion masks) and, by that probability, takes the closest point of
+    # the pixel's k×k window instead of the fill and the LiDAR point (ours; docs/model.md).
+    motion_fill: int = 0
     # Ablation switches (the paper's variants i-ix) and the early-fusion control.
     use_events: bool = True
     event_fusion: str = "modulate"  # "early": events as extra RGB-encoder input channels, no EMA/LDF
@@ -75,10 +85,12 @@ class EventDCConfig:
             raise EventDCError(f"unknown head {self.head!r} (choose from {', '.join(HEADS)})")
         if not 0.0 <= self.misalignment_gate < 1.0:
             raise EventDCError(f"misalignment_gate must be in [0, 1), got {self.misalignment_gate}")
-        if self.point_fallback < 0 or (self.point_fallback and self.point_fallback % 2 == 0):
-            raise EventDCError(f"point_fallback must be 0 or an odd window size, got {self.point_fallback}")
-        if (self.misalignment_gate or self.point_fallback) and self.head != "residual":
-            raise EventDCError("misalignment_gate and point_fallback need head='residual'")
+        for name in ("point_fallback", "motion_fill"):
+            k = getattr(self, name)
+            if k < 0 or (k and k % 2 == 0):
+                raise EventDCError(f"{name} must be 0 or an odd window size, got {k}")
+        if (self.misalignment_gate or self.point_fallback or self.motion_fill) and self.head != "residual":
+            raise EventDCError("misalignment_gate, point_fallback and motion_fill need head='residual'")
         if self.head == "residual" and (self.guide_channels < 1 or self.propagation_steps < 0):
             raise EventDCError(f"residual head needs guide_channels >= 1 and propagation_steps >= 0, got "
                                f"{self.guide_channels} and {self.propagation_steps}")
@@ -116,7 +128,7 @@ class EventDC(nn.Module):
             make = lambda c_in, stem_norm: resnet_encoder(c_in, cfg.channels, cfg.strides, cfg.blocks,  # noqa: E731
                                                           norm, stem_norm, cfg.stem_stride)
         self.rgb_encoder: Encoder = make(rgb_in, True)
-        self.depth_encoder: Encoder = make(1, False)
+        self.depth_encoder: Encoder = make(1 + int(cfg.point_time), False)
         self.event_encoder: Encoder | None = make(cfg.event_channels, True) if cfg.modulating else None
         chans, strides = self.rgb_encoder.channels, self.rgb_encoder.strides
         self.output_stride = strides[-1]
@@ -135,10 +147,11 @@ class EventDC(nn.Module):
         if cfg.head == "residual":
             if strides[0] > 4:
                 raise EventDCError(f"the residual head needs the first stage at stride <= 4, got {strides[0]}")
-            guide_in = 3 + (cfg.event_channels if cfg.use_events else 0) + 3  # + sparse, validity, fill
+            # + sparse, validity, fill[, point time]
+            guide_in = 3 + (cfg.event_channels if cfg.use_events else 0) + 3 + int(cfg.point_time)
             self.guide = GuideStem(guide_in, cfg.guide_channels)
             self.residual_head = ResidualHead(chans[0], cfg.guide_channels, cfg.propagation_steps, cfg.lidar_trust,
-                                              cfg.misalignment_gate, cfg.point_fallback)
+                                              cfg.misalignment_gate, cfg.point_fallback, cfg.motion_fill)
         else:
             n_up = _log2(strides[0]) if cfg.full_resolution_head else 0
             self.to_full = nn.ModuleList(_upsample(chans[0], chans[0], norm, 2) for _ in range(n_up))
@@ -146,13 +159,16 @@ class EventDC(nn.Module):
                                       nn.Conv2d(chans[0], 1, 3, padding=1))
 
     def _check(self, sample: dict) -> tuple[Tensor, Tensor, Tensor | None]:
-        for key in ("rgb", "sparse") + (("events",) if self.config.use_events else ()):
+        needed = ("rgb", "sparse") + (("events",) if self.config.use_events else ())
+        for key in needed + (("sparse_time",) if self.config.point_time else ()):
             if key not in sample:
                 raise EventDCError(f"EventDC input has no {key!r} (got keys: {', '.join(sorted(sample))})")
         rgb, sparse = sample["rgb"], sample["sparse"]
         events = sample["events"] if self.config.use_events else None
         b, _, h, w = rgb.shape
         expected = {"rgb": (b, 3, h, w), "sparse": (b, 1, h, w)}
+        if self.config.point_time:
+            expected["sparse_time"] = (b, 1, h, w)
         if events is not None:
             expected["events"] = (b, self.config.event_channels, h, w)
         for key, shape in expected.items():
@@ -169,6 +185,10 @@ class EventDC(nn.Module):
         cfg = self.config
         x_rgb = torch.cat((rgb, events), 1) if cfg.use_events and cfg.event_fusion == "early" else rgb
         x_depth = sparse / cfg.depth_scale
+        point_time = None
+        if cfg.point_time:
+            point_time = sample["sparse_time"] / POINT_TIME_UNIT_S * (sparse > 0).to(sparse.dtype)
+            x_depth = torch.cat((x_depth, point_time), 1)
         x_event = events
         skips, event_feats, aligned_rgb, aligned_depth = [], [], [], []
         for j in range(len(self.rgb_encoder)):
@@ -194,14 +214,16 @@ class EventDC(nn.Module):
         if cfg.head == "residual":
             s = sparse / cfg.depth_scale
             fill, has_points, validity = fill_inputs(s)
-            guide_in = [rgb] + ([events] if cfg.use_events else []) + [s, validity, fill]
+            guide_in = ([rgb] + ([events] if cfg.use_events else []) + [s, validity, fill]
+                        + ([point_time] if point_time is not None else []))
             guide = self.guide(torch.cat(guide_in, 1))
             head = self.residual_head(d, guide, s, fill, has_points)
             out["pred"] = head["depth"] * cfg.depth_scale
             out["initial"] = head["initial"] * cfg.depth_scale
             out["lidar_trust"] = head["lidar_trust"]
-            if "misalignment" in head:
-                out["misalignment"] = head["misalignment"]
+            for key in ("misalignment", "moving"):
+                if key in head:
+                    out[key] = head[key]
         else:
             for up in self.to_full:
                 d = up(d)
@@ -237,20 +259,22 @@ PRESETS: dict[str, tuple[str, dict]] = {
     "eventdc-quarter": ("EventDC with a quarter of the channels", {"channels": (16, 32, 64, 64, 64)}),
     "eventdc-effb0": ("EventDC with EfficientNet-B0 encoders (no pretrained weights)", {"backbone": "effb0"}),
     # The CPU variants: encoders from 1/4 resolution (4 stages), and our residual head with
-    # event-guided propagation for full-resolution depth (docs/model.md; cpu-bench v2's pilot chose it).
+    # event-guided propagation for full-resolution depth (docs/model.md; cpu-bench v2's pilot chose it)
+    # and the motion fill on moving objects (design round 3, benchmarks/design.py).
     "eventdc-tiny": ("EventDC for real-time CPU inference (encoders from 1/4 resolution, residual head at full "
                      "resolution)",
                      {"channels": (16, 32, 48, 64), "strides": (2, 2, 2, 2), "stem_stride": 2, "blocks": 1,
                       "head_blocks": 0, "full_resolution_head": False, "head": "residual", "guide_channels": 24,
-                      "propagation_steps": 12}),
+                      "propagation_steps": 12, "motion_fill": 5}),
     "eventdc-small": ("EventDC, mid-size CPU variant: eventdc-tiny's layout, wider, two blocks per stage",
                       {"channels": (24, 48, 96, 160), "strides": (2, 2, 2, 2), "stem_stride": 2, "blocks": 2,
                        "head_blocks": 0, "full_resolution_head": False, "head": "residual", "guide_channels": 32,
-                       "propagation_steps": 12}),
+                       "propagation_steps": 12, "motion_fill": 5}),
 }
-# eventdc-tiny before cpu-bench v2 (the paper's head at 1/4 resolution, upsampled): the overrides that
-# rebuild it from today's preset, for checkpoints trained then.
-TINY_V1 = {"channels": (16, 24, 48, 80), "head": "paper", "propagation_steps": 0}
+# eventdc-tiny before cpu-bench v2 (the paper's head at 1/4 resolution, upsampled) and before design
+# round 3 (no motion fill): the overrides that rebuild them from today's preset, for checkpoints trained then.
+TINY_V1 = {"channels": (16, 24, 48, 80), "head": "paper", "propagation_steps": 0, "motion_fill": 0}
+TINY_V2 = {"motion_fill": 0}
 
 
 def _register(name: str, description: str, base: dict) -> None:

@@ -22,6 +22,9 @@ LIDAR_TRUST_INIT = 3.0
 CENTRE_LOGIT_INIT = 3.0
 # Initial misalignment probability of a point: sigmoid(-4) = 0.018, below any sensible gate.
 MISALIGNMENT_INIT = -4.0
+# Initial probability that a pixel is on a moving object (motion_fill): sigmoid(-3) = 0.047, so the
+# head starts (almost) as without the option.
+MOVING_INIT = -3.0
 MAX_LOG_CORRECTION = 4.0  # |log(depth / fill)| at most this (a factor of e^4 = 55)
 MIN_DEPTH_UNITS = 1e-4  # floor of the output, in network units: strictly positive depth
 
@@ -59,18 +62,26 @@ class ResidualHead(nn.Module):
     ``point_fallback=k > 0``: at a measured pixel the correction starts from the closest point of its
     k×k window instead of the point itself, so that distrusting a point means taking its nearest
     neighbour's depth (IP-Basic's rule, which a moving object's far misaligned returns lose to).
+    ``motion_fill=k > 0`` adds a per-pixel probability ``a`` that the pixel is on a moving object
+    (trained by the loss's ``L_moving`` against the motion masks) and, last, blends by ``a`` the
+    closest point of the pixel's k×k window into the depth: on a moving object the sweep has left
+    background returns where the object now is, and the closest point is the object's (IP-Basic's
+    rule, which beats every learned model on moving objects and loses everywhere else; docs/model.md).
     """
 
     def __init__(self, decoder_channels: int, guide_channels: int, propagation_steps: int = 0,
-                 lidar_trust: bool = True, misalignment_gate: float = 0.0, point_fallback: int = 0):
+                 lidar_trust: bool = True, misalignment_gate: float = 0.0, point_fallback: int = 0,
+                 motion_fill: int = 0):
         super().__init__()
         g = guide_channels
         self.propagation_steps = int(propagation_steps)
         self.lidar_trust = bool(lidar_trust)
         self.misalignment_gate = float(misalignment_gate)
         self.point_fallback = int(point_fallback)
-        # Channels: correction, [trust], [misalignment], [9 propagation logits].
-        self.n_out = 1 + int(self.lidar_trust) + int(self.misalignment_gate > 0) + (9 if self.propagation_steps else 0)
+        self.motion_fill = int(motion_fill)
+        # Channels: correction, [trust], [misalignment], [moving], [9 propagation logits].
+        self.n_out = (1 + int(self.lidar_trust) + int(self.misalignment_gate > 0) + int(self.motion_fill > 0)
+                      + (9 if self.propagation_steps else 0))
         self.lateral = nn.Conv2d(decoder_channels, g, 1)
         self.body = nn.Sequential(nn.Conv2d(g, g, 3, padding=1), nn.ReLU(inplace=True))
         # Per full-resolution pixel from its 2x2 neighbourhood of H/2 cells (a 4x4 stride-2 transposed
@@ -83,8 +94,14 @@ class ResidualHead(nn.Module):
                 self.out.bias[1] = LIDAR_TRUST_INIT
             if self.misalignment_gate > 0:
                 self.out.bias[1 + int(self.lidar_trust)] = MISALIGNMENT_INIT
+            if self.motion_fill:
+                self.out.bias[self._moving_channel] = MOVING_INIT
             if self.propagation_steps:
                 self.out.bias[-9] = CENTRE_LOGIT_INIT
+
+    @property
+    def _moving_channel(self) -> int:
+        return 1 + int(self.lidar_trust) + int(self.misalignment_gate > 0)
 
     def forward(self, decoded: Tensor, guide: Tensor, sparse: Tensor, fill: Tensor,
                 has_points: Tensor) -> dict[str, Tensor]:
@@ -113,5 +130,13 @@ class ResidualHead(nn.Module):
         depth = initial
         if self.propagation_steps:
             depth = convex_propagate(initial, out[:, -9:], self.propagation_steps, sparse, trust)
+        if self.motion_fill:
+            # Last, so that neither the correction nor the propagation spreads a moving object's
+            # background returns back over it. A pixel without a point in its window keeps its depth.
+            k = self._moving_channel
+            moving = torch.sigmoid(out[:, k:k + 1])
+            closest = closest_in_window(sparse, self.motion_fill)
+            depth = (1 - moving) * depth + moving * torch.where(closest > 0, closest, depth)
+            result["moving"] = moving
         result["depth"] = depth.clamp_min(MIN_DEPTH_UNITS)
         return result
