@@ -73,23 +73,6 @@ def test_bad_sizes_and_inputs_are_refused_clearly():
         build_model("eventdc-huge")
 
 
-def test_point_time_is_read_at_lidar_points_only():
-    model = build_model("eventdc-tiny", point_time=True).eval()
-    torch.nn.init.normal_(model.residual_head.out.weight, std=0.1)  # zero at init: the output is the fill
-    sample = _sample(32, 64)
-    with pytest.raises(EventDCError, match="no 'sparse_time'"):
-        model(sample)
-    has = sample["sparse"] > 0
-    sample["sparse_time"] = torch.where(has, -0.02, 0.0)
-    with torch.no_grad():
-        base = model(sample)["pred"]
-        elsewhere = model(dict(sample, sparse_time=torch.where(has, -0.02, 5.0)))["pred"]
-        later = model(dict(sample, sparse_time=torch.where(has, 0.0, 0.0)))["pred"]
-    assert torch.equal(base, elsewhere)  # an instant where there is no point means nothing
-    assert (base - later).abs().max() > 1e-3
-    assert build_model("eventdc-tiny").depth_encoder[0][0][0].in_channels == 1  # off by default
-
-
 def test_ema_dcn_at_initialisation_is_a_plain_conv():
     torch.manual_seed(0)
     ema = EMA(8, torch.nn.BatchNorm2d).eval()

@@ -22,7 +22,6 @@ from eventdc.models.registry import register_model
 BACKBONES = ("resnet", "effb0")
 EVENT_FUSIONS = ("modulate", "early")
 HEADS = ("paper", "residual")
-POINT_TIME_UNIT_S = 0.01  # sparse_time in units of 10 ms inside the network: O(1) for a 10-20 Hz LiDAR
 
 
 @dataclass
@@ -53,14 +52,9 @@ class EventDCConfig:
     # Residual head: k > 0 starts a measured pixel's correction from the closest point of its k×k window
     # (odd k), so that a distrusted point takes its nearest neighbour's depth (ours; same section).
     point_fallback: int = 0
-    # Ours: also read each LiDAR point's capture instant relative to the image (input ``sparse_time``,
-    # s; the datasets derive it from calib.yaml's lidar_sweep). A rotating LiDAR takes its columns tens
-    # of ms apart, so how far a point on a moving object has drifted depends on its place in the sweep,
-    # which a translation-invariant network cannot see. It enters the depth encoder and the guidance.
-    point_time: bool = False
     # Residual head: k > 0 predicts each pixel's probability of lying on a moving object (loss.w_moving
-    # trains it against the data's motion masks) and, by that probability, takes the closest point of
-    # the pixel's k×k window instead of the fill and the LiDAR point (ours; docs/model.md).
+    # trains it against the data's motion masks) and, last, blends by it the closest LiDAR point of the
+    # pixel's k×k window (odd k) into the depth (ours; docs/model.md, "Motion fill").
     motion_fill: int = 0
     # Ablation switches (the paper's variants i-ix) and the early-fusion control.
     use_events: bool = True
@@ -128,7 +122,7 @@ class EventDC(nn.Module):
             make = lambda c_in, stem_norm: resnet_encoder(c_in, cfg.channels, cfg.strides, cfg.blocks,  # noqa: E731
                                                           norm, stem_norm, cfg.stem_stride)
         self.rgb_encoder: Encoder = make(rgb_in, True)
-        self.depth_encoder: Encoder = make(1 + int(cfg.point_time), False)
+        self.depth_encoder: Encoder = make(1, False)
         self.event_encoder: Encoder | None = make(cfg.event_channels, True) if cfg.modulating else None
         chans, strides = self.rgb_encoder.channels, self.rgb_encoder.strides
         self.output_stride = strides[-1]
@@ -147,8 +141,7 @@ class EventDC(nn.Module):
         if cfg.head == "residual":
             if strides[0] > 4:
                 raise EventDCError(f"the residual head needs the first stage at stride <= 4, got {strides[0]}")
-            # + sparse, validity, fill[, point time]
-            guide_in = 3 + (cfg.event_channels if cfg.use_events else 0) + 3 + int(cfg.point_time)
+            guide_in = 3 + (cfg.event_channels if cfg.use_events else 0) + 3  # + sparse, validity, fill
             self.guide = GuideStem(guide_in, cfg.guide_channels)
             self.residual_head = ResidualHead(chans[0], cfg.guide_channels, cfg.propagation_steps, cfg.lidar_trust,
                                               cfg.misalignment_gate, cfg.point_fallback, cfg.motion_fill)
@@ -159,16 +152,13 @@ class EventDC(nn.Module):
                                       nn.Conv2d(chans[0], 1, 3, padding=1))
 
     def _check(self, sample: dict) -> tuple[Tensor, Tensor, Tensor | None]:
-        needed = ("rgb", "sparse") + (("events",) if self.config.use_events else ())
-        for key in needed + (("sparse_time",) if self.config.point_time else ()):
+        for key in ("rgb", "sparse") + (("events",) if self.config.use_events else ()):
             if key not in sample:
                 raise EventDCError(f"EventDC input has no {key!r} (got keys: {', '.join(sorted(sample))})")
         rgb, sparse = sample["rgb"], sample["sparse"]
         events = sample["events"] if self.config.use_events else None
         b, _, h, w = rgb.shape
         expected = {"rgb": (b, 3, h, w), "sparse": (b, 1, h, w)}
-        if self.config.point_time:
-            expected["sparse_time"] = (b, 1, h, w)
         if events is not None:
             expected["events"] = (b, self.config.event_channels, h, w)
         for key, shape in expected.items():
@@ -185,10 +175,6 @@ class EventDC(nn.Module):
         cfg = self.config
         x_rgb = torch.cat((rgb, events), 1) if cfg.use_events and cfg.event_fusion == "early" else rgb
         x_depth = sparse / cfg.depth_scale
-        point_time = None
-        if cfg.point_time:
-            point_time = sample["sparse_time"] / POINT_TIME_UNIT_S * (sparse > 0).to(sparse.dtype)
-            x_depth = torch.cat((x_depth, point_time), 1)
         x_event = events
         skips, event_feats, aligned_rgb, aligned_depth = [], [], [], []
         for j in range(len(self.rgb_encoder)):
@@ -214,8 +200,7 @@ class EventDC(nn.Module):
         if cfg.head == "residual":
             s = sparse / cfg.depth_scale
             fill, has_points, validity = fill_inputs(s)
-            guide_in = ([rgb] + ([events] if cfg.use_events else []) + [s, validity, fill]
-                        + ([point_time] if point_time is not None else []))
+            guide_in = [rgb] + ([events] if cfg.use_events else []) + [s, validity, fill]
             guide = self.guide(torch.cat(guide_in, 1))
             head = self.residual_head(d, guide, s, fill, has_points)
             out["pred"] = head["depth"] * cfg.depth_scale
@@ -266,15 +251,17 @@ PRESETS: dict[str, tuple[str, dict]] = {
                      {"channels": (16, 32, 48, 64), "strides": (2, 2, 2, 2), "stem_stride": 2, "blocks": 1,
                       "head_blocks": 0, "full_resolution_head": False, "head": "residual", "guide_channels": 24,
                       "propagation_steps": 12, "motion_fill": 5}),
-    "eventdc-small": ("EventDC, mid-size CPU variant: eventdc-tiny's layout, wider, two blocks per stage",
+    # eventdc-small has no motion fill yet: its weights and cpu-bench rows predate design round 3.
+    "eventdc-small": ("EventDC, mid-size CPU variant: eventdc-tiny's layout, wider, two blocks per stage "
+                      "(without the motion fill)",
                       {"channels": (24, 48, 96, 160), "strides": (2, 2, 2, 2), "stem_stride": 2, "blocks": 2,
                        "head_blocks": 0, "full_resolution_head": False, "head": "residual", "guide_channels": 32,
-                       "propagation_steps": 12, "motion_fill": 5}),
+                       "propagation_steps": 12}),
 }
-# eventdc-tiny before cpu-bench v2 (the paper's head at 1/4 resolution, upsampled) and before design
-# round 3 (no motion fill): the overrides that rebuild them from today's preset, for checkpoints trained then.
+# eventdc-tiny before cpu-bench v2 (the paper's head at 1/4 resolution, upsampled): the overrides that
+# rebuild it from today's preset, for checkpoints trained then (those of cpu-bench v2, before design
+# round 3, need {"motion_fill": 0}).
 TINY_V1 = {"channels": (16, 24, 48, 80), "head": "paper", "propagation_steps": 0, "motion_fill": 0}
-TINY_V2 = {"motion_fill": 0}
 
 
 def _register(name: str, description: str, base: dict) -> None:

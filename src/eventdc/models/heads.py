@@ -1,11 +1,12 @@
 """EventDC's residual head (ours, beyond the paper): full-resolution guidance, a correction over a
-closest-depth fill, a learned trust in each LiDAR point, and optional convex propagation.
+closest-depth fill, a learned trust in each LiDAR point, optional convex propagation, and an optional
+motion fill (the closest LiDAR point where the head sees a moving object).
 
 Why: a head that regresses depth from a strided decoder cannot reproduce the depth it is given, and
 bilinear upsampling of a 1/4-resolution map blurs every object edge. Here the measured depth reaches
 the output through the fill and the confidence-weighted replacement, and the only learned quantities
-at full resolution are a log-depth correction, a per-point confidence and propagation weights, all
-predicted from the image, the events and the sparse depth at full resolution. docs/model.md.
+at full resolution are a log-depth correction, a per-point confidence, propagation weights and a
+moving-object probability, all predicted from the image, the events and the sparse depth at full resolution. docs/model.md.
 """
 
 from __future__ import annotations
@@ -66,7 +67,7 @@ class ResidualHead(nn.Module):
     (trained by the loss's ``L_moving`` against the motion masks) and, last, blends by ``a`` the
     closest point of the pixel's k×k window into the depth: on a moving object the sweep has left
     background returns where the object now is, and the closest point is the object's (IP-Basic's
-    rule, which beats every learned model on moving objects and loses everywhere else; docs/model.md).
+    rule: on cpu-bench v2 the lowest moving-object error and the highest elsewhere; docs/model.md).
     """
 
     def __init__(self, decoder_channels: int, guide_channels: int, propagation_steps: int = 0,

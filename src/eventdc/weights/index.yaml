@@ -1,89 +1,13 @@
 format: eventdc-weights-index
 version: 1
 weights:
-  dyspn-cpu:
-    file: dyspn-cpu.pt
-    model: dyspn-cpu
-    overrides: {}
-    params: 1026839
-    size_bytes: 4177359
-    sha256: 28aa46f25a661d099d691fde1c64a281ee3017a0a75c0606bade6bfa91acfa20
-    demo: true
-    notes: 'cpu-bench v2 (docs/benchmark.md): fullsyn-cpu engine v2 seed 0, 2000 steps
-      of batch 4, 128x128 crops, final weights; metrics on its 400 test samples with
-      blur, GT to 80 m'
-    added: '2026-12-17'
-    trained:
-      command: python benchmarks/cpu_bench.py train --only dyspn-cpu --steps 2000
-        --seed 0  (= eventdc train --config configs/cpu-bench/dyspn-cpu.yaml train.steps=2000
-        seed=0)
-      source: /work/main/runs/cpu-bench/dyspn-cpu/checkpoints/last.pt
-      config_name: cpu-bench-dyspn-cpu
-      data:
-        dataset: eventdc
-        root: data/cpu-bench/fullsyn-cpu
-        representation:
-          name: voxel
-          num_bins: 5
-      steps: 2000
-      ema: false
-      git: d01144b660eed205ace59db8b7d9287821e22c2c
-      time: '2026-12-17T01:12:59Z'
-    test_metrics:
-      command: python benchmarks/cpu_bench.py eval --only dyspn-cpu --steps 2000 --seed
-        0
-      all:
-        rmse_mm: 2928.581503322446
-        mae_mm: 1002.1977326884806
-        irmse_per_km: 27.774633332479258
-        imae_per_km: 10.297720523478718
-        rel: 0.08121515322176903
-        sq_rel: 0.11277851305418092
-        silog: 0.16644857786581396
-        log_mae: 0.06912743094919685
-        log_rmse: 0.1677265470750138
-        delta_1_05: 72.4267451761304
-        delta_1_10: 82.78056139612738
-        delta_1_15: 87.73304984603244
-        delta_1_25: 92.49907238724819
-        num_images: 400
-      dynamic:
-        rmse_mm: 4470.457943209658
-        mae_mm: 1468.8198621499714
-        irmse_per_km: 45.93277419261497
-        imae_per_km: 22.964323881489882
-        rel: 0.20228629796896175
-        sq_rel: 0.5604753630892109
-        silog: 0.2649900291902182
-        log_mae: 0.12272000320610107
-        log_rmse: 0.28698634081050817
-        delta_1_05: 70.66544365844327
-        delta_1_10: 77.88310487013695
-        delta_1_15: 81.8121184946224
-        delta_1_25: 86.27649108766168
-        num_images: 400
-      static:
-        rmse_mm: 2818.044073549899
-        mae_mm: 1011.1832774560639
-        irmse_per_km: 17.701783229088704
-        imae_per_km: 7.276494413740903
-        rel: 0.06055529289859586
-        sq_rel: 0.03581318415909279
-        silog: 0.13433049362556881
-        log_mae: 0.05990179407399024
-        log_rmse: 0.13610369018999727
-        delta_1_05: 73.38058579183645
-        delta_1_10: 83.96176728895487
-        delta_1_15: 88.90251507889796
-        delta_1_25: 93.55891394620124
-        num_images: 400
   eventdc-tiny:
     file: eventdc-tiny.pt
     model: eventdc-tiny
     overrides: {}
-    params: 911759
-    size_bytes: 3782063
-    sha256: 0bd12508db49efc80c496fc3e8dd9a8eb85a74ee7648a2b8947dad1e0f86984e
+    params: 912144
+    size_bytes: 3783663
+    sha256: 228686d6473d8be435a564436df2a5bd3ca112970ed98170d09fc01e4803c080
     demo: true
     notes: 'cpu-bench v2 (docs/benchmark.md): fullsyn-cpu engine v2 seed 0, 2000 steps
       of batch 4, 128x128 crops, final weights; metrics on its 400 test samples with
@@ -103,64 +27,64 @@ weights:
           num_bins: 5
       steps: 2000
       ema: false
-      git: d01144b660eed205ace59db8b7d9287821e22c2c
-      time: '2026-12-16T23:55:26Z'
+      git: e722515cbcfc30c932296ac2ea9db3ae4673998f+dirty
+      time: '2026-12-17T06:06:21Z'
     test_metrics:
       command: python benchmarks/cpu_bench.py eval --only eventdc-tiny --steps 2000
         --seed 0
       all:
-        rmse_mm: 3371.034547062739
-        mae_mm: 1213.5316634135222
-        irmse_per_km: 23.70069499282045
-        imae_per_km: 8.193620064031808
-        rel: 0.08188935343251715
-        sq_rel: 0.11302053165643104
-        silog: 0.16963470636644004
-        log_mae: 0.06906067913807704
-        log_rmse: 0.17147783158603583
-        delta_1_05: 73.41629968463747
-        delta_1_10: 82.62643351442983
-        delta_1_15: 87.44080233042529
-        delta_1_25: 92.1940355940114
+        rmse_mm: 3402.908985376996
+        mae_mm: 1242.8339629130878
+        irmse_per_km: 22.001649883768778
+        imae_per_km: 8.037706504688972
+        rel: 0.08031248829357818
+        sq_rel: 0.1115877441798596
+        silog: 0.1660856061309201
+        log_mae: 0.06892257197409142
+        log_rmse: 0.16761229794765878
+        delta_1_05: 73.89700307100172
+        delta_1_10: 82.70308416307651
+        delta_1_15: 87.40363835826429
+        delta_1_25: 92.30540400403359
         num_images: 400
       dynamic:
-        rmse_mm: 4123.077049982905
-        mae_mm: 1495.543597595441
-        irmse_per_km: 40.57361047669281
-        imae_per_km: 18.48215630525942
-        rel: 0.17960370629815864
-        sq_rel: 0.4022621452529807
-        silog: 0.2424891202542994
-        log_mae: 0.11471362462106122
-        log_rmse: 0.26447274074539456
-        delta_1_05: 71.47138905721536
-        delta_1_10: 79.35622028250404
-        delta_1_15: 82.94027164263865
-        delta_1_25: 86.75994204052395
+        rmse_mm: 3899.35673458793
+        mae_mm: 1491.9908543761974
+        irmse_per_km: 33.9729155696189
+        imae_per_km: 15.86893827252353
+        rel: 0.15254784347571632
+        sq_rel: 0.3159863299824001
+        silog: 0.21962051124528287
+        log_mae: 0.10341327111965384
+        log_rmse: 0.23217151753319995
+        delta_1_05: 72.64609880222675
+        delta_1_10: 81.4215470372509
+        delta_1_15: 84.86398099675112
+        delta_1_25: 88.4718750623287
         num_images: 400
       static:
-        rmse_mm: 3346.5787364762987
-        mae_mm: 1255.8970903784054
-        irmse_per_km: 14.9904461293447
-        imae_per_km: 5.8641131871977255
-        rel: 0.06420794835563494
-        sq_rel: 0.054059074967996876
-        silog: 0.1434064088338175
-        log_mae: 0.061891531331940725
-        log_rmse: 0.1454629888897871
-        delta_1_05: 73.18875523298605
-        delta_1_10: 82.85979016958359
-        delta_1_15: 87.96782231274302
-        delta_1_25: 92.98126207446423
+        rmse_mm: 3429.801852357943
+        mae_mm: 1308.0440682015435
+        irmse_per_km: 15.65523134867414
+        imae_per_km: 6.124894134190988
+        rel: 0.06814794893242024
+        sq_rel: 0.06832880698443615
+        silog: 0.1487795645039449
+        log_mae: 0.06430471541575955
+        log_rmse: 0.1507285294680953
+        delta_1_05: 73.4719056509187
+        delta_1_10: 82.47792344327925
+        delta_1_15: 87.47879711511119
+        delta_1_25: 92.6955872271989
         num_images: 400
   eventdc-tiny-no-events:
     file: eventdc-tiny-no-events.pt
     model: eventdc-tiny
     overrides:
       use_events: false
-    params: 623351
-    size_bytes: 2595825
-    sha256: b4319cc43211eff8160b4a60bde268f4ba05f847648a7e811dd608e447357325
+    params: 623736
+    size_bytes: 2597425
+    sha256: b99acb61dc12e4201c7f03da06e304faea2cb5b24487d4a2cbed2ee49963c0aa
     demo: true
     notes: 'cpu-bench v2 (docs/benchmark.md): fullsyn-cpu engine v2 seed 0, 2000 steps
       of batch 4, 128x128 crops, final weights; metrics on its 400 test samples with
@@ -180,55 +104,131 @@ weights:
           num_bins: 5
       steps: 2000
       ema: false
-      git: d01144b660eed205ace59db8b7d9287821e22c2c
-      time: '2026-12-17T00:08:28Z'
+      git: e722515cbcfc30c932296ac2ea9db3ae4673998f+dirty
+      time: '2026-12-17T06:05:30Z'
     test_metrics:
       command: python benchmarks/cpu_bench.py eval --only eventdc-tiny-no-events --steps
         2000 --seed 0
       all:
-        rmse_mm: 3479.5735011365923
-        mae_mm: 1252.6039484899645
-        irmse_per_km: 24.251722053293346
-        imae_per_km: 8.274238638213427
-        rel: 0.08576714360597293
-        sq_rel: 0.1562741060423138
-        silog: 0.1712550673456837
-        log_mae: 0.0700263084600077
-        log_rmse: 0.17334855445249683
-        delta_1_05: 74.10066650436828
-        delta_1_10: 82.41032605001811
-        delta_1_15: 86.98143304149554
-        delta_1_25: 91.72389345687138
+        rmse_mm: 3450.9452636766973
+        mae_mm: 1268.1351804970984
+        irmse_per_km: 23.008882640625988
+        imae_per_km: 8.359990695776496
+        rel: 0.08460336917644817
+        sq_rel: 0.14988320186272802
+        silog: 0.1698303591047631
+        log_mae: 0.07096269011070247
+        log_rmse: 0.17167168692808482
+        delta_1_05: 73.97474004588963
+        delta_1_10: 82.34614371746095
+        delta_1_15: 86.88800090256724
+        delta_1_25: 91.7034760549855
         num_images: 400
       dynamic:
-        rmse_mm: 4068.0587055802753
-        mae_mm: 1464.9937081942135
-        irmse_per_km: 40.71982567099911
-        imae_per_km: 18.12176181965155
-        rel: 0.17778348562333604
-        sq_rel: 0.40839031170864365
-        silog: 0.24266788757276855
-        log_mae: 0.11197028024888386
-        log_rmse: 0.26356596070272265
-        delta_1_05: 73.2752984967932
-        delta_1_10: 80.13779283988673
-        delta_1_15: 83.26617369266329
-        delta_1_25: 86.7928062180746
+        rmse_mm: 3942.613578552089
+        mae_mm: 1527.3623416948894
+        irmse_per_km: 35.50752332358413
+        imae_per_km: 16.982654985752287
+        rel: 0.16191472115127803
+        sq_rel: 0.33786541583711277
+        silog: 0.22320065732105937
+        log_mae: 0.10832498871109662
+        log_rmse: 0.23774982020694452
+        delta_1_05: 72.35108061535934
+        delta_1_10: 80.85763172648568
+        delta_1_15: 84.17885899758735
+        delta_1_25: 87.7689833983857
         num_images: 400
       static:
-        rmse_mm: 3495.72872864517
-        mae_mm: 1307.7586612150722
-        irmse_per_km: 15.318128466172569
-        imae_per_km: 6.0106333387366115
-        rel: 0.06865068312486555
-        sq_rel: 0.09601438544279033
-        silog: 0.1459524942767685
-        log_mae: 0.06342350254893615
-        log_rmse: 0.14822519416666835
-        delta_1_05: 73.76319309757969
-        delta_1_10: 82.52827541064008
-        delta_1_15: 87.41474832070537
-        delta_1_25: 92.41789846709463
+        rmse_mm: 3467.8517049786087
+        mae_mm: 1323.0359321008143
+        irmse_per_km: 15.764636237273084
+        imae_per_km: 6.18417087984927
+        rel: 0.06938863444425201
+        sq_rel: 0.09924109109998015
+        silog: 0.1486582463536049
+        log_mae: 0.06485286855807472
+        log_rmse: 0.15089660511101619
+        delta_1_05: 73.66147924506623
+        delta_1_10: 82.30071728520029
+        delta_1_15: 87.14892288067736
+        delta_1_25: 92.26277511101209
+        num_images: 400
+  nlspn-cpu:
+    file: nlspn-cpu.pt
+    model: nlspn-cpu
+    overrides: {}
+    params: 1009087
+    size_bytes: 4106600
+    sha256: 7365be6f7562d2bd0e71f6a0dd6887444da7fc5135399c2f53d4f3a0aabb3fba
+    demo: true
+    notes: 'cpu-bench v2 (docs/benchmark.md): fullsyn-cpu engine v2 seed 0, 2000 steps
+      of batch 4, 128x128 crops, final weights; metrics on its 400 test samples with
+      blur, GT to 80 m'
+    added: '2026-12-17'
+    trained:
+      command: python benchmarks/cpu_bench.py train --only nlspn-cpu --steps 2000
+        --seed 0  (= eventdc train --config configs/cpu-bench/nlspn-cpu.yaml train.steps=2000
+        seed=0)
+      source: /work/main/runs/cpu-bench/nlspn-cpu/checkpoints/last.pt
+      config_name: cpu-bench-nlspn-cpu
+      data:
+        dataset: eventdc
+        root: data/cpu-bench/fullsyn-cpu
+        representation:
+          name: voxel
+          num_bins: 5
+      steps: 2000
+      ema: false
+      git: 0fbd8960514761ea741ed2dc1f76324fd303900b+dirty
+      time: '2026-12-17T03:30:47Z'
+    test_metrics:
+      command: python benchmarks/cpu_bench.py eval --only nlspn-cpu --steps 2000 --seed
+        0
+      all:
+        rmse_mm: 2987.5484471134278
+        mae_mm: 902.1355335621414
+        irmse_per_km: 25.002480045318944
+        imae_per_km: 8.590779196455236
+        rel: 0.06891872058386576
+        sq_rel: 0.10316567571797489
+        silog: 0.15823500182022796
+        log_mae: 0.05857753529164818
+        log_rmse: 0.15939556471693872
+        delta_1_05: 77.31742739877967
+        delta_1_10: 86.80971582157254
+        delta_1_15: 90.80688660697966
+        delta_1_25: 94.29261868214213
+        num_images: 400
+      dynamic:
+        rmse_mm: 4438.163658122599
+        mae_mm: 1343.633028063662
+        irmse_per_km: 38.83054547831246
+        imae_per_km: 16.670520838042258
+        rel: 0.16652379589309224
+        sq_rel: 0.48644897519734315
+        silog: 0.250472973405291
+        log_mae: 0.09858643541818601
+        log_rmse: 0.2663699132267304
+        delta_1_05: 80.36121394145037
+        delta_1_10: 85.1694138618454
+        delta_1_15: 87.14004869014643
+        delta_1_25: 89.38246172429075
+        num_images: 400
+      static:
+        rmse_mm: 2874.6110576096667
+        mae_mm: 913.1858865568765
+        irmse_per_km: 17.874441532488323
+        imae_per_km: 6.770687621196378
+        rel: 0.05320906340548424
+        sq_rel: 0.03551361111503747
+        silog: 0.13140276350764313
+        log_mae: 0.05278442800328646
+        log_rmse: 0.13306951423534566
+        delta_1_05: 76.93433242029396
+        delta_1_10: 87.05958406381836
+        delta_1_15: 91.31567614568344
+        delta_1_25: 94.97332607483708
         num_images: 400
   ognidc-cpu:
     file: ognidc-cpu.pt
@@ -236,7 +236,7 @@ weights:
     overrides: {}
     params: 1036135
     size_bytes: 4218795
-    sha256: f174b4cf8aea1d075edc6bbb29d8a8331783120a3cd478c4aee73c71c74e7c69
+    sha256: 2b0062aeadbf60975080449808c4c23cc66f540328b242962765d81d8d4d2025
     demo: true
     notes: 'cpu-bench v2 (docs/benchmark.md): fullsyn-cpu engine v2 seed 0, 2000 steps
       of batch 4, 128x128 crops, final weights; metrics on its 400 test samples with
