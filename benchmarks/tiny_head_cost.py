@@ -3,8 +3,9 @@
     python benchmarks/tiny_head_cost.py [--size 320x256] [--rounds 20] [--threads 2]
 
 Times, round-robin in one process, ONNX Runtime and PyTorch eager (batch 1, synthetic input):
-cpu-bench v1's eventdc-tiny (the paper's head at 1/4 resolution, ``TINY_V1``), today's eventdc-tiny
-and today's with fewer propagation steps. Prints the median per model (over rounds x 3 timed calls) and its ratio to v1's.
+cpu-bench v1's eventdc-tiny (the paper's head at 1/4 resolution, ``TINY_V1``), today's eventdc-tiny,
+today's without the motion fill (cpu-bench v2 before design round 3) and today's with fewer
+propagation steps. Prints the median per model (over rounds x 3 timed calls) and its ratio to v1's.
 Run it on a machine with nothing else running.
 """
 
@@ -22,7 +23,8 @@ import numpy as np
 import torch
 
 V1 = "v1 (paper head at 1/4)"
-VARIANTS = {"eventdc-tiny": {}, "residual, 6 propagation steps": {"propagation_steps": 6},
+VARIANTS = {"eventdc-tiny": {}, "without the motion fill (v2)": {"motion_fill": 0},
+            "residual, 6 propagation steps": {"propagation_steps": 6},
             "residual, no propagation": {"propagation_steps": 0}}  # and V1: eventdc.models.eventdc.TINY_V1
 
 
