@@ -161,6 +161,23 @@ def test_spec_is_recorded_for_checkpoints():
     assert model.eventdc_spec == {"name": "eventdc-tiny", "overrides": {"ldf": False}}
 
 
+def test_checkpoints_from_before_the_motion_fill_still_load():
+    """An eventdc-tiny checkpoint trained before the preset had the motion fill records no motion_fill;
+    it loads as the model it was (motion_fill=0), and other mismatches still fail clearly."""
+    from eventdc.checkpoint import model_from_checkpoint
+
+    old = build_model("eventdc-tiny", motion_fill=0).eval()
+    state = {"model_spec": {"name": "eventdc-tiny", "overrides": {}}, "config": {}, "model": old.state_dict()}
+    loaded = model_from_checkpoint(state)
+    assert loaded.residual_head.motion_fill == 0
+    sample = _sample(32, 64)
+    with torch.no_grad():
+        torch.testing.assert_close(loaded(sample)["pred"], old(sample)["pred"])
+    other = build_model("eventdc-tiny", motion_fill=0, guide_channels=16).state_dict()
+    with pytest.raises(EventDCError, match="weights do not fit this model"):
+        model_from_checkpoint(dict(state, model=other))
+
+
 def test_registry_tells_a_wrong_option_from_a_bug_in_the_factory(monkeypatch):
     from eventdc.models import registry
 

@@ -94,9 +94,15 @@ def model_from_checkpoint(state: dict[str, Any], use_ema: bool = True,
     source = state.get("path")
     if expect_model is not None and spec["name"] != expect_model:
         raise EventDCError(f"checkpoint is of model {spec['name']!r}, not {expect_model!r}", source)
+    from eventdc.models.eventdc import legacy_overrides
+
     import_modules(state["config"].get("imports", []))
-    model = build_model(spec["name"], **spec.get("overrides", {}))
+    overrides = dict(spec.get("overrides", {}))
+    model = build_model(spec["name"], **overrides)
     weights = state["ema"] if use_ema and state.get("ema") is not None else state["model"]
+    legacy = legacy_overrides(model, overrides, weights)
+    if legacy:
+        model = build_model(spec["name"], **overrides, **legacy)
     load_weights(model, weights, source)
     return model.eval()
 

@@ -259,9 +259,21 @@ PRESETS: dict[str, tuple[str, dict]] = {
                        "propagation_steps": 12}),
 }
 # eventdc-tiny before cpu-bench v2 (the paper's head at 1/4 resolution, upsampled): the overrides that
-# rebuild it from today's preset, for checkpoints trained then (those of cpu-bench v2, before design
-# round 3, need {"motion_fill": 0}).
+# rebuild it from today's preset, for checkpoints trained then. Checkpoints of cpu-bench v2's tiny,
+# before design round 3, load as they were without help (legacy_overrides).
 TINY_V1 = {"channels": (16, 24, 48, 80), "head": "paper", "propagation_steps": 0, "motion_fill": 0}
+
+
+def legacy_overrides(model: nn.Module, overrides: dict, weights: dict) -> dict:
+    """Overrides that rebuild the model a checkpoint's ``weights`` were trained as, when its recorded
+    ``overrides`` predate a preset change: eventdc-tiny checkpoints from before design round 3 have no
+    motion-fill channel (one output channel fewer in the residual head) and record no ``motion_fill``."""
+    head = getattr(model, "residual_head", None)
+    out = weights.get("residual_head.out.weight")
+    if (isinstance(model, EventDC) and head is not None and head.motion_fill and "motion_fill" not in overrides
+            and out is not None and out.shape[1] == head.n_out - 1):
+        return {"motion_fill": 0}
+    return {}
 
 
 def _register(name: str, description: str, base: dict) -> None:
