@@ -152,9 +152,11 @@ def test_misalignment_gate_is_checked():
 
     for bad in ({"misalignment_gate": 1.0}, {"misalignment_gate": -0.1}, {"misalignment_gate": 0.3, "head": "paper"},
                 {"point_fallback": 4}, {"point_fallback": -1}, {"point_fallback": 5, "head": "paper"},
-                {"motion_fill": 2}, {"motion_fill": 5, "head": "paper"}):
+                {"motion_fill": 2}, {"motion_fill": -1}):
         with pytest.raises(EventDCError, match="misalignment_gate|point_fallback|motion_fill"):
             build_model("eventdc-tiny", **bad)
+    # The paper's head does not use the motion fill: the CPU presets' head="paper" ablation needs no more.
+    assert not hasattr(build_model("eventdc-tiny", head="paper", full_resolution_head=False), "residual_head")
 
 
 def test_closest_in_window_closed_form():

@@ -216,7 +216,9 @@ class EventDCLayout:
             if K.shape != (3, 3):
                 raise EventDCError(f"K must be a 3x3 matrix, got shape {K.shape}", path)
             calib["K"] = K
-            sweep = calib.get("lidar_sweep") or self._synth_sweep()
+            sweep = calib.get("lidar_sweep")
+            if sweep is None and "camera_from_lidar" in (calib.get("extrinsics") or {}):
+                sweep = self._synth_sweep()
             if sweep is not None:
                 missing = [k for k in SWEEP_KEYS if not isinstance(sweep.get(k), (int, float))]
                 if missing or "camera_from_lidar" not in (calib.get("extrinsics") or {}):

@@ -54,7 +54,8 @@ class EventDCConfig:
     point_fallback: int = 0
     # Residual head: k > 0 predicts each pixel's probability of lying on a moving object (loss.w_moving
     # trains it against the data's motion masks) and, last, blends by it the closest LiDAR point of the
-    # pixel's k×k window (odd k) into the depth (ours; docs/model.md, "Motion fill").
+    # pixel's k×k window (odd k) into the depth (ours; docs/model.md, "Motion fill"). Like guide_channels,
+    # unused by the paper's head, so that head="paper" stays a one-override ablation of the CPU presets.
     motion_fill: int = 0
     # Ablation switches (the paper's variants i-ix) and the early-fusion control.
     use_events: bool = True
@@ -83,8 +84,8 @@ class EventDCConfig:
             k = getattr(self, name)
             if k < 0 or (k and k % 2 == 0):
                 raise EventDCError(f"{name} must be 0 or an odd window size, got {k}")
-        if (self.misalignment_gate or self.point_fallback or self.motion_fill) and self.head != "residual":
-            raise EventDCError("misalignment_gate, point_fallback and motion_fill need head='residual'")
+        if (self.misalignment_gate or self.point_fallback) and self.head != "residual":
+            raise EventDCError("misalignment_gate and point_fallback need head='residual'")
         if self.head == "residual" and (self.guide_channels < 1 or self.propagation_steps < 0):
             raise EventDCError(f"residual head needs guide_channels >= 1 and propagation_steps >= 0, got "
                                f"{self.guide_channels} and {self.propagation_steps}")

@@ -16,7 +16,8 @@ from eventdc.errors import EventDCError
 
 DEFAULT_WINDOW_US = (-15000, 15000)  # the event window of checkpoints that record none (+-15 ms)
 
-# Inputs a model reads, and how each is padded.
+# The image-shaped inputs of a batch, and how each is padded (``sparse_time``, each LiDAR point's
+# instant, only where the dataset has a LiDAR sweep; no shipped model reads it).
 _PAD_MODE = {"rgb": "replicate", "sparse": "constant", "events": "constant", "sparse_time": "constant"}
 
 
