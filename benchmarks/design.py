@@ -7,7 +7,7 @@ design.
     python benchmarks/design.py report      # -> runs/design/report.md
 
 Runs are configs/design/NAME.yaml at a seed: ``runs/design/NAME`` (seed 0) or ``NAME.seedS``. The
-report has four tables: the val RMSE of every design run beside cpu-bench's eventdc-tiny, its
+report's tables: the val RMSE of every design run beside cpu-bench's eventdc-tiny before round 3, its
 no-events twin and OGNI-DC (their committed val histories); how well each model's per-point score
 finds the misaligned LiDAR points (ROC AUC, by region); where each model's moving-object error lies
 relative to those points; for a gated model, its val RMSE at other gates (the gate is a threshold
@@ -170,7 +170,7 @@ def _moving_detector(method, items) -> dict | None:
     import torch
 
     head = getattr(method.model, "residual_head", None)
-    if head is None or not getattr(head, "motion_fill", 0):
+    if head is None or not head.motion_fill:
         return None
     model = method.model.eval()
     scores, labels = [], []

@@ -186,7 +186,9 @@ def test_lidar_sweep_gives_each_point_its_capture_instant(tmp_path, rng):
     # Closed form for this rig: a point at column u has azimuth -atan((u - cx) / f), and the sweep
     # (clockwise, 10 Hz) passes azimuth 0 latency before the image.
     s, K = write_swept_dataset(tmp_path, rng, {"rate_hz": 10.0, "latency_us": 20000})
-    raw = EventDCLayout(tmp_path).read_sample(EventDCLayout(tmp_path).split("train")[0])
+    layout = EventDCLayout(tmp_path)
+    assert "sparse_time" not in layout.read_sample(layout.split("train")[0])  # only on request
+    raw = layout.read_sample(layout.split("train")[0], point_times=True)
     v, u = np.nonzero(s["sparse"] > 0)
     expected = -0.02 + np.arctan((u - K[0, 2]) / K[0, 0]) / (2 * np.pi * 10.0)
     np.testing.assert_allclose(raw["sparse_time"][v, u], expected, atol=1e-7)
@@ -197,15 +199,15 @@ def test_lidar_sweep_gives_each_point_its_capture_instant(tmp_path, rng):
         aug = out(raw, np.random.default_rng(seed))
         assert np.array_equal(aug["sparse_time"] != 0, aug["sparse"] > 0)
         assert np.isin(aug["sparse_time"][aug["sparse"] > 0], raw["sparse_time"][v, u]).all()
-    sample = EventDCDataset(tmp_path, "train", representation="counts")[0]
+    sample = EventDCDataset(tmp_path, "train", representation="counts", point_times=True)[0]
     assert sample["sparse_time"].shape == (1, 32, 48)
 
 
 def test_lidar_sweep_errors_name_the_calibration(tmp_path, rng):
     write_swept_dataset(tmp_path, rng, None)
     layout = EventDCLayout(tmp_path)
-    assert "sparse_time" not in layout.read_sample(layout.split("train")[0])  # no sweep, no instants
+    assert "sparse_time" not in layout.read_sample(layout.split("train")[0], point_times=True)  # no sweep
     calib = tmp_path / "seq_a" / "calib.yaml"
     calib.write_text(calib.read_text() + "lidar_sweep: {rate_hz: fast}\n")
     with pytest.raises(EventDCError, match=r"calib\.yaml: lidar_sweep needs numbers rate_hz, latency_us"):
-        EventDCLayout(tmp_path).read_sample(layout.split("train")[0])
+        EventDCLayout(tmp_path).read_sample(layout.split("train")[0], point_times=True)

@@ -56,7 +56,7 @@ def test_cli_writes_a_finished_readable_dataset(reference):
     # calib.yaml records the sweep, so the reader gives each LiDAR point its instant (tests/test_synth.py
     # checks the instants against the engine's column times).
     assert read_yaml(reference / "seq_00000" / "calib.yaml")["lidar_sweep"] == {"rate_hz": 10.0, "latency_us": 10000.0}
-    assert np.array_equal(sample["sparse_time"] != 0, sample["sparse"] > 0)
+    assert np.array_equal(layout.read_sample(refs[1], point_times=True)["sparse_time"] != 0, sample["sparse"] > 0)
 
 
 def test_datasets_written_before_calib_had_the_sweep_take_it_from_synth_yaml(reference, tmp_path):
@@ -67,8 +67,8 @@ def test_datasets_written_before_calib_had_the_sweep_take_it_from_synth_yaml(ref
         del data["lidar_sweep"]
         write_yaml(calib, data)
     ref = EventDCLayout(reference).split("all")[1]
-    np.testing.assert_array_equal(EventDCLayout(old).read_sample(ref)["sparse_time"],
-                                  EventDCLayout(reference).read_sample(ref)["sparse_time"])
+    np.testing.assert_array_equal(EventDCLayout(old).read_sample(ref, point_times=True)["sparse_time"],
+                                  EventDCLayout(reference).read_sample(ref, point_times=True)["sparse_time"])
 
 
 def test_same_bytes_with_two_workers_and_with_shards(reference, tmp_path):

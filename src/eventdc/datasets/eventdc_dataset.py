@@ -22,15 +22,15 @@ class EventDCDataset(Dataset):
     Keys: ``rgb`` 3xHxW float in [0, 1]; ``sparse``, ``gt`` 1xHxW metres (0 = none); ``valid``
     1xHxW bool (gt > 0); ``motion`` 1xHxW float (zeros when the dataset has no masks); ``events``
     CxHxW from ``representation``; ``K`` 3x3; ``meta`` (sequence, index, timestamp_us); and
-    ``sparse_time`` 1xHxW s (each LiDAR point's instant relative to the image) when the dataset's
-    calibration has a ``lidar_sweep``.
+    with ``point_times=True``, ``sparse_time`` 1xHxW s (each LiDAR point's instant relative to the
+    image) when the dataset's calibration has a ``lidar_sweep``.
     ``augment(sample, rng)`` acts on the raw sample; its rng depends only on (seed, epoch, index),
     so results do not depend on worker count.
     """
 
     def __init__(self, root: str | os.PathLike, split: str = "train",
                  representation: Representation | str | dict = "voxel",
-                 augment: Callable | None = None, seed: int = 0):
+                 augment: Callable | None = None, seed: int = 0, point_times: bool = False):
         self.layout = EventDCLayout(root)
         self.samples = self.layout.split(split)
         if isinstance(representation, str):
@@ -40,6 +40,7 @@ class EventDCDataset(Dataset):
         self.representation = representation
         self.augment = augment
         self.seed = seed
+        self.point_times = point_times
         self.epoch = 0
 
     def set_epoch(self, epoch: int) -> None:
@@ -49,7 +50,7 @@ class EventDCDataset(Dataset):
         return len(self.samples)
 
     def raw(self, index: int) -> dict:
-        return self.layout.read_sample(self.samples[index])
+        return self.layout.read_sample(self.samples[index], point_times=self.point_times)
 
     def __getitem__(self, index: int) -> dict:
         sample = represent_events(self.raw(index), self.representation)

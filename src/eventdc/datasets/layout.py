@@ -241,10 +241,12 @@ class EventDCLayout:
     def events_file(self, sequence: str) -> DsecEventFile:
         return DsecEventFile(self.root / sequence / "events.h5")
 
-    def read_sample(self, ref: SampleRef, events: DsecEventFile | None = None) -> dict[str, Any]:
-        """Raw sample: numpy images (metres for depth), the event window as an EventStream, K, and
-        ``sparse_time`` (each point's capture instant, s relative to the image) when the calibration
-        has a ``lidar_sweep``."""
+    def read_sample(self, ref: SampleRef, events: DsecEventFile | None = None,
+                    point_times: bool = False) -> dict[str, Any]:
+        """Raw sample: numpy images (metres for depth), the event window as an EventStream, K, and,
+        with ``point_times`` and a calibration with a ``lidar_sweep``, ``sparse_time`` (each point's
+        capture instant, s relative to the image). On request only: no shipped model reads it, and it
+        costs about a tenth of a sample's reading."""
         d = self.root / ref.sequence
         name = frame_name(ref.index) + ".png"
         stamps = self.timestamps(ref.sequence)
@@ -277,7 +279,7 @@ class EventDCLayout:
         sample = {"rgb": rgb, "sparse": sparse, "gt": gt, "motion": motion, "events": window,
                   "event_window_us": (t_us + int(lo), t_us + int(hi)),
                   "K": calib["K"].copy(), "timestamp_us": t_us, "sequence": ref.sequence, "index": ref.index}
-        if "lidar_sweep" in calib:
+        if point_times and "lidar_sweep" in calib:
             sweep = calib["lidar_sweep"]
             sample["sparse_time"] = sweep_times(sparse, calib["K"], np.asarray(calib["extrinsics"]["camera_from_lidar"]),
                                                 sweep["rate_hz"], sweep["latency_us"])
