@@ -54,9 +54,11 @@ class EventDCConfig:
     point_fallback: int = 0
     # Residual head: k > 0 predicts each pixel's probability of lying on a moving object (loss.w_moving
     # trains it against the data's motion masks) and, last, blends by it the closest LiDAR point of the
-    # pixel's k×k window (odd k) into the depth (ours; docs/model.md, "Motion fill"). Like guide_channels,
+    # pixel's k×k window (odd k) into the depth (ours; docs/model.md, "Motion fill"). Several windows
+    # (k1, k2, ...): the head also predicts a per-pixel softmax over them and blends the mixture of
+    # their closest points, so that the window can follow how far the object moved. Like guide_channels,
     # unused by the paper's head, so that head="paper" stays a one-override ablation of the CPU presets.
-    motion_fill: int = 0
+    motion_fill: int | tuple[int, ...] = 0
     # Ablation switches (the paper's variants i-ix) and the early-fusion control.
     use_events: bool = True
     event_fusion: str = "modulate"  # "early": events as extra RGB-encoder input channels, no EMA/LDF
@@ -80,10 +82,12 @@ class EventDCConfig:
             raise EventDCError(f"unknown head {self.head!r} (choose from {', '.join(HEADS)})")
         if not 0.0 <= self.misalignment_gate < 1.0:
             raise EventDCError(f"misalignment_gate must be in [0, 1), got {self.misalignment_gate}")
-        for name in ("point_fallback", "motion_fill"):
-            k = getattr(self, name)
-            if k < 0 or (k and k % 2 == 0):
-                raise EventDCError(f"{name} must be 0 or an odd window size, got {k}")
+        if isinstance(self.motion_fill, (list, tuple)):
+            self.motion_fill = tuple(int(k) for k in self.motion_fill)
+        windows = self.motion_fill if isinstance(self.motion_fill, tuple) else (self.motion_fill,)
+        for name, values in (("point_fallback", (self.point_fallback,)), ("motion_fill", windows)):
+            if not values or any(k < 0 or (k and k % 2 == 0) for k in values) or (len(values) > 1 and 0 in values):
+                raise EventDCError(f"{name} must be 0 or odd window sizes, got {getattr(self, name)}")
         if (self.misalignment_gate or self.point_fallback) and self.head != "residual":
             raise EventDCError("misalignment_gate and point_fallback need head='residual'")
         if self.head == "residual" and (self.guide_channels < 1 or self.propagation_steps < 0):

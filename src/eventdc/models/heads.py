@@ -68,21 +68,25 @@ class ResidualHead(nn.Module):
     closest point of the pixel's k×k window into the depth: on a moving object the sweep has left
     background returns where the object now is, and the closest point is the object's (IP-Basic's
     rule: on cpu-bench v2 the lowest moving-object error and the highest elsewhere; docs/model.md).
+    ``motion_fill=(k1, k2, ...)`` blends instead a per-pixel softmax mixture of the windows' closest
+    points (one more logit per window), so that the window can grow with how far the object moved.
     """
 
     def __init__(self, decoder_channels: int, guide_channels: int, propagation_steps: int = 0,
                  lidar_trust: bool = True, misalignment_gate: float = 0.0, point_fallback: int = 0,
-                 motion_fill: int = 0):
+                 motion_fill: int | tuple[int, ...] = 0):
         super().__init__()
         g = guide_channels
         self.propagation_steps = int(propagation_steps)
         self.lidar_trust = bool(lidar_trust)
         self.misalignment_gate = float(misalignment_gate)
         self.point_fallback = int(point_fallback)
-        self.motion_fill = int(motion_fill)
-        # Channels: correction, [trust], [misalignment], [moving], [9 propagation logits].
-        self.n_out = (1 + int(self.lidar_trust) + int(self.misalignment_gate > 0) + int(self.motion_fill > 0)
-                      + (9 if self.propagation_steps else 0))
+        windows = tuple(motion_fill) if isinstance(motion_fill, (list, tuple)) else (int(motion_fill),)
+        self.motion_windows = tuple(int(k) for k in windows if k)
+        # Channels: correction, [trust], [misalignment], [moving, window logits if several], [9 propagation logits].
+        n_windows = len(self.motion_windows)
+        self.n_out = (1 + int(self.lidar_trust) + int(self.misalignment_gate > 0) + int(n_windows > 0)
+                      + (n_windows if n_windows > 1 else 0) + (9 if self.propagation_steps else 0))
         self.lateral = nn.Conv2d(decoder_channels, g, 1)
         self.body = nn.Sequential(nn.Conv2d(g, g, 3, padding=1), nn.ReLU(inplace=True))
         # Per full-resolution pixel from its 2x2 neighbourhood of H/2 cells (a 4x4 stride-2 transposed
@@ -99,6 +103,10 @@ class ResidualHead(nn.Module):
                 self.out.bias[self._moving_channel] = MOVING_INIT
             if self.propagation_steps:
                 self.out.bias[-9] = CENTRE_LOGIT_INIT
+
+    @property
+    def motion_fill(self) -> bool:
+        return bool(self.motion_windows)
 
     @property
     def _moving_channel(self) -> int:
@@ -136,8 +144,17 @@ class ResidualHead(nn.Module):
             # background returns back over it. A pixel without a point in its window keeps its depth.
             k = self._moving_channel
             moving = torch.sigmoid(out[:, k:k + 1])
-            closest = closest_in_window(sparse, self.motion_fill)
-            depth = (1 - moving) * depth + moving * torch.where(closest > 0, closest, depth)
+            closest = [closest_in_window(sparse, size) for size in self.motion_windows]
+            closest = [torch.where(c > 0, c, depth) for c in closest]
+            if len(closest) == 1:
+                target = closest[0]
+            else:  # the softmax written out, as in convex_propagate (ONNX Runtime's is slow on NCHW)
+                logits = out[:, k + 1:k + 1 + len(closest)]
+                e = torch.exp(logits - logits.amax(1, keepdim=True))
+                weights = e / e.sum(1, keepdim=True)
+                target = sum(weights[:, i:i + 1] * c for i, c in enumerate(closest))
+                result["motion_window_weights"] = weights
+            depth = (1 - moving) * depth + moving * target
             result["moving"] = moving
         result["depth"] = depth.clamp_min(MIN_DEPTH_UNITS)
         return result
