@@ -41,6 +41,16 @@ SWEEP_DATA = ROOT / "data" / "cpu-bench" / "fullsyn-cpu-sweep"
 # fullsyn-cpu's train (0-239) and val (240-259) sequences; sequence k of a seed is the same scene anywhere.
 SWEEP_SYNTH = ["--seed", "0", "--sequences", "260", "--val-sequences", "20", "--test-sequences", "0",
                "--frames-per-seq", "10", "event_window=sweep"]
+# Round 4's diagnosis: the val scenes again (same scenes, events and GT), with a LiDAR that is aligned
+# with the image (a 1 MHz sweep without latency: every return at the image's instant), and without blur.
+VAL_VARIANTS = {
+    "aligned LiDAR": (ROOT / "data" / "cpu-bench" / "fullsyn-cpu-val-aligned", ["lidar_rate_hz=1000000", "lidar_latency_us=0"]),
+    "no blur": (ROOT / "data" / "cpu-bench" / "fullsyn-cpu-val-noblur", ["motion_blur=false", "radial_blur_strength=0"]),
+}
+VAL_SYNTH = ["--seed", "0", "--first-sequence", "240", "--sequences", "20", "--val-sequences", "20",
+             "--test-sequences", "0", "--frames-per-seq", "10"]
+# Window sizes of the window oracle (round 4).
+ORACLE_WINDOWS = (3, 5, 7, 9, 13, 17, 25)
 # cpu-bench v2's eventdc-tiny before round 3 (no motion fill) and its twin, as trained then (their val
 # histories and diagnoses are kept in RESULTS as *-v2*), and OGNI-DC, the best RGB-D baseline on val.
 REFERENCES = ("eventdc-tiny-v2", "eventdc-tiny-v2.seed1", "eventdc-tiny-v2-no-events", "eventdc-tiny-v2-no-events.seed1",
@@ -48,6 +58,8 @@ REFERENCES = ("eventdc-tiny-v2", "eventdc-tiny-v2.seed1", "eventdc-tiny-v2-no-ev
 # The reference runs that the detector and anatomy tables also diagnose (seed 0; the rest of their
 # rows is the val table).
 DIAGNOSED = ("eventdc-tiny-v2", "eventdc-tiny-v2-no-events", "ognidc-cpu")
+# Round 4 diagnoses the frozen round-3 design (today's eventdc-tiny preset) and its twin.
+ROUND4_DIAGNOSED = "eventdc-tiny-motion-last"
 REGIONS = ("lidar_fov", "lidar_fov_dynamic", "dynamic", "static")
 GATES = (0.15, 0.3, 0.6, 0.999)
 MAX_DEPTH_M = 80.0
@@ -64,10 +76,11 @@ def variants() -> list[str]:
 def cmd_data(args) -> None:
     from pilot import log
 
-    cmd = [sys.executable, "-m", "eventdc", "synth", "--preset", "fullsyn-cpu", "--out", str(SWEEP_DATA),
-           "--workers", str(args.workers), *SWEEP_SYNTH]
-    log(" ".join(cmd[2:]))
-    subprocess.run(cmd, check=True, cwd=ROOT)
+    synth = [sys.executable, "-m", "eventdc", "synth", "--preset", "fullsyn-cpu", "--workers", str(args.workers)]
+    for out, extra in ((SWEEP_DATA, SWEEP_SYNTH), *((root, VAL_SYNTH + o) for root, o in VAL_VARIANTS.values())):
+        cmd = [*synth, "--out", str(out), *extra]
+        log(" ".join(cmd[2:]))
+        subprocess.run(cmd, check=True, cwd=ROOT)
 
 
 def run_name(name: str, seed: int) -> str:
@@ -182,6 +195,63 @@ def _moving_detector(method, items) -> dict | None:
     s, y = np.concatenate(scores), np.concatenate(labels)
     return {"auc": roc_auc(s, y), "moving_share": float(y.mean()), "mean_moving": float(s[y].mean()),
             "mean_static": float(s[~y].mean())}
+
+
+def _moving_detector_on_variants(method, items) -> dict | None:
+    """``_moving_detector`` on the val split as recorded and on each of ``VAL_VARIANTS``: if a model
+    without events still finds the moving objects with an aligned LiDAR and without blur, it reads
+    them from the scene's layout and appearance, not from their motion."""
+    result = {"as recorded": _moving_detector(method, items)}
+    if result["as recorded"] is None:
+        return None
+    for name, (root, _) in VAL_VARIANTS.items():
+        if not (root / "splits" / "val.txt").is_file():
+            raise SystemExit(f"{root} is missing: run python benchmarks/design.py data")
+        variant = _decoded_val(str(root), json.dumps(method.data_config, sort_keys=True))
+        result[name] = _moving_detector(method, lambda: variant)
+    return result
+
+
+def _window_oracle(method, items) -> dict:
+    """Val RMSE by region of the model's prediction with, on the GT moving pixels only, the closest
+    point of a k×k window (each k of ``ORACLE_WINDOWS``; the prediction where the window has none),
+    of the best of those windows per pixel, and of the best window per moving object (a connected
+    component of the motion mask): what choosing the window well would be worth."""
+    import cv2
+    import torch
+
+    from eventdc.metrics import MetricAccumulator
+    from eventdc.models.propagation import closest_in_window
+    from eventdc.runtime.scoring import quantize_depth
+
+    model = method.model.eval()
+    names = ("model", *(f"closest {k}x{k} on moving" for k in ORACLE_WINDOWS), "best window per pixel",
+             "best window per moving object")
+    accumulators = {n: MetricAccumulator(max_depth=MAX_DEPTH_M) for n in names}
+    with torch.no_grad():
+        for item in items():
+            batch = _batch(item)
+            sparse, moving = batch["sparse"], batch["motion"] > 0
+            pred = model(batch)["pred"]
+            candidates = torch.cat([torch.where(c > 0, c, pred) for c in
+                                    (closest_in_window(sparse, k) for k in ORACLE_WINDOWS)])  # K×1×H×W
+            gt = item["gt"][0].numpy()
+            error = (candidates[:, 0].numpy() - gt) ** 2  # K×H×W
+            per_pixel = np.take_along_axis(candidates[:, 0].numpy(), error.argmin(0)[None], 0)[0]
+            per_object = pred[0, 0].numpy().copy()
+            has_gt = (gt > 0) & (gt <= MAX_DEPTH_M)
+            count, labels = cv2.connectedComponents(moving[0, 0].numpy().astype(np.uint8))
+            for label in range(1, count):
+                pixels = labels == label
+                best = int(np.argmin([e[pixels & has_gt].sum() for e in error]))
+                per_object[pixels] = candidates[best, 0].numpy()[pixels]
+            mask = moving[0, 0].numpy()
+            preds = (pred[0, 0].numpy(), *(np.where(mask, c, pred[0, 0].numpy()) for c in candidates[:, 0].numpy()),
+                     np.where(mask, per_pixel, pred[0, 0].numpy()), per_object)
+            points = quantize_depth(sparse[0, 0].numpy())
+            for name, p in zip(names, preds):
+                accumulators[name].add(quantize_depth(p), gt, mask, points)
+    return {n: {r: acc.result()[r]["rmse_mm"] for r in REGIONS} for n, acc in accumulators.items()}
 
 
 def _selection_oracle(method, items) -> dict:
@@ -310,7 +380,7 @@ def cmd_report(args) -> None:
     design = [run for run in design if run not in REFERENCES]
     runs = [*REFERENCES, *design]
     stamp = f"{platform.machine()} CPU ({os.cpu_count()} cores), {datetime.date.today().isoformat()}"
-    lines = [f"Design rounds 2 and 3 (cpu-bench v2's val split, GT to 80 m, final weights): `python benchmarks/design.py "
+    lines = [f"Design rounds 2 to 4 (cpu-bench v2's val split, GT to 80 m, final weights): `python benchmarks/design.py "
              f"report`, {stamp}. RMSE in mm; the first {len(REFERENCES)} rows are cpu-bench runs (eventdc-tiny-v2: "
              f"eventdc-tiny before round 3; eventdc-tiny-motion-last is today's preset).", "",
              "| run | steps | " + " | ".join(REGIONS) + " |", "|" + "---|" * (2 + len(REGIONS))]
@@ -364,6 +434,25 @@ def cmd_report(args) -> None:
         for run, res in movers.items():
             lines.append(f"| {run} | {res['auc']:.3f} | {res['moving_share'] * 100:.1f} % | "
                          f"{res['mean_moving']:.2f} / {res['mean_static']:.2f} |")
+    variants_auc = _diagnosis(ROUND4_DIAGNOSED, "moving-variants", _moving_detector_on_variants)
+    twin_auc = _diagnosis(f"{ROUND4_DIAGNOSED}-no-events", "moving-variants", _moving_detector_on_variants)
+    if variants_auc and twin_auc:
+        columns = list(variants_auc)
+        lines += ["", f"Round 4. Where the moving objects are seen: the moving-object probability's ROC AUC for "
+                  f"{ROUND4_DIAGNOSED} and its no-events twin on the val scenes as recorded, with an aligned LiDAR "
+                  "(every return at the image's instant: no sweep shift on moving objects) and without blur "
+                  "(`python benchmarks/design.py data` makes both).", "",
+                  "| run | " + " | ".join(columns) + " |", "|" + "---|" * (1 + len(columns))]
+        for run, res in ((ROUND4_DIAGNOSED, variants_auc), (f"{ROUND4_DIAGNOSED}-no-events", twin_auc)):
+            lines.append(f"| {run} | " + " | ".join(f"{res[c]['auc']:.3f}" for c in columns) + " |")
+    windows = _diagnosis(ROUND4_DIAGNOSED, "window-oracle", _window_oracle)
+    if windows:
+        lines += ["", f"Round 4. The window oracle: {ROUND4_DIAGNOSED} with, on the GT moving pixels only, the "
+                  "closest point of a k×k window, the best window per pixel or per moving object (a connected "
+                  "component of the motion mask). Val RMSE in mm.", "",
+                  "| prediction | " + " | ".join(REGIONS) + " |", "|" + "---|" * (1 + len(REGIONS))]
+        for name, row in windows.items():
+            lines.append(f"| {name} | " + " | ".join(f"{row[r]:.0f}" for r in REGIONS) + " |")
     sweeps = {run: _diagnosis(run, "gates", _gate_sweep) for run in design}
     sweeps = {k: v for k, v in sweeps.items() if v}
     if sweeps:

@@ -210,3 +210,30 @@ def test_motion_fill_takes_the_closest_point_where_the_head_sees_motion():
         state = {k: v for k, v in model.state_dict().items() if not k.startswith("residual_head.out.")}
         plain.load_state_dict(state, strict=False)
         torch.testing.assert_close(model(x)["pred"], plain(x)["pred"])
+
+
+def test_motion_fill_over_several_windows_blends_their_closest_points_by_its_softmax():
+    """motion_fill=(3, 9): where the head sees motion, a pixel's depth is the softmax mixture of the
+    closest points of its 3x3 and 9x9 windows: one window's point when its logit dominates, the mean
+    when the logits are equal (the initial state)."""
+    torch.manual_seed(0)
+    x = _sample(b=1, h=32, w=32, density=0.0)
+    x["sparse"][0, 0, 10, 10], x["sparse"][0, 0, 10, 14] = 40.0, 8.0  # 4 px apart: in 9x9, not in 3x3
+    model = build_model("eventdc-tiny", motion_fill=(3, 9), propagation_steps=0).eval()
+    head = model.residual_head
+    single = build_model("eventdc-tiny", motion_fill=3, propagation_steps=0).eval().residual_head
+    assert head.n_out == single.n_out + 2
+    k = head._moving_channel
+    with torch.no_grad():
+        head.out.bias[k] = 30.0  # moving everywhere
+        for logits, expected in (((20.0, -20.0), 40.0), ((-20.0, 20.0), 8.0), ((0.0, 0.0), 24.0)):
+            head.out.bias[k + 1], head.out.bias[k + 2] = logits
+            out = model(x)
+            assert float(out["pred"][0, 0, 10, 10]) == pytest.approx(expected, rel=1e-4)
+            torch.testing.assert_close(out["motion_window_weights"].sum(1), torch.ones(1, 32, 32))
+    from eventdc.errors import EventDCError
+
+    for bad in ((3, 4), (0, 3), ()):
+        with pytest.raises(EventDCError, match="motion_fill"):
+            build_model("eventdc-tiny", motion_fill=bad)
+    assert build_model("eventdc-tiny", motion_fill=[3, 9]).config.motion_fill == (3, 9)  # a YAML list

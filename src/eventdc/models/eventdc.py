@@ -211,7 +211,7 @@ class EventDC(nn.Module):
             out["pred"] = head["depth"] * cfg.depth_scale
             out["initial"] = head["initial"] * cfg.depth_scale
             out["lidar_trust"] = head["lidar_trust"]
-            for key in ("misalignment", "moving"):
+            for key in ("misalignment", "moving", "motion_window_weights"):
                 if key in head:
                     out[key] = head[key]
         else:
