@@ -157,8 +157,34 @@ def test_no_points_and_no_events_give_finite_depth():
 
 
 def test_spec_is_recorded_for_checkpoints():
+    import dataclasses
+
     model = build_model("eventdc-tiny", ldf=False)
-    assert model.eventdc_spec == {"name": "eventdc-tiny", "overrides": {"ldf": False}}
+    assert model.eventdc_spec == {"name": "eventdc-tiny", "overrides": {"ldf": False},
+                                  "resolved": dataclasses.asdict(model.config)}
+    assert model.eventdc_spec["resolved"]["ldf"] is False and model.eventdc_spec["resolved"]["head"] == "residual"
+    assert "resolved" not in build_model("nearest").eventdc_spec  # a model without options records none
+
+
+def test_checkpoints_outlive_a_preset_change(monkeypatch):
+    """A checkpoint records every resolved option: after the preset changes (here its motion fill and
+    guidance width), it still loads as the model it was, with the spec it recorded."""
+    from eventdc.checkpoint import model_from_checkpoint
+    from eventdc.models import eventdc as eventdc_module
+
+    trained = build_model("eventdc-tiny", ldf=False).eval()
+    state = {"model_spec": trained.eventdc_spec, "config": {}, "model": trained.state_dict()}
+    description, preset = eventdc_module.PRESETS["eventdc-tiny"]
+    changed = {**preset, "motion_fill": (3, 9), "guide_channels": 16}
+    monkeypatch.setitem(eventdc_module.PRESETS, "eventdc-tiny", (description, changed))
+    monkeypatch.setattr(eventdc_module, "_build", lambda base, overrides, build=eventdc_module._build:
+                        build(changed if base is preset else base, overrides))
+    assert build_model("eventdc-tiny").config.guide_channels == 16  # the preset has changed
+    loaded = model_from_checkpoint(state)
+    assert loaded.config == trained.config and loaded.eventdc_spec == trained.eventdc_spec
+    sample = _sample(32, 64)
+    with torch.no_grad():
+        torch.testing.assert_close(loaded(sample)["pred"], trained(sample)["pred"])
 
 
 def test_checkpoints_from_before_the_motion_fill_still_load():

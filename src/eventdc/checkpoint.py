@@ -1,8 +1,8 @@
 """Checkpoints: atomic save, checked load, and rebuilding the model they were trained with.
 
 A checkpoint is a ``torch.save`` dict with ``format == "eventdc-checkpoint"``. It holds the resolved
-config, the package version and git hash, the model spec (``model.eventdc_spec``: registry name and
-overrides) and its weights, optionally EMA weights, and (for ``last.pt``) everything ``--resume``
+config, the package version and git hash, the model spec (``model.eventdc_spec``: registry name,
+overrides and, for EventDC, every resolved option) and its weights, optionally EMA weights, and (for ``last.pt``) everything ``--resume``
 needs: optimizer, scheduler, scaler, step and RNG states. Loading uses ``weights_only=True``, so a
 checkpoint cannot run code.
 """
@@ -97,12 +97,16 @@ def model_from_checkpoint(state: dict[str, Any], use_ema: bool = True,
     from eventdc.models.eventdc import legacy_overrides
 
     import_modules(state["config"].get("imports", []))
-    overrides = dict(spec.get("overrides", {}))
-    model = build_model(spec["name"], **overrides)
     weights = state["ema"] if use_ema and state.get("ema") is not None else state["model"]
-    legacy = legacy_overrides(model, overrides, weights)
-    if legacy:
-        model = build_model(spec["name"], **overrides, **legacy)
+    if "resolved" in spec:  # every option as trained, whatever the preset says today
+        model = build_model(spec["name"], **spec["resolved"])
+        model.eventdc_spec = dict(spec)  # as recorded: the overrides the user gave, not every option
+    else:  # checkpoints from before the resolved options were recorded
+        overrides = dict(spec.get("overrides", {}))
+        model = build_model(spec["name"], **overrides)
+        legacy = legacy_overrides(model, overrides, weights)
+        if legacy:
+            model = build_model(spec["name"], **overrides, **legacy)
     load_weights(model, weights, source)
     return model.eval()
 

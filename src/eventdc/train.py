@@ -210,7 +210,10 @@ class Trainer:
     def _restore(self, state: dict) -> None:
         from eventdc.checkpoint import load_weights
 
-        if state["model_spec"] != self.spec:
+        recorded = state["model_spec"]
+        # A run started before the resolved options were recorded resumes on name and overrides.
+        own = self.spec if "resolved" in recorded else {k: v for k, v in self.spec.items() if k != "resolved"}
+        if recorded != own:
             raise EventDCError(f"checkpoint is of model {state['model_spec']} but the config builds {self.spec}",
                                state["path"])
         if state.get("train_samples") != len(self.train_set):

@@ -7,6 +7,7 @@ of it (``build_model("eventdc", ldf=False)``), so that a checkpoint rebuilds its
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import torch
@@ -155,6 +156,11 @@ class EventDC(nn.Module):
             self.to_full = nn.ModuleList(_upsample(chans[0], chans[0], norm, 2) for _ in range(n_up))
             self.head = nn.Sequential(*(BasicBlock(chans[0], chans[0], 1, norm) for _ in range(cfg.head_blocks)),
                                       nn.Conv2d(chans[0], 1, 3, padding=1))
+
+    @property
+    def resolved_options(self) -> dict:
+        """Every option of the config (build_model records them, so a checkpoint outlives preset changes)."""
+        return dataclasses.asdict(self.config)
 
     def _check(self, sample: dict) -> tuple[Tensor, Tensor, Tensor | None]:
         for key in ("rgb", "sparse") + (("events",) if self.config.use_events else ()):

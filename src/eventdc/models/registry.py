@@ -3,7 +3,9 @@
 A registered factory takes keyword overrides and returns an ``nn.Module`` whose ``forward`` takes the
 sample dict (``rgb`` B×3×H×W in [0, 1], ``sparse`` B×1×H×W in m, ``events`` B×C×H×W, ``K`` B×3×3)
 and returns a dict holding at least ``pred`` (B×1×H×W, m). ``build_model`` records the name and the
-overrides on the module (``model.eventdc_spec``) so a checkpoint can rebuild it exactly.
+overrides on the module (``model.eventdc_spec``), and a model's ``resolved_options`` when it has them
+(every option of a preset, its own values included), so a checkpoint can rebuild it exactly even
+after the preset changes.
 """
 
 from __future__ import annotations
@@ -44,6 +46,9 @@ def build_model(name: str, /, **overrides: Any) -> nn.Module:
     check_options(_OPTIONS[name], overrides, f"model {name!r}")
     model = _MODELS[name](**overrides)
     model.eventdc_spec = {"name": name, "overrides": dict(overrides)}
+    resolved = getattr(model, "resolved_options", None)
+    if resolved is not None:  # every option, preset values included, so a later preset change keeps it
+        model.eventdc_spec["resolved"] = dict(resolved)
     return model
 
 
