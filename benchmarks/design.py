@@ -47,6 +47,24 @@ VAL_VARIANTS = {
     "aligned LiDAR": (ROOT / "data" / "cpu-bench" / "fullsyn-cpu-val-aligned", ["lidar_rate_hz=1000000", "lidar_latency_us=0"]),
     "no blur": (ROOT / "data" / "cpu-bench" / "fullsyn-cpu-val-noblur", ["motion_blur=false", "radial_blur_strength=0"]),
 }
+# And with pedestrians standing still where others walk (twice the walkers' density): the models never
+# saw one in training, where every pedestrian walks.
+STANDING_DATA = (ROOT / "data" / "cpu-bench" / "fullsyn-cpu-val-standing", ["standing_pedestrians_per_100m=12"])
+# The round-4 pilot's data: fullsyn-cpu's sequences 120-259 (the last 20 are the val scenes) with half the
+# pedestrians standing and half the oncoming vehicles stopped in their lane.
+AMBIGUOUS_DATA = ROOT / "data" / "cpu-bench" / "fullsyn-cpu-ambiguous"
+AMBIGUOUS_SYNTH = ["--seed", "0", "--first-sequence", "120", "--sequences", "140", "--val-sequences", "20",
+                   "--test-sequences", "0", "--frames-per-seq", "10", "standing_pedestrians_per_100m=6",
+                   "stopped_vehicle_share=0.5"]
+# The ROC AUCs of the road-user table: moving class against still class.
+USER_AUCS = {"AUC pedestrians": ("walking pedestrians", "standing pedestrians"),
+             "AUC moving / parked vehicles": ("moving vehicles", "parked vehicles"),
+             "AUC moving / stopped vehicles": ("moving vehicles", "stopped vehicles")}
+# Body labels of the synthetic scenes (eventdc.synth.scene), by class and motion.
+ROAD_USERS = {"walking pedestrians": ("walking pedestrian", "crossing pedestrian"),
+              "standing pedestrians": ("standing pedestrian",),
+              "moving vehicles": ("oncoming vehicle", "overtaking vehicle", "leading vehicle", "crossing vehicle"),
+              "parked vehicles": ("parked vehicle",), "stopped vehicles": ("stopped vehicle",)}
 VAL_SYNTH = ["--seed", "0", "--first-sequence", "240", "--sequences", "20", "--val-sequences", "20",
              "--test-sequences", "0", "--frames-per-seq", "10"]
 # Window sizes of the window oracle (round 4).
@@ -60,6 +78,8 @@ REFERENCES = ("eventdc-tiny-v2", "eventdc-tiny-v2.seed1", "eventdc-tiny-v2-no-ev
 DIAGNOSED = ("eventdc-tiny-v2", "eventdc-tiny-v2-no-events", "ognidc-cpu")
 # Round 4 diagnoses the frozen round-3 design (today's eventdc-tiny preset) and its twin.
 ROUND4_DIAGNOSED = "eventdc-tiny-motion-last"
+# Round 4's pilot on scenes where class and place do not say what moves, and its twin.
+PILOT = ("eventdc-tiny-ambiguous", "eventdc-tiny-ambiguous-no-events")
 REGIONS = ("lidar_fov", "lidar_fov_dynamic", "dynamic", "static")
 GATES = (0.15, 0.3, 0.6, 0.999)
 MAX_DEPTH_M = 80.0
@@ -77,7 +97,9 @@ def cmd_data(args) -> None:
     from pilot import log
 
     synth = [sys.executable, "-m", "eventdc", "synth", "--preset", "fullsyn-cpu", "--workers", str(args.workers)]
-    for out, extra in ((SWEEP_DATA, SWEEP_SYNTH), *((root, VAL_SYNTH + o) for root, o in VAL_VARIANTS.values())):
+    variants = (*VAL_VARIANTS.values(), STANDING_DATA)
+    for out, extra in ((SWEEP_DATA, SWEEP_SYNTH), *((root, VAL_SYNTH + o) for root, o in variants),
+                       (AMBIGUOUS_DATA, AMBIGUOUS_SYNTH)):
         cmd = [*synth, "--out", str(out), *extra]
         log(" ".join(cmd[2:]))
         subprocess.run(cmd, check=True, cwd=ROOT)
@@ -209,6 +231,62 @@ def _moving_detector_on_variants(method, items) -> dict | None:
             raise SystemExit(f"{root} is missing: run python benchmarks/design.py data")
         variant = _decoded_val(str(root), json.dumps(method.data_config, sort_keys=True))
         result[name] = _moving_detector(method, lambda: variant)
+    return result
+
+
+def _road_user_labels(root: Path, item: dict) -> np.ndarray:
+    """Per pixel of a sample of an engine folder, the scene's body label of the instance there ("" for
+    stuff), from the scene rebuilt from the folder's synth.yaml (a scene is a pure function of it)."""
+    import cv2
+    import yaml
+
+    params = yaml.safe_load((root / "synth.yaml").read_text())
+    sequence, index = item["meta"]["sequence"], item["meta"]["index"]
+    scene = _scene_of(str(root), sequence, json.dumps(params, sort_keys=True))
+    instance = cv2.imread(str(root / sequence / "instance" / f"{index:06d}.png"), cv2.IMREAD_UNCHANGED)
+    labels = np.array(["", *scene.labels], dtype=object)  # instance id = body index + 1
+    return labels[instance.astype(np.int64)]
+
+
+@functools.lru_cache(maxsize=32)
+def _scene_of(root: str, sequence: str, params_json: str):
+    from eventdc.synth.config import make_config
+    from eventdc.synth.engine import SequenceEngine
+
+    params = json.loads(params_json)
+    cfg = make_config(params["preset"], params["config"])
+    return SequenceEngine(cfg, params["seed"], int(sequence.split("_")[1]), params["frames_per_seq"]).scene
+
+
+def _road_user_detector(method, items, root: Path | None = None) -> dict | None:
+    """A motion-fill model's moving-object probability on the val scenes of ``root`` (default: those
+    with standing pedestrians, ``STANDING_DATA``): its mean on each class of ``ROAD_USERS`` (pixels with
+    GT), and the ROC AUC of walking against standing pedestrians, and of moving vehicles against parked
+    and against stopped ones. A model that reads motion from the class and the place calls a standing
+    pedestrian or a stopped vehicle moving."""
+    import torch
+
+    head = getattr(method.model, "residual_head", None)
+    if head is None or not head.motion_fill:
+        return None
+    root = STANDING_DATA[0] if root is None else root
+    if not (root / "splits" / "val.txt").is_file():
+        raise SystemExit(f"{root} is missing: run python benchmarks/design.py data")
+    model = method.model.eval()
+    scores = {name: [] for name in ROAD_USERS}
+    with torch.no_grad():
+        for item in _decoded_val(str(root), json.dumps(method.data_config, sort_keys=True)):
+            labels = _road_user_labels(root, item)
+            has = ((item["gt"][0] > 0) & (item["gt"][0] <= MAX_DEPTH_M)).numpy()
+            prob = model(_batch(item))["moving"][0, 0].numpy()
+            for name, kinds in ROAD_USERS.items():
+                scores[name].append(prob[has & np.isin(labels, kinds)])
+    scores = {name: np.concatenate(v) for name, v in scores.items()}
+    result = {f"mean on {name}": float(v.mean()) if v.size else float("nan") for name, v in scores.items()}
+    result["pixels"] = {name: int(v.size) for name, v in scores.items()}
+    for key, (moving, still) in USER_AUCS.items():
+        s = np.concatenate([scores[moving], scores[still]])
+        result[key] = roc_auc(s, np.arange(s.size) < scores[moving].size)
     return result
 
 
@@ -445,6 +523,23 @@ def cmd_report(args) -> None:
                   "| run | " + " | ".join(columns) + " |", "|" + "---|" * (1 + len(columns))]
         for run, res in ((ROUND4_DIAGNOSED, variants_auc), (f"{ROUND4_DIAGNOSED}-no-events", twin_auc)):
             lines.append(f"| {run} | " + " | ".join(f"{res[c]['auc']:.3f}" for c in columns) + " |")
+    users = {run: _diagnosis(run, "road-users", _road_user_detector)
+             for run in (ROUND4_DIAGNOSED, f"{ROUND4_DIAGNOSED}-no-events")}
+    pilot = {run: _diagnosis(run, "road-users", lambda m, items: _road_user_detector(m, items, AMBIGUOUS_DATA))
+             for run in PILOT}
+    users.update({k: v for k, v in pilot.items() if v})
+    if all(users.values()):
+        lines += ["", "Round 4. Walking or standing: the moving-object probability by class of road user, on val "
+                  "scenes where some stand still: for the runs trained on cpu-bench, the val scenes with "
+                  "pedestrians standing where others walk (`standing_pedestrians_per_100m=12`; in their training "
+                  "every pedestrian walks); for the pilot runs (`-ambiguous`), their own val scenes (also half the "
+                  "oncoming vehicles stopped in their lane). Mean on pixels with GT of each class, and the ROC AUC "
+                  "of the moving class against the still one.", "",
+                  "| run | " + " | ".join(f"mean on {k}" for k in ROAD_USERS) + " | " + " | ".join(USER_AUCS) + " |",
+                  "|" + "---|" * (1 + len(ROAD_USERS) + len(USER_AUCS))]
+        for run, res in users.items():
+            lines.append(f"| {run} | " + " | ".join(f"{res[f'mean on {k}']:.2f}" for k in ROAD_USERS) + " | "
+                         + " | ".join(f"{res[k]:.3f}" for k in USER_AUCS) + " |")
     windows = _diagnosis(ROUND4_DIAGNOSED, "window-oracle", _window_oracle)
     if windows:
         lines += ["", f"Round 4. The window oracle: {ROUND4_DIAGNOSED} with, on the GT moving pixels only, the "

@@ -208,3 +208,53 @@ def test_event_window_offsets_and_the_sweep_window():
     u, _, z = project_to_pixels(scan.points_cam, eng.K)
     seen = (z > 0) & (u >= -0.5) & (u < W - 0.5)
     assert scan.time_us[seen].min() >= t + lo - 100 and scan.time_us[seen].max() <= t + hi + 100
+
+
+def test_standing_pedestrians_add_still_pedestrians_to_the_same_scene():
+    """standing_pedestrians_per_100m: the scene as without it (every body, primitive and draw), plus
+    pedestrians that do not move, on the sidewalks or at the kerb; the motion mask leaves them out."""
+    from eventdc.synth.scene import ROAD_HALF_WIDTH, SIDEWALK_WIDTH, make_scene
+
+    cfg = make_config("fullsyn-cpu")
+    base = make_scene(cfg, 0, 3, 1.0)
+    more = make_scene(make_config("fullsyn-cpu", {"standing_pedestrians_per_100m": 20.0}), 0, 3, 1.0)
+    n, p = len(base.labels), len(base.prim_type)
+    assert more.labels[:n] == base.labels and np.array_equal(more.motion[:n], base.motion)
+    assert np.array_equal(more.prim_obj[:p], base.prim_obj) and np.array_equal(more.prim_seed[:p], base.prim_seed)
+    assert more.sun_azimuth == base.sun_azimuth and np.array_equal(more.road, base.road)
+    added = more.labels[n:]
+    assert len(added) >= 10 and set(added) == {"standing pedestrian"}
+    assert not more.moving[n:].any() and (more.motion[n:, 4] == 0).all()
+    # On the sidewalks or the kerb: |lateral| between the road edge and the sidewalk's far side. The
+    # scene is on a straight road when kappa = 0 (lateral = y); sequence 3 of seed 0 has kappa = 0.
+    assert base.kappa == 0
+    lateral = np.abs(more.motion[n:, 1])
+    assert (lateral >= ROAD_HALF_WIDTH + 0.3 - 1e-9).all() and (lateral <= ROAD_HALF_WIDTH + SIDEWALK_WIDTH).all()
+    with pytest.raises(EventDCError, match="standing_pedestrians_per_100m"):
+        make_config("fullsyn-cpu", ["standing_pedestrians_per_100m=-1"])
+
+
+def test_stopped_vehicle_share_stops_oncoming_vehicles_where_they_would_be_mid_sequence():
+    """stopped_vehicle_share=1: every oncoming vehicle stands still, facing the same way, at its mid-
+    sequence position; every other body and primitive is as without the knob."""
+    from eventdc.synth.scene import arc_positions, make_scene
+
+    cfg = make_config("fullsyn-cpu")
+    duration = 1.2
+    for sequence in range(20):  # a straight road, where the station is the distance along the lane
+        base = make_scene(cfg, 0, sequence, duration)
+        stopped = make_scene(make_config("fullsyn-cpu", {"stopped_vehicle_share": 1.0}), 0, sequence, duration)
+        oncoming = np.array([label == "oncoming vehicle" for label in base.labels])
+        if oncoming.any() and base.kappa == 0:
+            break
+    assert oncoming.any()
+    assert [l for l, o in zip(stopped.labels, oncoming) if o] == ["stopped vehicle"] * int(oncoming.sum())
+    assert [l for l, o in zip(stopped.labels, oncoming) if not o] == [l for l, o in zip(base.labels, oncoming) if not o]
+    assert np.array_equal(stopped.motion[~oncoming], base.motion[~oncoming])
+    assert np.array_equal(stopped.prim_seed, base.prim_seed) and np.array_equal(stopped.prim_size, base.prim_size)
+    assert (stopped.motion[oncoming, 4] == 0).all() and not stopped.moving[oncoming].any()
+    mid = arc_positions(base.motion[oncoming], np.full(int(oncoming.sum()), duration / 2))
+    np.testing.assert_allclose(stopped.motion[oncoming, :2], mid[:, :2], atol=1e-6)
+    np.testing.assert_allclose(np.cos(stopped.motion[oncoming, 3] - mid[:, 3]), 1.0, atol=1e-3)  # facing its lane
+    with pytest.raises(EventDCError, match="stopped_vehicle_share"):
+        make_config("fullsyn-cpu", ["stopped_vehicle_share=1.5"])

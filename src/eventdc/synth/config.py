@@ -49,6 +49,12 @@ class SynthConfig:
     moving_vehicles_per_100m: float = 4.0
     parked_vehicles_per_100m: float = 5.0
     pedestrians_per_100m: float = 6.0
+    # Pedestrians standing still where others walk (sidewalks, the kerb at a crossing): with them a
+    # pedestrian's class and place no longer say whether it moves (docs/synth.md).
+    standing_pedestrians_per_100m: float = 0.0
+    # Share of the oncoming vehicles that stand still in their lane (queued at a light), so that a
+    # vehicle's place no longer says whether it moves either.
+    stopped_vehicle_share: float = 0.0
     cyclists_per_100m: float = 1.5
     handheld_shake_deg: float = 3.0
     texture_contrast: float = 1.0  # scales every procedural texture (noise, windows, road paint); 0: flat materials
@@ -110,7 +116,7 @@ class SynthConfig:
                 raise bad(f"{name} must be positive, got {getattr(self, name)}")
         non_negative = ("exposure_us", "read_noise_e", "radial_blur_strength", "ego_speed_max_mps", "object_speed_max_mps",
                         "moving_vehicles_per_100m", "parked_vehicles_per_100m", "pedestrians_per_100m",
-                        "cyclists_per_100m", "handheld_shake_deg", "lidar_range_sigma_m", "lidar_columns",
+                        "standing_pedestrians_per_100m", "cyclists_per_100m", "handheld_shake_deg", "lidar_range_sigma_m", "lidar_columns",
                         "lidar_latency_us", "lidar_occlusion_window", "event_hfov_deg", "max_lateral_accel_mps2",
                         "texture_contrast", "radial_blur_min", "radial_blur_ref_speed_mps")
         for name in non_negative:
@@ -122,7 +128,7 @@ class SynthConfig:
                 raise bad(f"{name} must be finite, got {getattr(self, name)}")
         if abs(self.lidar_calib_rot_deg) >= 45:
             raise bad(f"lidar_calib_rot_deg must be in (-45, 45), got {self.lidar_calib_rot_deg}")
-        for name in ("turn_probability", "lidar_dropout"):
+        for name in ("turn_probability", "lidar_dropout", "stopped_vehicle_share"):
             if not 0 <= getattr(self, name) <= 1:
                 raise bad(f"{name} must be in [0, 1], got {getattr(self, name)}")
         period_us = 1e6 / self.frame_rate_hz
@@ -143,7 +149,7 @@ class SynthConfig:
 # Keys added after folders of the current ENGINE_VERSION were written, with the defaults that reproduce
 # those folders' bytes: written to synth.yaml / meta.yaml only when set, so that such folders still
 # resume. Emptied at each version bump (older folders refuse to resume anyway).
-LATER_KEYS: dict[str, Any] = {}
+LATER_KEYS: dict[str, Any] = {"standing_pedestrians_per_100m": 0.0, "stopped_vehicle_share": 0.0}
 
 
 def event_window_offsets(cfg: SynthConfig) -> tuple[int, int]:

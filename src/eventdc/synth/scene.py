@@ -313,8 +313,10 @@ class _Street:
     crossing, and the builder; one ``add_*`` per kind of actor. They draw from ``rng`` in the order
     :func:`make_scene` calls them (the scene is a pure function of the draws)."""
 
-    def __init__(self, cfg: SynthConfig, rng: np.random.Generator, ego: _Ego, duration_s: float):
+    def __init__(self, cfg: SynthConfig, rng: np.random.Generator, ego: _Ego, duration_s: float,
+                 seed_key: tuple[int, int] = (0, 0)):
         self.cfg, self.rng, self.ego, self.duration = cfg, rng, ego, duration_s
+        self.seed_key = seed_key  # (seed, sequence): the root of the optional actors' own streams
         self.b = SceneBuilder()
         self.s_lo, self.s_hi = -15.0, ego.speed * duration_s + 130.0
         self.crossing_s = rng.uniform(25.0, 60.0) + ego.speed * duration_s * 0.5 if rng.random() < 0.6 else None
@@ -404,8 +406,11 @@ class _Street:
 
     def add_moving_vehicles(self) -> None:
         """Oncoming and overtaking (other lanes, in view mid-sequence), and leading (the ego's lane,
-        ahead, never slower than the ego, so never run into)."""
+        ahead, never slower than the ego, so never run into). ``stopped_vehicle_share`` of the oncoming
+        ones stand still instead, at the station they would pass mid-sequence (in view then)."""
         rng, ego, v_max = self.rng, self.ego, self.cfg.object_speed_max_mps
+        share = self.cfg.stopped_vehicle_share  # from its own stream: the other draws stay as without it
+        stops = np.random.default_rng(np.random.SeedSequence([*self.seed_key, 0x5709])) if share > 0 else None
         for _ in range(rng.poisson(self.cfg.moving_vehicles_per_100m * self.span)):
             kind = rng.choice(["oncoming", "overtaking", "leading"])
             lanes = [-0.5 * LANE_WIDTH, -1.5 * LANE_WIDTH]
@@ -420,10 +425,14 @@ class _Street:
                 lat = ego.lane if ego.mode == "driving" else lanes[rng.integers(2)]
                 v = ego.speed * rng.uniform(1.0, 1.15) if ego.mode == "driving" else rng.uniform(0.3, 1.0) * v_max
                 s0 = rng.uniform(8, 70)
+            label = f"{kind} vehicle"
+            if stops is not None and kind == "oncoming" and stops.random() < share:
+                label, s0, flip, v = "stopped vehicle", s0 + v * self.duration / 2, True, 0.0
+            else:
+                flip = v < 0
             x, y, yaw = self.on_road(s0, lat)
-            heading = yaw + (np.pi if v < 0 else 0.0)
-            _vehicle(self.b, self.b.body(f"{kind} vehicle", x, y, heading, abs(v), lane_yaw_rate(ego.kappa, lat, v)),
-                     rng)
+            heading = yaw + (np.pi if flip else 0.0)
+            _vehicle(self.b, self.b.body(label, x, y, heading, abs(v), lane_yaw_rate(ego.kappa, lat, v)), rng)
 
     def add_pedestrians(self) -> None:
         """Walking along the sidewalks, or crossing (at the crossing, or anywhere)."""
@@ -446,6 +455,25 @@ class _Street:
                 body = self.b.body("walking pedestrian", x, y, yaw + (np.pi if direction < 0 else 0.0), v,
                                    lane_yaw_rate(ego.kappa, lat, direction * v))
             _pedestrian(self.b, body, rng)
+
+    def add_standing_pedestrians(self) -> None:
+        """Pedestrians standing still on the sidewalks, or at the kerb of the crossing as if waiting.
+        From their own random stream, so that a scene with them is the same scene plus them."""
+        rate = self.cfg.standing_pedestrians_per_100m
+        if rate <= 0:
+            return
+        rng = np.random.default_rng(np.random.SeedSequence([*self.seed_key, 0x57A4]))
+        for _ in range(rng.poisson(rate * self.span)):
+            side = rng.choice([-1, 1])
+            if self.crossing_s is not None and rng.random() < 0.3:
+                s, lat = self.crossing_s + rng.uniform(-3, 3), side * (ROAD_HALF_WIDTH + rng.uniform(0.3, 0.8))
+            else:
+                s = rng.uniform(self.s_lo, self.s_hi)
+                lat = side * (ROAD_HALF_WIDTH + rng.uniform(0.8, SIDEWALK_WIDTH - 0.4))
+            if self.ego.mode == "handheld" and abs(lat - self.ego.lane) < 0.8:  # not where the walking ego passes
+                lat = self.ego.lane + math.copysign(0.8, lat - self.ego.lane)
+            x, y, yaw = self.on_road(s, lat)
+            _pedestrian(self.b, self.b.body("standing pedestrian", x, y, yaw + rng.uniform(0, 2 * np.pi)), rng)
 
     def add_cyclists(self) -> None:
         """On the outer lanes' edges, or crossing at the crossing."""
@@ -477,9 +505,10 @@ def make_scene(cfg: SynthConfig, seed: int, sequence: int, duration_s: float) ->
     """The scene of one sequence; a pure function of (config, seed, sequence index)."""
     rng = np.random.default_rng(np.random.SeedSequence([int(seed), int(sequence), 0x5C3E]))
     ego = _draw_ego(cfg, rng)
-    street = _Street(cfg, rng, ego, duration_s)
+    street = _Street(cfg, rng, ego, duration_s, (int(seed), int(sequence)))
     for add in (street.add_kerbs, street.add_facades, street.add_poles_and_trees, street.add_parked_vehicles,
-                street.add_moving_vehicles, street.add_pedestrians, street.add_cyclists, street.add_crossing_vehicle):
+                street.add_moving_vehicles, street.add_pedestrians, street.add_cyclists, street.add_crossing_vehicle,
+                street.add_standing_pedestrians):
         add()
     road = np.array([ego.kappa, ROAD_HALF_WIDTH, SIDEWALK_WIDTH, LANE_WIDTH, KERB_HEIGHT, float(rng.integers(1 << 20))])
     return street.b.build(road, ego.motion, ego.camera_height, ego.lighting, ego.mode,
