@@ -78,6 +78,9 @@ REFERENCES = ("eventdc-tiny-v2", "eventdc-tiny-v2.seed1", "eventdc-tiny-v2-no-ev
 DIAGNOSED = ("eventdc-tiny-v2", "eventdc-tiny-v2-no-events", "ognidc-cpu")
 # Round 4 diagnoses the frozen round-3 design (today's eventdc-tiny preset) and its twin.
 ROUND4_DIAGNOSED = "eventdc-tiny-motion-last"
+# The same preset and twin in seed 1: cpu-bench's runs (a design run and a cpu-bench run of one config
+# and seed are the same run).
+ROUND4_SEED1 = ("eventdc-tiny.seed1", "eventdc-tiny-no-events.seed1")
 # Round 4's pilot on scenes where class and place do not say what moves, and its twin.
 PILOT = ("eventdc-tiny-ambiguous", "eventdc-tiny-ambiguous-no-events")
 REGIONS = ("lidar_fov", "lidar_fov_dynamic", "dynamic", "static")
@@ -524,7 +527,7 @@ def cmd_report(args) -> None:
         for run, res in ((ROUND4_DIAGNOSED, variants_auc), (f"{ROUND4_DIAGNOSED}-no-events", twin_auc)):
             lines.append(f"| {run} | " + " | ".join(f"{res[c]['auc']:.3f}" for c in columns) + " |")
     users = {run: _diagnosis(run, "road-users", _road_user_detector)
-             for run in (ROUND4_DIAGNOSED, f"{ROUND4_DIAGNOSED}-no-events")}
+             for run in (ROUND4_DIAGNOSED, f"{ROUND4_DIAGNOSED}-no-events", *ROUND4_SEED1)}
     pilot = {run: _diagnosis(run, "road-users", lambda m, items: _road_user_detector(m, items, AMBIGUOUS_DATA))
              for run in PILOT}
     users.update({k: v for k, v in pilot.items() if v})
