@@ -1,8 +1,10 @@
-"""Design experiments after cpu-bench v2's first run (docs/benchmark.md, "Rounds 2 and 3"): the
+"""Design experiments after cpu-bench v2's first run (docs/benchmark.md, "Rounds 2" to "4"): the
 benchmark's training data and protocol, scored on its val split only, so that no test set steers the
 design.
 
-    python benchmarks/design.py data        # fullsyn-cpu's train + val scenes again, event_window=sweep
+    python benchmarks/design.py data        # fullsyn-cpu's train + val scenes again, event_window=sweep; its val
+                                            # scenes with an aligned LiDAR, without blur, with standing
+                                            # pedestrians; round 4's pilot data (sequences 120-259, ambiguous)
     python benchmarks/design.py train --only eventdc-tiny-gate eventdc-tiny-sweep [--seed 0] [--jobs 2]
     python benchmarks/design.py report      # -> runs/design/report.md
 
@@ -13,7 +15,9 @@ finds the misaligned LiDAR points (ROC AUC, by region); where each model's movin
 relative to those points; for a gated model, its val RMSE at other gates (the gate is a threshold
 at inference, so one training shows what dropping more or fewer points does); round 3: what a perfect
 motion mask would let a model gain by taking the closest LiDAR point on moving objects, and how well
-the motion-fill models find the moving objects. Scores are cached in benchmarks/results/design/, so
+the motion-fill models find the moving objects; round 4: that probability's AUC with an aligned LiDAR
+and without blur, by class of road user on scenes where some stand still, and the window oracle
+(what choosing the motion fill's window per pixel or per object would be worth). Scores are cached in benchmarks/results/design/, so
 the report rebuilds on a clone.
 """
 
@@ -82,7 +86,8 @@ ROUND4_DIAGNOSED = "eventdc-tiny-motion-last"
 # and seed are the same run).
 ROUND4_SEED1 = ("eventdc-tiny.seed1", "eventdc-tiny-no-events.seed1")
 # Round 4's pilot on scenes where class and place do not say what moves, and its twin.
-PILOT = ("eventdc-tiny-ambiguous", "eventdc-tiny-ambiguous-no-events")
+PILOT = ("eventdc-tiny-ambiguous", "eventdc-tiny-ambiguous-no-events", "eventdc-tiny-ambiguous.seed1",
+         "eventdc-tiny-ambiguous-no-events.seed1")
 REGIONS = ("lidar_fov", "lidar_fov_dynamic", "dynamic", "static")
 GATES = (0.15, 0.3, 0.6, 0.999)
 MAX_DEPTH_M = 80.0
@@ -463,7 +468,9 @@ def cmd_report(args) -> None:
     stamp = f"{platform.machine()} CPU ({os.cpu_count()} cores), {datetime.date.today().isoformat()}"
     lines = [f"Design rounds 2 to 4 (cpu-bench v2's val split, GT to 80 m, final weights): `python benchmarks/design.py "
              f"report`, {stamp}. RMSE in mm; the first {len(REFERENCES)} rows are cpu-bench runs (eventdc-tiny-v2: "
-             f"eventdc-tiny before round 3; eventdc-tiny-motion-last is today's preset).", "",
+             f"eventdc-tiny before round 3; eventdc-tiny-motion-last is today's preset). The `-ambiguous` runs (round 4's "
+             f"pilot) are trained and scored on their own data: the same val scenes with pedestrians standing and "
+             f"vehicles stopped.", "",
              "| run | steps | " + " | ".join(REGIONS) + " |", "|" + "---|" * (2 + len(REGIONS))]
     for run in runs:
         history = _history(run)
