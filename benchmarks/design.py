@@ -60,6 +60,16 @@ AMBIGUOUS_DATA = ROOT / "data" / "cpu-bench" / "fullsyn-cpu-ambiguous"
 AMBIGUOUS_SYNTH = ["--seed", "0", "--first-sequence", "120", "--sequences", "140", "--val-sequences", "20",
                    "--test-sequences", "0", "--frames-per-seq", "10", "standing_pedestrians_per_100m=6",
                    "stopped_vehicle_share=0.5"]
+# The val scenes as recorded, on their own (round 5's lighting table reads them without the training set).
+VAL_DATA = ROOT / "data" / "cpu-bench" / "fullsyn-cpu-val"
+# The shipped weights (cpu-bench's seed-0 runs of today's preset) that round 5 diagnoses by lighting.
+SHIPPED = ("eventdc-tiny", "eventdc-tiny-no-events")
+LIGHTINGS = ("day", "dusk", "night")
+# Round 5's pilot: the same sequences at night (25 ms exposure, dim, more event noise), where the shipped
+# eventdc-tiny leads its twin most on the val scenes (``by-lighting`` table).
+NIGHT_DATA = ROOT / "data" / "cpu-bench" / "fullsyn-cpu-night"
+NIGHT_SYNTH = ["--seed", "0", "--first-sequence", "120", "--sequences", "140", "--val-sequences", "20",
+               "--test-sequences", "0", "--frames-per-seq", "10", "lighting=night"]
 # The ROC AUCs of the road-user table: moving class against still class.
 USER_AUCS = {"AUC pedestrians": ("walking pedestrians", "standing pedestrians"),
              "AUC moving / parked vehicles": ("moving vehicles", "parked vehicles"),
@@ -105,9 +115,9 @@ def cmd_data(args) -> None:
     from pilot import log
 
     synth = [sys.executable, "-m", "eventdc", "synth", "--preset", "fullsyn-cpu", "--workers", str(args.workers)]
-    variants = (*VAL_VARIANTS.values(), STANDING_DATA)
+    variants = ((VAL_DATA, []), *VAL_VARIANTS.values(), STANDING_DATA)
     for out, extra in ((SWEEP_DATA, SWEEP_SYNTH), *((root, VAL_SYNTH + o) for root, o in variants),
-                       (AMBIGUOUS_DATA, AMBIGUOUS_SYNTH)):
+                       (AMBIGUOUS_DATA, AMBIGUOUS_SYNTH), (NIGHT_DATA, NIGHT_SYNTH)):
         cmd = [*synth, "--out", str(out), *extra]
         log(" ".join(cmd[2:]))
         subprocess.run(cmd, check=True, cwd=ROOT)
@@ -200,6 +210,48 @@ def _diagnosis(run: str, kind: str, compute) -> dict | None:
     if result is not None:
         write_json(cached, result)
     return result
+
+
+def _shipped_diagnosis(name: str, kind: str, compute) -> dict:
+    """``compute(method, items)`` of a shipped model (``eventdc pretrained list``) on ``VAL_DATA``, cached
+    as ``RESULTS/shipped-NAME.KIND.json``."""
+    from eventdc.metrics import write_json
+    from eventdc.pretrained import pretrained_path
+    from eventdc.runtime.scoring import load_method
+
+    cached = RESULTS / f"shipped-{name}.{kind}.json"
+    if cached.is_file():
+        return json.loads(cached.read_text())
+    method = load_method(str(pretrained_path(name)))
+    result = compute(method, lambda: _decoded_val(str(VAL_DATA), json.dumps(method.data_config, sort_keys=True)))
+    write_json(cached, result)
+    return result
+
+
+def _by_lighting(method, items) -> dict:
+    """Val RMSE by region of the val scenes of each lighting (the scene's, rebuilt from synth.yaml),
+    with the benchmark's per-image metrics, and the scene count of each."""
+    import torch
+    import yaml
+
+    from eventdc.metrics import MetricAccumulator
+    from eventdc.runtime.scoring import quantize_depth
+
+    params = json.dumps(yaml.safe_load((VAL_DATA / "synth.yaml").read_text()), sort_keys=True)
+    accumulators = {light: MetricAccumulator(max_depth=MAX_DEPTH_M) for light in LIGHTINGS}
+    scenes = {light: set() for light in LIGHTINGS}
+    model = method.model.eval()
+    with torch.no_grad():
+        for item in items():
+            sequence = item["meta"]["sequence"]
+            light = _scene_of(str(VAL_DATA), sequence, params).lighting
+            batch = _batch(item)
+            pred = model(batch)["pred"][0, 0].numpy()
+            accumulators[light].add(quantize_depth(pred), item["gt"][0].numpy(), batch["motion"][0, 0].numpy() > 0,
+                                    quantize_depth(batch["sparse"][0, 0].numpy()))
+            scenes[light].add(sequence)
+    return {light: {"scenes": len(scenes[light]), **{r: acc.result()[r]["rmse_mm"] for r in REGIONS}}
+            for light, acc in accumulators.items() if scenes[light]}
 
 
 def _batch(item: dict) -> dict:
@@ -558,6 +610,17 @@ def cmd_report(args) -> None:
                   "| prediction | " + " | ".join(REGIONS) + " |", "|" + "---|" * (1 + len(REGIONS))]
         for name, row in windows.items():
             lines.append(f"| {name} | " + " | ".join(f"{row[r]:.0f}" for r in REGIONS) + " |")
+    lighting = {name: _shipped_diagnosis(name, "by-lighting", _by_lighting) for name in SHIPPED}
+    lines += ["", "Round 5. By lighting: the shipped eventdc-tiny and its no-events twin (cpu-bench's seed-0 runs) "
+              "on the val scenes of each lighting (day: 8 ms exposure; dusk: 16 ms; night: 25 ms, dim, more "
+              "event noise). Val RMSE in mm; the events' gain is 1 - eventdc-tiny / twin.", "",
+              "| lighting | scenes | " + " | ".join(f"{r}: tiny / twin / gain" for r in REGIONS) + " |",
+              "|" + "---|" * (2 + len(REGIONS))]
+    tiny, twin = (lighting[name] for name in SHIPPED)
+    for light in tiny:
+        lines.append(f"| {light} | {tiny[light]['scenes']} | " + " | ".join(
+            f"{tiny[light][r]:.0f} / {twin[light][r]:.0f} / {100 * (1 - tiny[light][r] / twin[light][r]):+.1f} %"
+            for r in REGIONS) + " |")
     sweeps = {run: _diagnosis(run, "gates", _gate_sweep) for run in design}
     sweeps = {k: v for k, v in sweeps.items() if v}
     if sweeps:
