@@ -3,8 +3,9 @@ benchmark's training data and protocol, scored on its val split only, so that no
 design.
 
     python benchmarks/design.py data        # fullsyn-cpu's train + val scenes again, event_window=sweep; its val
-                                            # scenes with an aligned LiDAR, without blur, with standing
-                                            # pedestrians; round 4's pilot data (sequences 120-259, ambiguous)
+                                            # scenes as recorded, with an aligned LiDAR, without blur, with
+                                            # standing pedestrians; round 4's pilot data (sequences 120-259,
+                                            # ambiguous); round 5's (the same sequences at night)
     python benchmarks/design.py train --only eventdc-tiny-gate eventdc-tiny-sweep [--seed 0] [--jobs 2]
     python benchmarks/design.py report      # -> runs/design/report.md
 
@@ -17,8 +18,10 @@ at inference, so one training shows what dropping more or fewer points does); ro
 motion mask would let a model gain by taking the closest LiDAR point on moving objects, and how well
 the motion-fill models find the moving objects; round 4: that probability's AUC with an aligned LiDAR
 and without blur, by class of road user on scenes where some stand still, and the window oracle
-(what choosing the motion fill's window per pixel or per object would be worth). Scores are cached in benchmarks/results/design/, so
-the report rebuilds on a clone.
+(what choosing the motion fill's window per pixel or per object would be worth); round 5: the shipped
+eventdc-tiny and its twin by lighting and with the LiDAR deskewed by the engine's ground truth (the
+deskew oracle), a night-only pilot, and the learned deskew (``deskew_max_px``). Scores are cached in
+benchmarks/results/design/, so the report rebuilds on a clone.
 """
 
 from __future__ import annotations
@@ -254,6 +257,53 @@ def _by_lighting(method, items) -> dict:
             for light, acc in accumulators.items() if scenes[light]}
 
 
+def _deskewed_sparse(item: dict, params: dict) -> dict[str, np.ndarray]:
+    """The sample's LiDAR scan again (the engine is a pure function of synth.yaml), projected as recorded,
+    and deskewed with the engine's ground truth: every return moved to where its surface point is at the
+    image instant, with that instant's depth or with its measured one (the same z-buffer and occlusion
+    window as the recorded map)."""
+    from eventdc.geometry import project_points
+    from eventdc.synth.engine import _rng, frame_time_us
+
+    sequence, index = item["meta"]["sequence"], int(item["meta"]["index"])
+    cfg, seed = scene_config(params), params["seed"]
+    engine = _engine_of(str(VAL_DATA), sequence, json.dumps(params, sort_keys=True))
+    scan = engine.lidar.scan(frame_time_us(cfg, index), _rng(seed, int(sequence.split("_")[1]), index, 2))
+    H, W = item["gt"].shape[-2:]
+    window = cfg.lidar_occlusion_window
+    return {"as recorded": engine.lidar.sparse(scan),
+            "deskewed (true depth)": project_points(scan.true_cam, engine.K, H, W, occlusion_window=window),
+            "deskewed (measured depth)": project_points(scan.true_cam, engine.K, H, W, values=scan.points_cam[:, 2],
+                                                        occlusion_window=window)}
+
+
+def _deskew_oracle(method, items) -> dict:
+    """Val RMSE by region of the model fed the LiDAR as recorded and deskewed by the engine's ground
+    truth (``_deskewed_sparse``): what a perfect deskew of every return would give a model trained on
+    the recorded LiDAR."""
+    import torch
+    import yaml
+
+    from eventdc.metrics import MetricAccumulator
+    from eventdc.runtime.scoring import quantize_depth
+
+    params = yaml.safe_load((VAL_DATA / "synth.yaml").read_text())
+    accumulators, model, mismatch = {}, method.model.eval(), 0
+    with torch.no_grad():
+        for item in items():
+            variants = _deskewed_sparse(item, params)
+            recorded = item["sparse"][0].numpy()
+            mismatch += int(np.count_nonzero(np.abs(quantize_depth(variants["as recorded"]) - quantize_depth(recorded)) > 1e-3))
+            for name, sparse in variants.items():
+                batch = _batch(dict(item, sparse=torch.from_numpy(sparse)[None]))
+                pred = model(batch)["pred"][0, 0].numpy()
+                acc = accumulators.setdefault(name, MetricAccumulator(max_depth=MAX_DEPTH_M))
+                acc.add(quantize_depth(pred), item["gt"][0].numpy(), batch["motion"][0, 0].numpy() > 0,
+                        quantize_depth(sparse))
+    return {"recomputed_pixels_differing": mismatch,
+            **{n: {r: acc.result()[r]["rmse_mm"] for r in REGIONS} for n, acc in accumulators.items()}}
+
+
 def _batch(item: dict) -> dict:
     """A decoded val sample as a batch of one (every input a model may read)."""
     return {k: v[None] for k, v in item.items() if hasattr(v, "shape")}
@@ -316,6 +366,21 @@ def _scene_of(root: str, sequence: str, params_json: str):
     params = json.loads(params_json)
     cfg = make_config(params["preset"], params["config"])
     return SequenceEngine(cfg, params["seed"], int(sequence.split("_")[1]), params["frames_per_seq"]).scene
+
+
+def scene_config(params: dict):
+    from eventdc.synth.config import make_config
+
+    return make_config(params["preset"], params["config"])
+
+
+@functools.lru_cache(maxsize=4)
+def _engine_of(root: str, sequence: str, params_json: str):
+    from eventdc.synth.engine import SequenceEngine
+
+    params = json.loads(params_json)
+    return SequenceEngine(scene_config(params), params["seed"], int(sequence.split("_")[1]), params["frames_per_seq"],
+                          scene=_scene_of(root, sequence, params_json))
 
 
 def _road_user_detector(method, items, root: Path | None = None) -> dict | None:
@@ -518,11 +583,12 @@ def cmd_report(args) -> None:
     design = [run for run in design if run not in REFERENCES]
     runs = [*REFERENCES, *design]
     stamp = f"{platform.machine()} CPU ({os.cpu_count()} cores), {datetime.date.today().isoformat()}"
-    lines = [f"Design rounds 2 to 4 (cpu-bench v2's val split, GT to 80 m, final weights): `python benchmarks/design.py "
+    lines = [f"Design rounds 2 to 5 (cpu-bench v2's val split, GT to 80 m, final weights): `python benchmarks/design.py "
              f"report`, {stamp}. RMSE in mm; the first {len(REFERENCES)} rows are cpu-bench runs (eventdc-tiny-v2: "
              f"eventdc-tiny before round 3; eventdc-tiny-motion-last is today's preset). The `-ambiguous` runs (round 4's "
              f"pilot) are trained and scored on their own data: the same val scenes with pedestrians standing and "
-             f"vehicles stopped.", "",
+             f"vehicles stopped; so are the `-night` runs (round 5's pilot: other scenes of the same sequences, "
+             f"all at night).", "",
              "| run | steps | " + " | ".join(REGIONS) + " |", "|" + "---|" * (2 + len(REGIONS))]
     for run in runs:
         history = _history(run)
@@ -621,6 +687,15 @@ def cmd_report(args) -> None:
         lines.append(f"| {light} | {tiny[light]['scenes']} | " + " | ".join(
             f"{tiny[light][r]:.0f} / {twin[light][r]:.0f} / {100 * (1 - tiny[light][r] / twin[light][r]):+.1f} %"
             for r in REGIONS) + " |")
+    oracle = {name: _shipped_diagnosis(name, "deskew-oracle", _deskew_oracle) for name in SHIPPED}
+    lines += ["", "Round 5. The deskew oracle: the shipped eventdc-tiny and its twin (not retrained) on the val "
+              "scenes with the LiDAR as recorded and deskewed by the engine's ground truth (every return moved "
+              "to where its surface point is at the image instant, with that instant's depth or its measured "
+              "one; the same z-buffer). Val RMSE in mm.", "",
+              "| run | LiDAR | " + " | ".join(REGIONS) + " |", "|" + "---|" * (2 + len(REGIONS))]
+    for name, res in oracle.items():
+        for variant in ("as recorded", "deskewed (measured depth)", "deskewed (true depth)"):
+            lines.append(f"| {name} | {variant} | " + " | ".join(f"{res[variant][r]:.0f}" for r in REGIONS) + " |")
     sweeps = {run: _diagnosis(run, "gates", _gate_sweep) for run in design}
     sweeps = {k: v for k, v in sweeps.items() if v}
     if sweeps:

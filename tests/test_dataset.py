@@ -211,3 +211,53 @@ def test_lidar_sweep_errors_name_the_calibration(tmp_path, rng):
     calib.write_text(calib.read_text() + "lidar_sweep: {rate_hz: fast}\n")
     with pytest.raises(EventDCError, match=r"calib\.yaml: lidar_sweep needs numbers rate_hz, latency_us"):
         EventDCLayout(tmp_path).read_sample(layout.split("train")[0], point_times=True)
+
+
+def test_lidar_motion_is_a_kitti_flow_png_read_on_request_and_flipped_with_its_sign(tmp_path, rng):
+    import cv2
+
+    from eventdc.datasets.transforms import hflip_sample
+
+    writer = DatasetWriter(tmp_path, make_meta("unit", 48, 32, (-15000, 15000)))
+    K = np.array([[40.0, 0, 23.5], [0, 40.0, 15.5], [0, 0, 1]])
+    seq = writer.sequence("seq_a", K, {"camera_from_lidar": CAMERA_FROM_LIDAR},
+                          lidar_sweep={"rate_hz": 10.0, "latency_us": 20000})
+    s = make_sample(rng)
+    motion = np.zeros((32, 48, 2), np.float32)
+    v, u = np.nonzero(s["sparse"] > 0)
+    motion[v, u] = np.round(rng.uniform(-20, 20, (len(v), 2)) * 64) / 64  # on the format's 1/64 px grid
+    seq.add_sample(0, s["rgb"], s["sparse"], s["gt"], 20000, motion=s["motion"], lidar_motion=motion)
+    seq.write_events(EventStream(np.array([1]), np.array([1]), np.array([20000]), np.array([1]), 48, 32))
+    writer.write_splits({"train": ["seq_a/000000"]})
+    writer.finish()
+    # KITTI's flow format, read as its devkit does: channels R, G, B = u * 64 + 2^15, v * 64 + 2^15, valid.
+    raw_png = cv2.imread(str(tmp_path / "seq_a" / "lidar_motion" / "000000.png"), cv2.IMREAD_UNCHANGED)[..., ::-1]
+    assert raw_png.dtype == np.uint16
+    np.testing.assert_array_equal(raw_png[..., 2], (s["sparse"] > 0).astype(np.uint16))
+    np.testing.assert_array_equal((raw_png[v, u, :2].astype(np.float64) - 2 ** 15) / 64, motion[v, u])
+    layout = EventDCLayout(tmp_path)
+    assert "lidar_motion" not in layout.read_sample(layout.split("train")[0])  # only on request
+    raw = layout.read_sample(layout.split("train")[0], lidar_motion=True)
+    np.testing.assert_array_equal(raw["lidar_motion"], motion)
+    flipped = hflip_sample(raw)  # a motion to the right is one to the left in the mirror
+    np.testing.assert_array_equal(flipped["lidar_motion"][:, ::-1, 0], -motion[..., 0])
+    np.testing.assert_array_equal(flipped["lidar_motion"][:, ::-1, 1], motion[..., 1])
+    sample = EventDCDataset(tmp_path, "train", representation="counts", lidar_motion=True)[0]
+    assert sample["lidar_motion"].shape == (2, 32, 48)
+
+
+def test_lidar_motion_on_a_dataset_without_it_names_the_file(tmp_path, rng):
+    write_dataset(tmp_path, rng, n=1)
+    layout = EventDCLayout(tmp_path)
+    with pytest.raises(EventDCError, match="no lidar_motion.*regenerate") as err:
+        layout.read_sample(layout.split("train")[0], lidar_motion=True)
+    assert "lidar_motion/000000.png" in str(err.value)
+
+
+def test_evaluation_does_not_ask_for_the_training_only_lidar_motion(tmp_path, rng):
+    from eventdc.runtime.data import build_eval_dataset
+
+    write_dataset(tmp_path, rng, n=1)
+    ds = build_eval_dataset(str(tmp_path), "train", {"dataset": "eventdc", "representation": {"name": "counts"},
+                                                     "options": {"lidar_motion": True}})
+    assert "lidar_motion" not in ds[0]

@@ -84,3 +84,27 @@ def test_failed_parity_writes_no_file(base, tmp_path, capsys, monkeypatch):
     assert not out.exists() and not list(tmp_path.iterdir())
     assert main(["export", "--checkpoint", str(ckpt), "--out", str(out), "--format", "tflite"]) == 2
     assert "unknown format 'tflite'" in capsys.readouterr().err
+
+
+def test_the_deskew_exports_with_the_points_instants_as_an_input(tmp_path):
+    from eventdc.models import build_model
+    from eventdc.runtime.onnx import model_to_onnx
+
+    torch.manual_seed(0)
+    model = build_model("eventdc-tiny", deskew_max_px=8).eval()
+    head = model.residual_head
+    with torch.no_grad():  # a velocity that moves points by several pixels, as a trained one does
+        head.out.bias[head._velocity_channel] = 2.0
+        head.out.bias[head._velocity_channel + 1] = -1.0
+    g = torch.Generator().manual_seed(1)
+    sparse = (torch.rand(1, 1, 64, 64, generator=g) * 40 + 2) * (torch.rand(1, 1, 64, 64, generator=g) < 0.1)
+    batch = {"rgb": torch.rand(1, 3, 64, 64, generator=g), "sparse": sparse,
+             "events": torch.randn(1, 5, 64, 64, generator=g),
+             "sparse_time": -0.025 * torch.rand(1, 1, 64, 64, generator=g) * (sparse > 0)}
+    model_to_onnx(model, batch, tmp_path / "deskew.onnx")
+    session = ort_session(tmp_path / "deskew.onnx")
+    assert {i.name for i in session.get_inputs()} == {"rgb", "sparse", "events", "sparse_time"}
+    with torch.no_grad():
+        expected = model(batch)["pred"].numpy()
+    got = session.run(None, ort_feeds(session, batch))[0]
+    np.testing.assert_allclose(got, expected, rtol=1e-4, atol=1e-4)

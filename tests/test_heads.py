@@ -237,3 +237,53 @@ def test_motion_fill_over_several_windows_blends_their_closest_points_by_its_sof
         with pytest.raises(EventDCError, match="motion_fill"):
             build_model("eventdc-tiny", motion_fill=bad)
     assert build_model("eventdc-tiny", motion_fill=[3, 9]).config.motion_fill == (3, 9)  # a YAML list
+
+
+def test_move_points_closed_form_the_closest_wins_a_shared_pixel():
+    from eventdc.models.propagation import move_points
+
+    sparse = torch.zeros(1, 1, 4, 5)
+    sparse[0, 0, 1, 1], sparse[0, 0, 2, 3], sparse[0, 0, 1, 3], sparse[0, 0, 3, 4] = 5.0, 7.0, 9.0, 2.0
+    disp = torch.zeros(1, 2, 4, 5)
+    disp[0, 0, 1, 1] = 2.4   # (1, 1) -> (1, 3), rounded
+    disp[0, 1, 2, 3] = -1.0  # (2, 3) -> (1, 3)
+    disp[0, 0, 3, 4] = 30.0  # clamped to the image: stays at column 4
+    disp[0, 1, 0, 0] = 3.0   # no point there: nothing moves
+    expected = torch.zeros(1, 1, 4, 5)
+    expected[0, 0, 1, 3], expected[0, 0, 3, 4] = 5.0, 2.0  # 5 beats 9 and 7 on (1, 3)
+    torch.testing.assert_close(move_points(sparse, disp), expected)
+
+
+def test_deskew_starts_as_the_identity_and_moves_points_by_velocity_times_their_instant():
+    torch.manual_seed(0)
+    x = _sample(b=1, h=32, w=32, density=0.0)
+    x["sparse"][0, 0, 10, 10] = 20.0
+    x["sparse_time"] = torch.zeros(1, 1, 32, 32)
+    x["sparse_time"][0, 0, 10, 10] = -0.02  # captured 20 ms before the image
+    model = build_model("eventdc-tiny", deskew_max_px=8, propagation_steps=0, motion_fill=0, lidar_trust=False).eval()
+    plain = build_model("eventdc-tiny", propagation_steps=0, motion_fill=0, lidar_trust=False).eval()
+    head = model.residual_head
+    assert head.n_out == plain.residual_head.n_out + 2
+    state = {k: v for k, v in model.state_dict().items() if not k.startswith("residual_head.out.")}
+    plain.load_state_dict(state, strict=False)
+    with torch.no_grad():
+        out = model(x)
+        assert float(out["lidar_displacement"].abs().max()) == 0.0
+        torch.testing.assert_close(out["pred"], plain(x)["pred"])
+        # 1.5 px per 10 ms to the right for 20 ms: the point lands 3 px right (tanh bound: 8 tanh(3/8) = 2.87).
+        head.out.bias[head._velocity_channel] = 1.5
+        out = model(x)
+        moved = 8 * torch.tanh(torch.tensor(3.0 / 8))
+        assert float(out["lidar_displacement"][0, 0, 10, 10]) == pytest.approx(float(moved), rel=1e-5)
+        assert float(out["lidar_displacement"][0, 0, 0, 0]) == 0.0  # only where there is a point
+        assert float(out["pred"][0, 0, 10, 13]) == pytest.approx(20.0, rel=1e-4)  # the point kept, moved
+
+
+def test_deskew_needs_the_points_instants():
+    from eventdc.errors import EventDCError
+
+    model = build_model("eventdc-tiny", deskew_max_px=8).eval()
+    with pytest.raises(EventDCError, match="sparse_time.*point_times"):
+        model(_sample(b=1, h=32, w=32))
+    with pytest.raises(EventDCError, match="deskew_max_px"):
+        build_model("eventdc-tiny", deskew_max_px=-1)

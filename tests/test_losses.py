@@ -155,3 +155,23 @@ def test_moving_loss_closed_form_and_weight():
     assert float(total) == pytest.approx(0.5 * float(terms["moving"]))  # L_re is 0
     with pytest.raises(EventDCError, match="motion"):
         build_loss({"w_str": 0, "w_mot": 0, "w_moving": 1.0})(out, {"gt": gt})
+
+
+def test_deskew_loss_is_the_mean_end_point_error_over_the_points():
+    from eventdc.losses import deskew_loss
+
+    sparse = torch.zeros(2, 1, 4, 4)
+    sparse[0, 0, 0, 0], sparse[0, 0, 1, 1], sparse[1, 0, 2, 2] = 5.0, 6.0, 7.0
+    target = torch.zeros(2, 2, 4, 4)
+    pred = torch.zeros(2, 2, 4, 4)
+    pred[0, :, 0, 0] = torch.tensor([3.0, 4.0])   # error 5
+    pred[0, :, 3, 3] = torch.tensor([100.0, 0.0])  # no point there: not counted
+    pred[1, :, 2, 2] = torch.tensor([0.0, -2.0])  # error 2
+    # Per image: (5 + 0) / 2 and 2; then over the batch.
+    assert float(deskew_loss(pred, target, sparse)) == pytest.approx((2.5 + 2.0) / 2)
+    loss = build_loss({"w_re": 0.0, "w_str": 0.0, "w_mot": 0.0, "w_deskew": 0.5})
+    out = {"pred": torch.ones(2, 1, 4, 4), "lidar_displacement": pred}
+    with pytest.raises(EventDCError, match="lidar_motion"):
+        loss(out, {"gt": torch.ones(2, 1, 4, 4), "sparse": sparse})
+    total, terms = loss(out, {"gt": torch.ones(2, 1, 4, 4), "sparse": sparse, "lidar_motion": target})
+    assert float(total) == pytest.approx(0.5 * 2.25) and set(terms) == {"deskew"}

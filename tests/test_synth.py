@@ -454,3 +454,19 @@ def test_event_coverage_counts_pixels_and_events_per_region():
     ev = EventStream.from_arrays(x, y, np.arange(6), np.ones(6), 6, 4)
     assert event_coverage(ev, moving, gt) == {"moving_px": 4, "moving_px_fired": 2, "moving_events": 3,
                                               "static_px": 14, "static_px_fired": 2, "static_events": 2}
+
+
+def test_lidar_motion_is_each_landing_points_image_motion_to_the_image_instant():
+    from types import SimpleNamespace
+
+    from eventdc.synth.engine import lidar_motion
+
+    K = np.array([[100.0, 0, 10.0], [0, 100.0, 8.0], [0, 0, 1]])
+    # Two returns on one pixel (the nearer one wins it, with its own motion) and one alone.
+    points = np.array([[0.0, 0.0, 10.0], [0.0, 0.0, 20.0], [0.4, 0.2, 5.0]])
+    true = np.array([[0.3, 0.0, 10.0], [0.0, 0.0, 20.0], [0.4, 0.1, 5.0]])  # +3 px in x; 0; -2 px in y
+    motion = lidar_motion(SimpleNamespace(points_cam=points, true_cam=true), K, (16, 20))
+    assert motion.shape == (16, 20, 2)
+    np.testing.assert_allclose(motion[8, 10], [3.0, 0.0], atol=1e-5)
+    np.testing.assert_allclose(motion[12, 18], [0.0, -2.0], atol=1e-5)  # lands at u = 10 + 8, v = 8 + 4
+    assert np.count_nonzero(np.abs(motion).sum(-1)) == 2

@@ -100,7 +100,7 @@ def test_resume_after_a_kill_keeps_written_samples_and_gives_the_same_bytes(refe
     assert run(out) == 130
     assert not (out / "meta.yaml").exists()
     kept = {p: p.stat().st_mtime_ns for p in (out / "seq_00000").rglob("*.png")}
-    assert len(kept) == 2 * 5  # both samples of sequence 0: rgb, sparse, gt, motion, instance
+    assert len(kept) == 2 * 6  # both samples of sequence 0: rgb, sparse, gt, motion, instance, lidar_motion
     monkeypatch.setattr(synth_dataset, "_render_task", real)
     counts = generate_dataset(out, "fullsyn-cpu", TINY, 2, 2, 0, progress=False)
     assert counts == {"written": 2, "skipped": 2, "finished": 1}

@@ -265,6 +265,37 @@ def read_rgb(path: str | os.PathLike) -> np.ndarray:
     return cv2.cvtColor(image, cv2.COLOR_BGR2RGB)
 
 
+# KITTI's optical-flow PNG: uint16 channels R, G, B = u * 64 + 2^15, v * 64 + 2^15, valid (0 / 1).
+FLOW_SCALE = 64.0
+FLOW_OFFSET = 2 ** 15
+
+
+def write_flow(path: str | os.PathLike, flow: np.ndarray, valid: np.ndarray) -> None:
+    """Write an H x W x 2 image motion (px) as a KITTI flow PNG (1/64 px, +-512 px; atomically)."""
+    flow, valid = np.asarray(flow, dtype=np.float64), np.asarray(valid, dtype=bool)
+    if flow.ndim != 3 or flow.shape[2] != 2 or valid.shape != flow.shape[:2]:
+        raise EventDCError(f"flow must be H x W x 2 with an H x W validity, got {flow.shape} and {valid.shape}", path)
+    valid = valid & np.isfinite(flow).all(2)
+    encoded = np.zeros(flow.shape[:2] + (3,), np.uint16)
+    # Clip rather than wrap, as for depth: a large motion must not come back as one of the other sign.
+    encoded[..., :2] = np.clip(np.round(np.nan_to_num(flow) * FLOW_SCALE + FLOW_OFFSET), 0, 65535)
+    encoded[..., 2] = valid
+    encoded[~valid, :2] = FLOW_OFFSET
+    _write_png(path, encoded[..., ::-1])  # cv2 writes BGR
+
+
+def read_flow(path: str | os.PathLike) -> tuple[np.ndarray, np.ndarray]:
+    """Read a KITTI flow PNG: (H x W x 2 float32 px, H x W bool validity); invalid pixels hold 0."""
+    image = read_png(path)
+    if image.dtype != np.uint16 or image.ndim != 3 or image.shape[2] != 3:
+        raise EventDCError(f"flow PNG must be 16-bit with 3 channels (KITTI), got {image.dtype} {image.shape}", path)
+    rgb = image[..., ::-1]
+    valid = rgb[..., 2] > 0
+    flow = (rgb[..., :2].astype(np.float32) - FLOW_OFFSET) / FLOW_SCALE
+    flow[~valid] = 0.0
+    return flow, valid
+
+
 def write_mask(path: str | os.PathLike, mask: np.ndarray) -> None:
     """Write a uint8 label image (motion mask or instance ids)."""
     mask = np.asarray(mask)

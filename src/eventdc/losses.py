@@ -1,5 +1,5 @@
 """EventDC's losses (docs/model.md, "Losses"): ``L = L_re + w_str·L_str + w_mot·L_mot (+ w_mis·L_mis
-+ w_moving·L_moving)``.
++ w_moving·L_moving + w_deskew·L_deskew)``.
 
 ``build_loss(config)`` gives a module called as ``loss(output, sample) -> (total, terms)``, where
 ``output`` is a model's dict and ``sample`` the batch dict (``gt``, optional ``valid``). Terms whose
@@ -22,6 +22,10 @@ signal: the gate is a hard threshold, so no gradient of the depth loss reaches i
 ``L_moving`` (ours; off by default) trains a model's ``moving`` output (the residual head's per-pixel
 probability of a moving object, which its motion fill blends by) against the data's motion masks; the
 depth loss reaches it too, through the blend. It needs a dataset with masks (the data engine's have).
+``L_deskew`` (ours; off by default) trains a model's ``lidar_displacement`` (the residual head's
+per-point image motion from the point's capture to the image instant, by which its deskew moves the
+point) against the data engine's ``lidar_motion``: the mean end-point error in pixels over the points.
+The deskew moves points by rounding, so this is its only training signal.
 """
 
 from __future__ import annotations
@@ -45,9 +49,10 @@ class LossConfig:
     max_depth_m: float = 0.0  # > 0: GT beyond this depth is not supervised; 0: every valid pixel
     w_mis: float = 0.0  # > 0: train output["misalignment"] against each point's misalignment (L_mis)
     w_moving: float = 0.0  # > 0: train output["moving"] against the batch's motion masks (L_moving)
+    w_deskew: float = 0.0  # > 0: train output["lidar_displacement"] against the batch's lidar_motion (L_deskew)
 
     def validate(self) -> "LossConfig":
-        for name in ("w_re", "w_str", "w_mot", "max_depth_m", "w_mis", "w_moving"):
+        for name in ("w_re", "w_str", "w_mot", "max_depth_m", "w_mis", "w_moving", "w_deskew"):
             value = getattr(self, name)
             if not math.isfinite(value) or value < 0:
                 raise EventDCError(f"loss.{name} must be a finite number >= 0, got {value}")
@@ -141,6 +146,13 @@ def moving_loss(prob: Tensor, motion: Tensor) -> Tensor:
     return _per_image_mean(bce, torch.ones_like(bce))
 
 
+def deskew_loss(displacement: Tensor, target: Tensor, sparse: Tensor) -> Tensor:
+    """``L_deskew``: end-point error (px) of each LiDAR point's predicted image motion (B×2×H×W)
+    against the recorded one, over the points; per image, then over the batch."""
+    error = torch.linalg.vector_norm(displacement - target, dim=1, keepdim=True)
+    return _per_image_mean(error, (sparse > 0).float())
+
+
 class EventDCLoss(nn.Module):
     def __init__(self, config: LossConfig):
         super().__init__()
@@ -164,6 +176,11 @@ class EventDCLoss(nn.Module):
             if "motion" not in sample:
                 raise EventDCError("loss.w_moving needs the batch's 'motion' masks (a dataset with motion/)")
             terms["moving"] = moving_loss(output["moving"], sample["motion"])
+        if cfg.w_deskew and output.get("lidar_displacement") is not None:
+            if "lidar_motion" not in sample:
+                raise EventDCError("loss.w_deskew needs the batch's 'lidar_motion' (data.options.lidar_motion: true, "
+                                   "on data the engine wrote)")
+            terms["deskew"] = deskew_loss(output["lidar_displacement"], sample["lidar_motion"], sample["sparse"])
         if cfg.unit_m != 1.0:
             pred, gt = pred / cfg.unit_m, gt / cfg.unit_m
         if cfg.w_re:
@@ -176,13 +193,15 @@ class EventDCLoss(nn.Module):
             raise EventDCError("every loss term is off or inapplicable to this model's output")
         for name, value in (output.get("aux_losses") or {}).items():
             terms[f"aux_{name}"] = value
-        weights = {"re": cfg.w_re, "str": cfg.w_str, "mot": cfg.w_mot, "mis": cfg.w_mis, "moving": cfg.w_moving}
+        weights = {"re": cfg.w_re, "str": cfg.w_str, "mot": cfg.w_mot, "mis": cfg.w_mis, "moving": cfg.w_moving,
+                   "deskew": cfg.w_deskew}
         total = sum(weights.get(k, 1.0) * v for k, v in terms.items())
         return total, {k: v.detach() for k, v in terms.items()}
 
 
 def build_loss(config: dict | LossConfig | None = None) -> EventDCLoss:
-    """Loss from a config dict (``{w_re, w_str, w_mot, w_mis, w_moving, unit_m, max_depth_m}``; a weight of 0
+    """Loss from a config dict (``{w_re, w_str, w_mot, w_mis, w_moving, w_deskew, unit_m,
+    max_depth_m}``; a weight of 0
     turns that term off)."""
     if isinstance(config, LossConfig):
         return EventDCLoss(config.validate())
@@ -199,4 +218,4 @@ def build_loss(config: dict | LossConfig | None = None) -> EventDCLoss:
 
 
 __all__ = ["LossConfig", "build_loss", "reconstruction_loss", "structure_loss", "motion_loss", "misalignment_loss",
-           "misaligned_points", "moving_loss"]
+           "misaligned_points", "moving_loss", "deskew_loss"]

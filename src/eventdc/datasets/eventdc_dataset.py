@@ -23,14 +23,17 @@ class EventDCDataset(Dataset):
     1xHxW bool (gt > 0); ``motion`` 1xHxW float (zeros when the dataset has no masks); ``events``
     CxHxW from ``representation``; ``K`` 3x3; ``meta`` (sequence, index, timestamp_us); and
     with ``point_times=True``, ``sparse_time`` 1xHxW s (each LiDAR point's instant relative to the
-    image) when the dataset's calibration has a ``lidar_sweep``.
+    image) when the dataset's calibration has a ``lidar_sweep``; with ``lidar_motion=True``,
+    ``lidar_motion`` 2xHxW px (each LiDAR point's image motion from its capture to the image instant:
+    the deskew target, written by the data engine).
     ``augment(sample, rng)`` acts on the raw sample; its rng depends only on (seed, epoch, index),
     so results do not depend on worker count.
     """
 
     def __init__(self, root: str | os.PathLike, split: str = "train",
                  representation: Representation | str | dict = "voxel",
-                 augment: Callable | None = None, seed: int = 0, point_times: bool = False):
+                 augment: Callable | None = None, seed: int = 0, point_times: bool = False,
+                 lidar_motion: bool = False):
         self.layout = EventDCLayout(root)
         self.samples = self.layout.split(split)
         if isinstance(representation, str):
@@ -41,6 +44,7 @@ class EventDCDataset(Dataset):
         self.augment = augment
         self.seed = seed
         self.point_times = point_times
+        self.lidar_motion = lidar_motion
         self.epoch = 0
 
     def set_epoch(self, epoch: int) -> None:
@@ -50,7 +54,8 @@ class EventDCDataset(Dataset):
         return len(self.samples)
 
     def raw(self, index: int) -> dict:
-        return self.layout.read_sample(self.samples[index], point_times=self.point_times)
+        return self.layout.read_sample(self.samples[index], point_times=self.point_times,
+                                       lidar_motion=self.lidar_motion)
 
     def __getitem__(self, index: int) -> dict:
         sample = represent_events(self.raw(index), self.representation)
@@ -81,4 +86,7 @@ def to_tensors(sample: dict, representation: Representation) -> dict:
     }
     if sample.get("sparse_time") is not None:
         out["sparse_time"] = torch.from_numpy(np.ascontiguousarray(sample["sparse_time"], dtype=np.float32))[None]
+    if sample.get("lidar_motion") is not None:
+        out["lidar_motion"] = torch.from_numpy(np.ascontiguousarray(sample["lidar_motion"].transpose(2, 0, 1),
+                                                                    dtype=np.float32))
     return out

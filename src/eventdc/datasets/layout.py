@@ -7,6 +7,8 @@
     ROOT/SEQUENCE/gt/NNNNNN.png               uint16, metres x 256, 0 = invalid
     ROOT/SEQUENCE/motion/NNNNNN.png           optional uint8, non-zero = moving object
     ROOT/SEQUENCE/instance/NNNNNN.png         optional uint8/uint16 instance ids
+    ROOT/SEQUENCE/lidar_motion/NNNNNN.png     optional KITTI flow PNG: at each sparse point, its image
+                                              motion (px) from its capture to the image instant
     ROOT/SEQUENCE/events.h5                   DSEC layout, Blosc-zstd
     ROOT/SEQUENCE/timestamps.txt              "NNNNNN t_us" per line, RGB mid-exposure time
     ROOT/SEQUENCE/calib.yaml                  K (3x3), optional extrinsics and lidar_sweep
@@ -28,8 +30,8 @@ from eventdc.errors import EventDCError
 from eventdc.geometry import sweep_times
 from eventdc.events.formats.dsec import DsecEventFile, DsecWriter
 from eventdc.events.stream import EventStream
-from eventdc.io import (read_depth, read_mask, read_rgb, read_yaml, write_depth, write_mask, write_rgb,
-                        write_text, write_yaml)
+from eventdc.io import (read_depth, read_flow, read_mask, read_rgb, read_yaml, write_depth, write_flow, write_mask,
+                        write_rgb, write_text, write_yaml)
 
 SPLITS = ("train", "val", "test")
 LAYOUT_VERSION = 1
@@ -74,7 +76,8 @@ class SequenceWriter:
         return index in self._timestamps
 
     def add_sample(self, index: int, rgb: np.ndarray, sparse: np.ndarray, gt: np.ndarray, timestamp_us: int,
-                   motion: np.ndarray | None = None, instance: np.ndarray | None = None) -> None:
+                   motion: np.ndarray | None = None, instance: np.ndarray | None = None,
+                   lidar_motion: np.ndarray | None = None) -> None:
         name = frame_name(index) + ".png"
         write_rgb(self.dir / "rgb" / name, rgb)
         write_depth(self.dir / "sparse" / name, sparse)
@@ -83,6 +86,8 @@ class SequenceWriter:
             write_mask(self.dir / "motion" / name, motion)
         if instance is not None:
             write_mask(self.dir / "instance" / name, instance)
+        if lidar_motion is not None:
+            write_flow(self.dir / "lidar_motion" / name, lidar_motion, sparse > 0)
         self._timestamps[int(index)] = int(timestamp_us)
         write_text(self.dir / "timestamps.txt",
                    "".join(f"{frame_name(i)} {t}\n" for i, t in sorted(self._timestamps.items())))
@@ -242,11 +247,13 @@ class EventDCLayout:
         return DsecEventFile(self.root / sequence / "events.h5")
 
     def read_sample(self, ref: SampleRef, events: DsecEventFile | None = None,
-                    point_times: bool = False) -> dict[str, Any]:
+                    point_times: bool = False, lidar_motion: bool = False) -> dict[str, Any]:
         """Raw sample: numpy images (metres for depth), the event window as an EventStream, K, and,
         with ``point_times`` and a calibration with a ``lidar_sweep``, ``sparse_time`` (each point's
         capture instant, s relative to the image). On request only: no shipped model reads it, and it
-        costs about a tenth of a sample's reading."""
+        costs about a tenth of a sample's reading. With ``lidar_motion``, ``lidar_motion`` H x W x 2
+        (px; 0 where there is no point): each point's image motion from its capture to the image
+        instant, a training target that only the data engine records."""
         d = self.root / ref.sequence
         name = frame_name(ref.index) + ".png"
         stamps = self.timestamps(ref.sequence)
@@ -263,6 +270,17 @@ class EventDCLayout:
         if motion is not None and motion.shape != rgb.shape[:2]:
             raise EventDCError(f"motion mask is {motion.shape[1]}x{motion.shape[0]} but rgb is "
                                f"{rgb.shape[1]}x{rgb.shape[0]}", d / "motion" / name)
+        motion_of_points = None
+        if lidar_motion:
+            path = d / "lidar_motion" / name
+            if not path.is_file():
+                raise EventDCError("no lidar_motion for this sample (the data engine writes it since engine "
+                                   "version 3; regenerate the dataset, or train without the deskew target)", path)
+            motion_of_points, _ = read_flow(path)
+            if motion_of_points.shape[:2] != rgb.shape[:2]:
+                raise EventDCError(f"lidar_motion is {motion_of_points.shape[1]}x{motion_of_points.shape[0]} but rgb "
+                                   f"is {rgb.shape[1]}x{rgb.shape[0]}", path)
+            motion_of_points[sparse <= 0] = 0.0
         lo, hi = self.meta["event_window_us"]
         own = events is None  # (not `events or ...`: a file with no events has len 0 and is falsy)
         if own:
@@ -283,4 +301,6 @@ class EventDCLayout:
             sweep = calib["lidar_sweep"]
             sample["sparse_time"] = sweep_times(sparse, calib["K"], np.asarray(calib["extrinsics"]["camera_from_lidar"]),
                                                 sweep["rate_hz"], sweep["latency_us"])
+        if motion_of_points is not None:
+            sample["lidar_motion"] = motion_of_points
         return sample

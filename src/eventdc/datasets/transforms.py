@@ -14,7 +14,7 @@ import numpy as np
 
 from eventdc.errors import EventDCError
 
-_IMAGE_KEYS = ("rgb", "sparse", "gt", "motion", "sparse_time")
+_IMAGE_KEYS = ("rgb", "sparse", "gt", "motion", "sparse_time", "lidar_motion")
 
 
 class EventGrid:
@@ -70,6 +70,8 @@ def hflip_sample(sample: dict) -> dict:
     for k in _IMAGE_KEYS:
         if out.get(k) is not None:
             out[k] = np.ascontiguousarray(out[k][:, ::-1])
+    if out.get("lidar_motion") is not None:  # a motion to the right is one to the left in the mirror
+        out["lidar_motion"] = out["lidar_motion"] * np.array([-1.0, 1.0], np.float32)
     out["events"] = sample["events"].flip_x()
     K = sample["K"].copy()
     K[0, 2] = (W - 1) - K[0, 2]  # pixel centres: x -> W-1-x

@@ -60,6 +60,11 @@ class EventDCConfig:
     # their closest points, so that the window can follow how far the object moved. Like guide_channels,
     # unused by the paper's head, so that head="paper" stays a one-override ablation of the CPU presets.
     motion_fill: int | tuple[int, ...] = 0
+    # Residual head: m > 0 predicts each pixel's image velocity and moves each LiDAR point by it times the
+    # time from its capture to the image, at most m px, before the replacement and the motion fill
+    # (loss.w_deskew trains it against the engine's lidar_motion; ours; docs/model.md, "Deskew"). The
+    # input then needs ``sparse_time`` (data.options.point_times: true).
+    deskew_max_px: float = 0.0
     # Ablation switches (the paper's variants i-ix) and the early-fusion control.
     use_events: bool = True
     event_fusion: str = "modulate"  # "early": events as extra RGB-encoder input channels, no EMA/LDF
@@ -89,8 +94,10 @@ class EventDCConfig:
         for name, values in (("point_fallback", (self.point_fallback,)), ("motion_fill", windows)):
             if not values or any(k < 0 or (k and k % 2 == 0) for k in values) or (len(values) > 1 and 0 in values):
                 raise EventDCError(f"{name} must be 0 or odd window sizes, got {getattr(self, name)}")
-        if (self.misalignment_gate or self.point_fallback) and self.head != "residual":
-            raise EventDCError("misalignment_gate and point_fallback need head='residual'")
+        if (self.misalignment_gate or self.point_fallback or self.deskew_max_px) and self.head != "residual":
+            raise EventDCError("misalignment_gate, point_fallback and deskew_max_px need head='residual'")
+        if not (self.deskew_max_px >= 0 and self.deskew_max_px < float("inf")):
+            raise EventDCError(f"deskew_max_px must be a finite number >= 0, got {self.deskew_max_px}")
         if self.head == "residual" and (self.guide_channels < 1 or self.propagation_steps < 0):
             raise EventDCError(f"residual head needs guide_channels >= 1 and propagation_steps >= 0, got "
                                f"{self.guide_channels} and {self.propagation_steps}")
@@ -150,7 +157,8 @@ class EventDC(nn.Module):
             guide_in = 3 + (cfg.event_channels if cfg.use_events else 0) + 3  # + sparse, validity, fill
             self.guide = GuideStem(guide_in, cfg.guide_channels)
             self.residual_head = ResidualHead(chans[0], cfg.guide_channels, cfg.propagation_steps, cfg.lidar_trust,
-                                              cfg.misalignment_gate, cfg.point_fallback, cfg.motion_fill)
+                                              cfg.misalignment_gate, cfg.point_fallback, cfg.motion_fill,
+                                              cfg.deskew_max_px)
         else:
             n_up = _log2(strides[0]) if cfg.full_resolution_head else 0
             self.to_full = nn.ModuleList(_upsample(chans[0], chans[0], norm, 2) for _ in range(n_up))
@@ -163,13 +171,19 @@ class EventDC(nn.Module):
         return dataclasses.asdict(self.config)
 
     def _check(self, sample: dict) -> tuple[Tensor, Tensor, Tensor | None]:
-        for key in ("rgb", "sparse") + (("events",) if self.config.use_events else ()):
+        needed = ("rgb", "sparse") + (("events",) if self.config.use_events else ()) + (
+            ("sparse_time",) if self.config.deskew_max_px else ())
+        for key in needed:
             if key not in sample:
-                raise EventDCError(f"EventDC input has no {key!r} (got keys: {', '.join(sorted(sample))})")
+                hint = (" (the deskew needs each LiDAR point's capture instant: data.options.point_times: true, on a "
+                        "dataset whose calib.yaml has a lidar_sweep)" if key == "sparse_time" else "")
+                raise EventDCError(f"EventDC input has no {key!r} (got keys: {', '.join(sorted(sample))}){hint}")
         rgb, sparse = sample["rgb"], sample["sparse"]
         events = sample["events"] if self.config.use_events else None
         b, _, h, w = rgb.shape
         expected = {"rgb": (b, 3, h, w), "sparse": (b, 1, h, w)}
+        if self.config.deskew_max_px:
+            expected["sparse_time"] = (b, 1, h, w)
         if events is not None:
             expected["events"] = (b, self.config.event_channels, h, w)
         for key, shape in expected.items():
@@ -213,11 +227,11 @@ class EventDC(nn.Module):
             fill, has_points, validity = fill_inputs(s)
             guide_in = [rgb] + ([events] if cfg.use_events else []) + [s, validity, fill]
             guide = self.guide(torch.cat(guide_in, 1))
-            head = self.residual_head(d, guide, s, fill, has_points)
+            head = self.residual_head(d, guide, s, fill, has_points, sample.get("sparse_time"))
             out["pred"] = head["depth"] * cfg.depth_scale
             out["initial"] = head["initial"] * cfg.depth_scale
             out["lidar_trust"] = head["lidar_trust"]
-            for key in ("misalignment", "moving", "motion_window_weights"):
+            for key in ("misalignment", "moving", "motion_window_weights", "lidar_displacement"):
                 if key in head:
                     out[key] = head[key]
         else:

@@ -15,7 +15,7 @@ import torch
 import torch.nn.functional as F
 from torch import Tensor, nn
 
-from eventdc.models.propagation import closest_depth_fill, closest_in_window, convex_propagate
+from eventdc.models.propagation import closest_depth_fill, closest_in_window, convex_propagate, move_points
 
 # Initial trust in a LiDAR point: sigmoid(3) = 0.95, so measured points start (almost) kept.
 LIDAR_TRUST_INIT = 3.0
@@ -26,6 +26,8 @@ MISALIGNMENT_INIT = -4.0
 # Initial probability that a pixel is on a moving object (motion_fill): sigmoid(-3) = 0.047, so the
 # head starts (almost) as without the option.
 MOVING_INIT = -3.0
+# The deskew's image velocity is predicted in px per 10 ms (the sweep crosses the image in about 25 ms).
+DESKEW_VELOCITY_UNIT_S = 0.01
 MAX_LOG_CORRECTION = 4.0  # |log(depth / fill)| at most this (a factor of e^4 = 55)
 MIN_DEPTH_UNITS = 1e-4  # floor of the output, in network units: strictly positive depth
 
@@ -70,12 +72,17 @@ class ResidualHead(nn.Module):
     rule: on cpu-bench v2 the lowest moving-object error and the highest elsewhere; docs/model.md).
     ``motion_fill=(k1, k2, ...)`` blends instead a per-pixel softmax mixture of the windows' closest
     points (one more logit per window), so that the window can grow with how far the object moved.
+    ``deskew_max_px=m > 0`` adds a per-pixel image velocity; each LiDAR point moves by it times the
+    time from its capture to the image (``sparse_time``), at most ``m`` px (a smooth bound), to where
+    its surface is at the image instant, before the replacement, the propagation anchors and the
+    motion fill (trained by the loss's ``L_deskew`` against the data engine's ``lidar_motion``).
     """
 
     def __init__(self, decoder_channels: int, guide_channels: int, propagation_steps: int = 0,
                  lidar_trust: bool = True, misalignment_gate: float = 0.0, point_fallback: int = 0,
-                 motion_fill: int | tuple[int, ...] = 0):
+                 motion_fill: int | tuple[int, ...] = 0, deskew_max_px: float = 0.0):
         super().__init__()
+        self.deskew_max_px = float(deskew_max_px)
         g = guide_channels
         self.propagation_steps = int(propagation_steps)
         self.lidar_trust = bool(lidar_trust)
@@ -83,10 +90,12 @@ class ResidualHead(nn.Module):
         self.point_fallback = int(point_fallback)
         windows = tuple(motion_fill) if isinstance(motion_fill, (list, tuple)) else (int(motion_fill),)
         self.motion_windows = tuple(int(k) for k in windows if k)
-        # Channels: correction, [trust], [misalignment], [moving, window logits if several], [9 propagation logits].
+        # Channels: correction, [trust], [misalignment], [moving, window logits if several], [2 velocity],
+        # [9 propagation logits].
         n_windows = len(self.motion_windows)
         self.n_out = (1 + int(self.lidar_trust) + int(self.misalignment_gate > 0) + int(n_windows > 0)
-                      + (n_windows if n_windows > 1 else 0) + (9 if self.propagation_steps else 0))
+                      + (n_windows if n_windows > 1 else 0) + (2 if self.deskew_max_px > 0 else 0)
+                      + (9 if self.propagation_steps else 0))
         self.lateral = nn.Conv2d(decoder_channels, g, 1)
         self.body = nn.Sequential(nn.Conv2d(g, g, 3, padding=1), nn.ReLU(inplace=True))
         # Per full-resolution pixel from its 2x2 neighbourhood of H/2 cells (a 4x4 stride-2 transposed
@@ -112,8 +121,13 @@ class ResidualHead(nn.Module):
     def _moving_channel(self) -> int:
         return 1 + int(self.lidar_trust) + int(self.misalignment_gate > 0)
 
+    @property
+    def _velocity_channel(self) -> int:
+        n_windows = len(self.motion_windows)
+        return self._moving_channel + int(n_windows > 0) + (n_windows if n_windows > 1 else 0)
+
     def forward(self, decoded: Tensor, guide: Tensor, sparse: Tensor, fill: Tensor,
-                has_points: Tensor) -> dict[str, Tensor]:
+                has_points: Tensor, sparse_time: Tensor | None = None) -> dict[str, Tensor]:
         if decoded.shape[-2:] != guide.shape[-2:]:
             decoded = F.interpolate(decoded, size=guide.shape[-2:], mode="bilinear", align_corners=False)
         x = self.body(self.lateral(decoded) + guide)  # B×g×H/2×W/2
@@ -122,6 +136,13 @@ class ResidualHead(nn.Module):
         correction = MAX_LOG_CORRECTION * torch.tanh(out[:, :1] / MAX_LOG_CORRECTION)
         measured = (sparse > 0).to(sparse.dtype)
         result = {}
+        if self.deskew_max_px > 0:
+            k, bound = self._velocity_channel, self.deskew_max_px
+            displacement = out[:, k:k + 2] * (-sparse_time / DESKEW_VELOCITY_UNIT_S)  # B×2×H×W px
+            displacement = bound * torch.tanh(displacement / bound) * measured
+            result["lidar_displacement"] = displacement
+            sparse = move_points(sparse, displacement.detach())
+            measured = (sparse > 0).to(sparse.dtype)
         if self.misalignment_gate > 0:
             k = 1 + int(self.lidar_trust)
             misaligned = torch.sigmoid(out[:, k:k + 1]) * measured

@@ -50,6 +50,21 @@ def closest_in_window(sparse: Tensor, size: int) -> Tensor:
     return _reciprocal_or_zero(F.max_pool2d(_reciprocal_or_zero(sparse), size, stride=1, padding=size // 2))
 
 
+def move_points(sparse: Tensor, displacement: Tensor) -> Tensor:
+    """Sparse depth (B×1×H×W, 0 = none) with each point moved by its displacement (B×2×H×W px, x then y)
+    to the nearest pixel, clamped to the image; where several land on one pixel the closest wins (a
+    z-buffer as a max of inverse depth). No gradient reaches the displacement through the rounding."""
+    B, _, H, W = sparse.shape
+    xs = torch.arange(W, dtype=sparse.dtype, device=sparse.device).view(1, 1, 1, W)
+    ys = torch.arange(H, dtype=sparse.dtype, device=sparse.device).view(1, 1, H, 1)
+    u = torch.round(xs + displacement[:, :1]).clamp(0, W - 1)
+    v = torch.round(ys + displacement[:, 1:2]).clamp(0, H - 1)
+    target = (v * W + u).long().flatten(1)  # B×HW
+    inverse = _reciprocal_or_zero(sparse).flatten(1)
+    moved = torch.zeros_like(inverse).scatter_reduce(1, target, inverse, reduce="amax", include_self=True)
+    return _reciprocal_or_zero(moved.view(B, 1, H, W))
+
+
 def convex_propagate(initial: Tensor, logits: Tensor, iterations: int, anchor: Tensor | None = None,
                      anchor_weight: Tensor | None = None) -> Tensor:
     """Spatial propagation whose every step is a convex combination (positive depths stay positive).

@@ -18,7 +18,8 @@ DEFAULT_WINDOW_US = (-15000, 15000)  # the event window of checkpoints that reco
 
 # The image-shaped inputs of a batch, and how each is padded (``sparse_time``, each LiDAR point's
 # instant, only where the dataset has a LiDAR sweep; no shipped model reads it).
-_PAD_MODE = {"rgb": "replicate", "sparse": "constant", "events": "constant", "sparse_time": "constant"}
+_PAD_MODE = {"rgb": "replicate", "sparse": "constant", "events": "constant", "sparse_time": "constant",
+             "lidar_motion": "constant"}
 
 
 def padded_size(height: int, width: int, multiple: int = 32) -> tuple[int, int]:

@@ -62,8 +62,14 @@ def build_datasets(cfg: dict) -> tuple[Any, Any]:
     return train, val
 
 
+TRAINING_ONLY_OPTIONS = ("lidar_motion",)
+
+
 def build_eval_dataset(root: str, split: str, data_config: dict | None = None):
     """The ``split`` of ``root``, read the way the checkpoint's data config says (default: eventdc)."""
     from eventdc.config import DEFAULTS
 
-    return make_dataset({**DEFAULTS["data"], **(data_config or {}), "root": root}, split)
+    data = {**DEFAULTS["data"], **(data_config or {}), "root": root}
+    # Training targets that only the data engine writes: a checkpoint trained with them scores any data.
+    options = {k: v for k, v in (data.get("options") or {}).items() if k not in TRAINING_ONLY_OPTIONS}
+    return make_dataset({**data, "options": options}, split)

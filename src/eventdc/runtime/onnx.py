@@ -16,7 +16,7 @@ from torch import nn
 
 from eventdc.errors import EventDCError
 
-INPUTS = ("rgb", "sparse", "events", "K")
+INPUTS = ("rgb", "sparse", "events", "K", "sparse_time")
 
 
 class _Positional(nn.Module):

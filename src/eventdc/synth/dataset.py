@@ -305,7 +305,7 @@ def generate_dataset(out: str | os.PathLike, preset: str = "fullsyn-cpu", overri
             w = writers[seq]
             _save_part(w.dir / PARTS / f"{frame_name(frame)}.npy", sample.events)
             w.add_sample(frame, sample.rgb, sample.sparse, sample.gt, sample.timestamp_us, motion=sample.motion,
-                         instance=sample.instance)
+                         instance=sample.instance, lidar_motion=sample.lidar_motion)
             remaining[seq] -= 1
             if remaining[seq] == 0:
                 _finish_sequence(w, frames_per_seq, cfg.width, cfg.height)

@@ -14,7 +14,7 @@ import cv2
 import numpy as np
 
 from eventdc.events.stream import EventStream
-from eventdc.geometry import project_to_pixels
+from eventdc.geometry import project_points, project_to_pixels
 from eventdc.synth.blur import radial_blur
 from eventdc.synth.config import SynthConfig, event_window_offsets, zoom_blur_range
 from eventdc.synth.scene import Scene, make_scene
@@ -38,6 +38,7 @@ class Sample:
     events: EventStream
     timestamp_us: int
     stats: dict = field(default_factory=dict)
+    lidar_motion: np.ndarray | None = None  # H x W x 2 px: each sparse point's image motion to the image instant
 
 
 def _rng(seed: int, sequence: int, frame: int, stream: int) -> np.random.Generator:
@@ -110,7 +111,8 @@ class SequenceEngine:
                  "ego_speed_mps": float(sc.ego_motion[4]), "radial_blur_strength": zoom,
                  **lidar_misalignment(scan, gt, self.K), **lidar_off_object(scan, instance, hit_instance, hit_moving, self.K),
                  **event_coverage(events, moving, gt)}
-        return Sample(rgb, sparse, gt, (moving * 255).astype(np.uint8), instance, events, t, stats)
+        return Sample(rgb, sparse, gt, (moving * 255).astype(np.uint8), instance, events, t, stats,
+                      lidar_motion(scan, self.K, sparse.shape, self.cfg.lidar_occlusion_window))
 
     def _expose(self, t: int, frame: int, gt_view) -> tuple[np.ndarray, EventStream, dict]:
         """Linear RGB integrated over the exposure and the events of the window, from one series of
@@ -171,6 +173,17 @@ def lidar_misalignment(scan, gt: np.ndarray, K: np.ndarray, px: float = 1.0, met
     depth_off = (gt[r, c] <= 0) | (zz < lo[r, c] - metres) | (zz > hi[r, c] + metres)
     return {"lidar_points": int(inside.sum()), "lidar_off_fraction": float((shift | depth_off).mean()),
             "lidar_shift_fraction": float(shift.mean()), "lidar_depth_off_fraction": float(depth_off.mean())}
+
+
+def lidar_motion(scan, K: np.ndarray, shape: tuple[int, int], occlusion_window: int = 0) -> np.ndarray:
+    """Per pixel of the sparse map, the image motion (px, H x W x 2) of the return that lands there, from
+    where it lands to where its surface point is at the image instant; 0 where no return lands. The
+    z-buffer and occlusion window are the sparse map's, so each pixel holds its own point's motion."""
+    H, W = shape
+    u, v, _ = project_to_pixels(scan.points_cam, K)
+    ut, vt, _ = project_to_pixels(scan.true_cam, K)
+    return np.stack([project_points(scan.points_cam, K, H, W, values=ut - u, occlusion_window=occlusion_window),
+                     project_points(scan.points_cam, K, H, W, values=vt - v, occlusion_window=occlusion_window)], -1)
 
 
 def _landing_pixels(scan, K: np.ndarray, shape: tuple[int, int]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
