@@ -287,3 +287,19 @@ def test_deskew_needs_the_points_instants():
         model(_sample(b=1, h=32, w=32))
     with pytest.raises(EventDCError, match="deskew_max_px"):
         build_model("eventdc-tiny", deskew_max_px=-1)
+
+
+def test_guide_rays_are_the_viewing_rays_of_K_and_need_it():
+    from eventdc.errors import EventDCError
+    from eventdc.models.eventdc import pixel_rays
+
+    K = torch.tensor([[[100.0, 0, 10.0], [0, 50.0, 4.0], [0, 0, 1]]])
+    rays = pixel_rays(K, 8, 20)
+    assert rays.shape == (1, 2, 8, 20)
+    assert float(rays[0, 0, 3, 15]) == pytest.approx((15 - 10) / 100) and float(rays[0, 1, 6, 0]) == pytest.approx((6 - 4) / 50)
+    model = build_model("eventdc-tiny", guide_rays=True).eval()
+    x = _sample(b=1, h=32, w=32)
+    with pytest.raises(EventDCError, match="'K'"):
+        model(x)
+    with torch.no_grad():
+        assert model(dict(x, K=K))["pred"].shape == (1, 1, 32, 32)

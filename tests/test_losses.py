@@ -175,3 +175,16 @@ def test_deskew_loss_is_the_mean_end_point_error_over_the_points():
         loss(out, {"gt": torch.ones(2, 1, 4, 4), "sparse": sparse})
     total, terms = loss(out, {"gt": torch.ones(2, 1, 4, 4), "sparse": sparse, "lidar_motion": target})
     assert float(total) == pytest.approx(0.5 * 2.25) and set(terms) == {"deskew"}
+
+
+def test_deskew_loss_with_motion_masks_balances_moving_and_other_points():
+    from eventdc.losses import deskew_loss
+
+    sparse = torch.zeros(1, 1, 4, 4)
+    sparse[0, 0, 0, :] = 5.0  # four points, one of them on a moving object
+    motion = torch.zeros(1, 1, 4, 4)
+    motion[0, 0, 0, 0] = 1.0
+    pred, target = torch.zeros(1, 2, 4, 4), torch.zeros(1, 2, 4, 4)
+    pred[0, 0, 0, 0], pred[0, 0, 0, 1] = 4.0, 3.0  # moving point off by 4; one of three others by 3
+    assert float(deskew_loss(pred, target, sparse)) == pytest.approx(7.0 / 4)
+    assert float(deskew_loss(pred, target, sparse, motion)) == pytest.approx(4.0 + 1.0)

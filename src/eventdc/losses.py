@@ -146,11 +146,17 @@ def moving_loss(prob: Tensor, motion: Tensor) -> Tensor:
     return _per_image_mean(bce, torch.ones_like(bce))
 
 
-def deskew_loss(displacement: Tensor, target: Tensor, sparse: Tensor) -> Tensor:
+def deskew_loss(displacement: Tensor, target: Tensor, sparse: Tensor, motion: Tensor | None = None) -> Tensor:
     """``L_deskew``: end-point error (px) of each LiDAR point's predicted image motion (B×2×H×W)
-    against the recorded one, over the points; per image, then over the batch."""
+    against the recorded one, over the points; per image, then over the batch. With ``motion`` masks,
+    the mean over the points on moving objects plus the mean over the others, so that their few points
+    (13 % on cpu-bench) are not drowned by the ego's flow on the rest."""
     error = torch.linalg.vector_norm(displacement - target, dim=1, keepdim=True)
-    return _per_image_mean(error, (sparse > 0).float())
+    points = sparse > 0
+    if motion is None:
+        return _per_image_mean(error, points.float())
+    moving = motion > 0
+    return _per_image_mean(error, (points & moving).float()) + _per_image_mean(error, (points & ~moving).float())
 
 
 class EventDCLoss(nn.Module):
@@ -180,7 +186,8 @@ class EventDCLoss(nn.Module):
             if "lidar_motion" not in sample:
                 raise EventDCError("loss.w_deskew needs the batch's 'lidar_motion' (data.options.lidar_motion: true, "
                                    "on data the engine wrote)")
-            terms["deskew"] = deskew_loss(output["lidar_displacement"], sample["lidar_motion"], sample["sparse"])
+            terms["deskew"] = deskew_loss(output["lidar_displacement"], sample["lidar_motion"], sample["sparse"],
+                                          sample.get("motion"))
         if cfg.unit_m != 1.0:
             pred, gt = pred / cfg.unit_m, gt / cfg.unit_m
         if cfg.w_re:

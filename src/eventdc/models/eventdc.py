@@ -65,6 +65,10 @@ class EventDCConfig:
     # (loss.w_deskew trains it against the engine's lidar_motion; ours; docs/model.md, "Deskew"). The
     # input then needs ``sparse_time`` (data.options.point_times: true).
     deskew_max_px: float = 0.0
+    # Residual head: the guidance also sees each pixel's viewing ray ((u - cx) / fx, (v - cy) / fy, from
+    # the input's K), so that a translation-invariant network can tell where the ego's flow points
+    # (radially out of the principal point) in a crop (ours; for the deskew).
+    guide_rays: bool = False
     # Ablation switches (the paper's variants i-ix) and the early-fusion control.
     use_events: bool = True
     event_fusion: str = "modulate"  # "early": events as extra RGB-encoder input channels, no EMA/LDF
@@ -154,7 +158,8 @@ class EventDC(nn.Module):
         if cfg.head == "residual":
             if strides[0] > 4:
                 raise EventDCError(f"the residual head needs the first stage at stride <= 4, got {strides[0]}")
-            guide_in = 3 + (cfg.event_channels if cfg.use_events else 0) + 3  # + sparse, validity, fill
+            # + sparse, validity, fill [, the two ray coordinates]
+            guide_in = 3 + (cfg.event_channels if cfg.use_events else 0) + 3 + (2 if cfg.guide_rays else 0)
             self.guide = GuideStem(guide_in, cfg.guide_channels)
             self.residual_head = ResidualHead(chans[0], cfg.guide_channels, cfg.propagation_steps, cfg.lidar_trust,
                                               cfg.misalignment_gate, cfg.point_fallback, cfg.motion_fill,
@@ -172,7 +177,7 @@ class EventDC(nn.Module):
 
     def _check(self, sample: dict) -> tuple[Tensor, Tensor, Tensor | None]:
         needed = ("rgb", "sparse") + (("events",) if self.config.use_events else ()) + (
-            ("sparse_time",) if self.config.deskew_max_px else ())
+            ("sparse_time",) if self.config.deskew_max_px else ()) + (("K",) if self.config.guide_rays else ())
         for key in needed:
             if key not in sample:
                 hint = (" (the deskew needs each LiDAR point's capture instant: data.options.point_times: true, on a "
@@ -226,6 +231,8 @@ class EventDC(nn.Module):
             s = sparse / cfg.depth_scale
             fill, has_points, validity = fill_inputs(s)
             guide_in = [rgb] + ([events] if cfg.use_events else []) + [s, validity, fill]
+            if cfg.guide_rays:
+                guide_in.append(pixel_rays(sample["K"], *rgb.shape[-2:]).to(rgb.dtype))
             guide = self.guide(torch.cat(guide_in, 1))
             head = self.residual_head(d, guide, s, fill, has_points, sample.get("sparse_time"))
             out["pred"] = head["depth"] * cfg.depth_scale
@@ -246,6 +253,16 @@ class EventDC(nn.Module):
         if cfg.ldf:
             out["motion_masks"] = masks
         return out
+
+
+def pixel_rays(K: Tensor, height: int, width: int) -> Tensor:
+    """Each pixel's viewing ray on the z = 1 plane, ((u - cx) / fx, (v - cy) / fy): B×2×H×W from K (B×3×3)."""
+    K = K.reshape(-1, 3, 3)
+    u = torch.arange(width, dtype=K.dtype, device=K.device).view(1, 1, width)
+    v = torch.arange(height, dtype=K.dtype, device=K.device).view(1, height, 1)
+    x = (u - K[:, 0, 2].view(-1, 1, 1)) / K[:, 0, 0].view(-1, 1, 1)
+    y = (v - K[:, 1, 2].view(-1, 1, 1)) / K[:, 1, 1].view(-1, 1, 1)
+    return torch.stack([x.expand(-1, height, width), y.expand(-1, height, width)], 1)
 
 
 def _log2(stride: int) -> int:
