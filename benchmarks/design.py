@@ -304,6 +304,32 @@ def _deskew_oracle(method, items) -> dict:
             **{n: {r: acc.result()[r]["rmse_mm"] for r in REGIONS} for n, acc in accumulators.items()}}
 
 
+def _deskew_epe(method, items) -> dict | None:
+    """A deskew model's end-point error (px) on the val points of moving objects and of the rest,
+    against the engine's lidar_motion, beside the zero predictor's (no deskew). None for other models."""
+    import torch
+
+    from eventdc.config import DEFAULTS
+    from eventdc.runtime.data import make_dataset
+
+    if not getattr(method.model.config, "deskew_max_px", 0):
+        return None
+    data = {**DEFAULTS["data"], **method.data_config, "root": str(DATA)}
+    dataset = make_dataset({**data, "options": {**(data.get("options") or {}), "lidar_motion": True}}, "val")
+    sums = {region: np.zeros(3) for region in ("moving", "static")}
+    model = method.model.eval()
+    with torch.no_grad():
+        for index in range(len(dataset)):
+            item = dataset[index]
+            predicted = model(_batch(item))["lidar_displacement"][0]
+            target, points, moving = item["lidar_motion"], item["sparse"][0] > 0, item["motion"][0] > 0
+            error = torch.linalg.vector_norm(predicted - target, dim=0)
+            zero = torch.linalg.vector_norm(target, dim=0)
+            for region, mask in (("moving", points & moving), ("static", points & ~moving)):
+                sums[region] += [float(error[mask].sum()), float(zero[mask].sum()), int(mask.sum())]
+    return {region: {"epe_px": e / n, "zero_predictor_px": z / n, "points": int(n)} for region, (e, z, n) in sums.items()}
+
+
 def _batch(item: dict) -> dict:
     """A decoded val sample as a batch of one (every input a model may read)."""
     return {k: v[None] for k, v in item.items() if hasattr(v, "shape")}
@@ -687,6 +713,16 @@ def cmd_report(args) -> None:
         lines.append(f"| {light} | {tiny[light]['scenes']} | " + " | ".join(
             f"{tiny[light][r]:.0f} / {twin[light][r]:.0f} / {100 * (1 - tiny[light][r] / twin[light][r]):+.1f} %"
             for r in REGIONS) + " |")
+    epe = {run: _diagnosis(run, "deskew-epe", _deskew_epe) for run in design}
+    epe = {k: v for k, v in epe.items() if v}
+    if epe:
+        lines += ["", "Round 5. The learned deskew: each deskew run's end-point error (px) of its LiDAR points' image "
+                  "motion on the val split against the engine's lidar_motion, beside the zero predictor's (no "
+                  "deskew), on the points of moving objects and on the rest.", "",
+                  "| run | moving: EPE / zero | other points: EPE / zero |", "|---|---|---|"]
+        for run, res in epe.items():
+            lines.append(f"| {run} | " + " | ".join(f"{res[r]['epe_px']:.2f} / {res[r]['zero_predictor_px']:.2f}"
+                                                    for r in ("moving", "static")) + " |")
     oracle = {name: _shipped_diagnosis(name, "deskew-oracle", _deskew_oracle) for name in SHIPPED}
     lines += ["", "Round 5. The deskew oracle: the shipped eventdc-tiny and its twin (not retrained) on the val "
               "scenes with the LiDAR as recorded and deskewed by the engine's ground truth (every return moved "

@@ -239,7 +239,8 @@ def test_dataset_registry_names_the_wrong_option(tmp_path):
     from eventdc.datasets import build_dataset
 
     with pytest.raises(EventDCError, match=r"dataset 'eventdc': unknown option sequence \(its options: root, "
-                                           r"split, representation, augment, seed, point_times\) \(check data.options\)"):
+                                           r"split, representation, augment, seed, point_times, lidar_motion\) "
+                                           r"\(check data.options\)"):
         build_dataset("eventdc", root=tmp_path, split="train", sequence="a")
     with pytest.raises(EventDCError, match="option seed must be int, got 0.5"):
         build_dataset("eventdc", root=tmp_path, seed=0.5)
