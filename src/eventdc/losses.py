@@ -24,8 +24,9 @@ probability of a moving object, which its motion fill blends by) against the dat
 depth loss reaches it too, through the blend. It needs a dataset with masks (the data engine's have).
 ``L_deskew`` (ours; off by default) trains a model's ``lidar_displacement`` (the residual head's
 per-point image motion from the point's capture to the image instant, by which its deskew moves the
-point) against the data engine's ``lidar_motion``: the mean end-point error in pixels over the points.
-The deskew moves points by rounding, so this is its only training signal.
+point) against the data engine's ``lidar_motion``: the mean end-point error in pixels over the points
+(with motion masks, over those of moving objects plus over the others). The deskew moves points by
+rounding, so this is its only training signal.
 """
 
 from __future__ import annotations
@@ -207,9 +208,8 @@ class EventDCLoss(nn.Module):
 
 
 def build_loss(config: dict | LossConfig | None = None) -> EventDCLoss:
-    """Loss from a config dict (``{w_re, w_str, w_mot, w_mis, w_moving, w_deskew, unit_m,
-    max_depth_m}``; a weight of 0
-    turns that term off)."""
+    """Loss from a config dict (``{w_re, w_str, w_mot, w_mis, w_moving, w_deskew, unit_m, max_depth_m}``;
+    a weight of 0 turns that term off)."""
     if isinstance(config, LossConfig):
         return EventDCLoss(config.validate())
     config = dict(config or {})

@@ -98,8 +98,9 @@ class EventDCConfig:
         for name, values in (("point_fallback", (self.point_fallback,)), ("motion_fill", windows)):
             if not values or any(k < 0 or (k and k % 2 == 0) for k in values) or (len(values) > 1 and 0 in values):
                 raise EventDCError(f"{name} must be 0 or odd window sizes, got {getattr(self, name)}")
-        if (self.misalignment_gate or self.point_fallback or self.deskew_max_px) and self.head != "residual":
-            raise EventDCError("misalignment_gate, point_fallback and deskew_max_px need head='residual'")
+        residual_only = ("misalignment_gate", "point_fallback", "deskew_max_px", "guide_rays")
+        if any(getattr(self, name) for name in residual_only) and self.head != "residual":
+            raise EventDCError(f"{', '.join(residual_only)} need head='residual'")
         if not (self.deskew_max_px >= 0 and self.deskew_max_px < float("inf")):
             raise EventDCError(f"deskew_max_px must be a finite number >= 0, got {self.deskew_max_px}")
         if self.head == "residual" and (self.guide_channels < 1 or self.propagation_steps < 0):
