@@ -1,0 +1,6 @@
+# Design round 5: eventdc-tiny-deskew-rays at twice the common budget (4000 steps), because
+# the event model's deskew loss was still falling at 2000 steps. Same data, crops and schedule shape.
+base: [eventdc-tiny-deskew-rays.yaml]
+name: design-eventdc-tiny-deskew-rays-4k
+out_dir: runs/design/eventdc-tiny-deskew-rays-4k
+train: {steps: 4000}
