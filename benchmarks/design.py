@@ -266,11 +266,10 @@ def _deskewed_sparse(item: dict, params: dict) -> dict[str, np.ndarray]:
     from eventdc.synth.engine import _rng, frame_time_us
 
     sequence, index = item["meta"]["sequence"], int(item["meta"]["index"])
-    cfg, seed = scene_config(params), params["seed"]
     engine = _engine_of(str(VAL_DATA), sequence, json.dumps(params, sort_keys=True))
-    scan = engine.lidar.scan(frame_time_us(cfg, index), _rng(seed, int(sequence.split("_")[1]), index, 2))
+    scan = engine.lidar.scan(frame_time_us(engine.cfg, index), _rng(engine.seed, engine.sequence, index, 2))
     H, W = item["gt"].shape[-2:]
-    window = cfg.lidar_occlusion_window
+    window = engine.cfg.lidar_occlusion_window
     return {"as recorded": engine.lidar.sparse(scan),
             "deskewed (true depth)": project_points(scan.true_cam, engine.K, H, W, occlusion_window=window),
             "deskewed (measured depth)": project_points(scan.true_cam, engine.K, H, W, values=scan.points_cam[:, 2],
@@ -386,15 +385,14 @@ def _road_user_labels(root: Path, item: dict) -> np.ndarray:
 
 @functools.lru_cache(maxsize=32)
 def _scene_of(root: str, sequence: str, params_json: str):
-    from eventdc.synth.config import make_config
     from eventdc.synth.engine import SequenceEngine
 
     params = json.loads(params_json)
-    cfg = make_config(params["preset"], params["config"])
-    return SequenceEngine(cfg, params["seed"], int(sequence.split("_")[1]), params["frames_per_seq"]).scene
+    return SequenceEngine(_scene_config(params), params["seed"], int(sequence.split("_")[1]),
+                          params["frames_per_seq"]).scene
 
 
-def scene_config(params: dict):
+def _scene_config(params: dict):
     from eventdc.synth.config import make_config
 
     return make_config(params["preset"], params["config"])
@@ -405,7 +403,7 @@ def _engine_of(root: str, sequence: str, params_json: str):
     from eventdc.synth.engine import SequenceEngine
 
     params = json.loads(params_json)
-    return SequenceEngine(scene_config(params), params["seed"], int(sequence.split("_")[1]), params["frames_per_seq"],
+    return SequenceEngine(_scene_config(params), params["seed"], int(sequence.split("_")[1]), params["frames_per_seq"],
                           scene=_scene_of(root, sequence, params_json))
 
 
