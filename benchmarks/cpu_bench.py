@@ -34,16 +34,22 @@ RUNS = ROOT / "runs" / "cpu-bench"
 # Scores and validation histories are small and committed (runs/ is not): the report is rebuilt from them.
 RESULTS = ROOT / "benchmarks" / "results" / "cpu-bench"
 DATA = {"blur": ROOT / "data" / "cpu-bench" / "fullsyn-cpu", "no-blur": ROOT / "data" / "cpu-bench" / "fullsyn-cpu-noblur",
-        "fresh": ROOT / "data" / "cpu-bench" / "fullsyn-cpu-fresh"}
+        "fresh": ROOT / "data" / "cpu-bench" / "fullsyn-cpu-fresh",
+        "fresh-11": ROOT / "data" / "cpu-bench" / "fullsyn-cpu-fresh11"}
 # The dataset: 300 sequences x 10 frames of seed 0 (240 train, 20 val, the last 40 test), the 40 test
-# sequences rendered again without any blur (same events, LiDAR and GT), and 40 test sequences of
-# seed 7, generated after the design was frozen (docs/benchmark.md) and never used to tune anything.
+# sequences rendered again without any blur (same events, LiDAR and GT), 40 test sequences of seed 7,
+# generated after design round 3 froze that eventdc-tiny, and 40 of seed 11, generated after design
+# round 5 froze today's (docs/benchmark.md); neither fresh set was used to tune anything.
 SYNTH = {
     "blur": ["--seed", "0", "--sequences", "300", "--val-sequences", "20", "--test-sequences", "40"],
     "no-blur": ["--seed", "0", "--first-sequence", "260", "--sequences", "40", "--val-sequences", "0",
                 "--test-sequences", "40", "motion_blur=false", "radial_blur_strength=0"],
     "fresh": ["--seed", "7", "--sequences", "40", "--val-sequences", "0", "--test-sequences", "40"],
+    "fresh-11": ["--seed", "11", "--sequences", "40", "--val-sequences", "0", "--test-sequences", "40"],
 }
+TITLES = {"blur": "motion and zoom blur", "no-blur": "the same scenes without blur",
+          "fresh": "a fresh seed of scenes (seed 7, generated after design round 3, never tuned on)",
+          "fresh-11": "a fresh seed of scenes (seed 11, generated after design round 5 froze eventdc-tiny)"}
 TEST_SETS = tuple(DATA)
 # Evaluation caps: the headline scores depth to KITTI's 80 m; "full" is the whole frame to 200 m.
 CAPS = {"80m": 80.0, "full": None}
@@ -371,8 +377,7 @@ def cmd_report(args) -> None:
         for m in [m for m in [*methods, *ABLATIONS[1:]] if _results(m, "blur")]:  # trained and scored
             lat[m] = _latency_ms(m, args.threads)
             _log(f"latency {m}: {lat[m][1]:.1f} ms")
-    for test_set, title in (("blur", "motion and zoom blur"), ("no-blur", "the same scenes without blur"),
-                            ("fresh", "a fresh seed of scenes (seed 7, never tuned on)")):
+    for test_set, title in TITLES.items():
         extra = "params (M) | latency (ms) | " if test_set == "blur" and lat else ""
         lines += [f"### Common budget, test set with {title}", "",
                   f"| method | {extra}{_header(MAIN_COLUMNS)} |", "|" + "---|" * (1 + len(MAIN_COLUMNS) + 2 * bool(extra))]
@@ -385,13 +390,13 @@ def cmd_report(args) -> None:
         columns = [("80m", "lidar_fov", "rmse_mm"), ("80m", "lidar_fov_dynamic", "rmse_mm"), ("80m", "dynamic", "rmse_mm")]
         lines += ["### Every trained run, common budget first (convergence: change of the validation lidar_fov "
                   "RMSE over the last quarter of the steps)", "",
-                  "| run | steps | convergence | " + " | ".join(f"{t}: {_header([c])}" for t in ("blur", "no-blur", "fresh")
+                  "| run | steps | convergence | " + " | ".join(f"{t}: {_header([c])}" for t in TEST_SETS
                                                                 for c in columns) + " |",
-                  "|" + "---|" * (3 + 3 * len(columns))]
+                  "|" + "---|" * (3 + len(TEST_SETS) * len(columns))]
         for r in runs:
             steps, change = convergence(r)
             conv = "-" if change is None else f"{change * 100:+.1f} %"
-            lines.append(f"| {r} | {steps} | {conv} | " + " | ".join(_row(r, t, [c]) for t in ("blur", "no-blur", "fresh")
+            lines.append(f"| {r} | {steps} | {conv} | " + " | ".join(_row(r, t, [c]) for t in TEST_SETS
                                                                    for c in columns) + " |")
         lines.append("")
     pairs = sorted({r[len("eventdc-tiny"):] for r in runs if method_of(r) == "eventdc-tiny"})
@@ -405,7 +410,8 @@ def cmd_report(args) -> None:
             lines.append(f"| {suffix or 'common'} | " + " | ".join(_paired(tiny, twin, reg, t) for t in TEST_SETS
                                                                 for reg in ("lidar_fov_dynamic", "dynamic")) + " |")
         lines += ["", "### eventdc-tiny against the best RGB-D baseline of each region at the same budget "
-                  "(RMSE, mm; positive = eventdc-tiny is better; the baselines have seed 0 only)", "",
+                  "(RMSE, mm; positive = eventdc-tiny is better; the baselines have seed 0 only, and at a longer "
+                  "budget only those trained at it)", "",
                   "| budget | test set | " + " | ".join(("lidar_fov", "lidar_fov_dynamic", "dynamic")) + " |", "|---|---|---|---|---|"]
         for suffix in pairs:
             budget = suffix.split(".seed")[0]

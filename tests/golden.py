@@ -35,13 +35,16 @@ def make_input() -> dict[str, np.ndarray]:
     sparse[:, 18:30] = np.roll(sparse, 3, axis=1)[:, 18:30]  # a moving object's points, shifted
     edges = np.abs(np.diff(depth, axis=1, prepend=depth[:, :1])) > 1
     events = np.stack([edges * rng.choice([-1.0, 1.0], edges.shape) * (b + 1) / 5 for b in range(5)]).astype(np.float32)
-    return {"rgb": rgb, "sparse": sparse.astype(np.float32), "events": events}
+    # A 10 Hz sweep that passes the image's left edge 40 ms and its right edge 15 ms before the image
+    sparse_time = np.where(sparse > 0, -0.04 + 0.025 * u / (WIDTH - 1), 0.0).astype(np.float32)
+    return {"rgb": rgb, "sparse": sparse.astype(np.float32), "events": events, "sparse_time": sparse_time}
 
 
 def load_input() -> dict[str, torch.Tensor]:
     data = np.load(INPUT)
     return {"rgb": torch.from_numpy(data["rgb"]).permute(2, 0, 1)[None].float() / 255.0,
             "sparse": torch.from_numpy(data["sparse"])[None, None], "events": torch.from_numpy(data["events"])[None],
+            "sparse_time": torch.from_numpy(data["sparse_time"])[None, None],
             "K": torch.tensor([[[48.0, 0.0, 47.5], [0.0, 48.0, 31.5], [0.0, 0.0, 1.0]]])}
 
 

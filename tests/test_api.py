@@ -28,7 +28,7 @@ def readme_snippet() -> str:
 
 @pytest.fixture(scope="module")
 def inputs(tmp_path_factory) -> Path:
-    """frame.png, lidar.png and rec.raw (EVT 3.0) of one W x H scene, in a fresh folder."""
+    """frame.png, lidar.png, rec.raw (EVT 3.0) and calib.yaml (K, a 10 Hz sweep) of one W x H scene."""
     folder = tmp_path_factory.mktemp("api")
     rng = np.random.default_rng(7)
     write_rgb(folder / "frame.png", rng.integers(0, 256, (H, W, 3), dtype=np.uint8))
@@ -38,6 +38,10 @@ def inputs(tmp_path_factory) -> Path:
     t = np.sort(rng.integers(1_000, 31_000, n))
     write_events(folder / "rec.raw", EventStream(rng.integers(0, W, n), rng.integers(0, H, n), t,
                                                  rng.integers(0, 2, n), W, H))
+    (folder / "calib.yaml").write_text(
+        f"K: [[{W}, 0, {(W - 1) / 2}], [0, {W}, {(H - 1) / 2}], [0, 0, 1]]\n"
+        "extrinsics: {camera_from_lidar: [[0, -1, 0, 0], [0, 0, -1, 0], [1, 0, 0, 0], [0, 0, 0, 1]]}\n"
+        "lidar_sweep: {rate_hz: 10.0, latency_us: 20000}\n")
     return folder
 
 
@@ -67,7 +71,8 @@ def _infer(inputs: Path, **options) -> np.ndarray:
     state = load_checkpoint(resolve_checkpoint("eventdc-tiny"))
     rep = make_representation(**state["config"]["data"]["representation"])
     batch = sample_from_files(str(inputs / "frame.png"), str(inputs / "lidar.png"), str(inputs / "rec.raw"), rep,
-                              None, options.get("timestamp_us"), tuple(state.get("event_window_us") or (-15000, 15000)))
+                              str(inputs / "calib.yaml"), options.get("timestamp_us"),
+                              tuple(state.get("event_window_us") or (-15000, 15000)), point_times=True)
     return predict(model_from_checkpoint(state), batch)[0, 0].numpy()
 
 
@@ -80,16 +85,23 @@ def test_the_readme_snippet_runs_and_equals_eventdc_infer(snippet, inputs):
 
 
 def test_any_input_form_gives_the_same_depth(snippet, inputs):
-    model, rgb, sparse, events, depth = (snippet[k] for k in ("model", "rgb", "sparse", "events", "depth"))
-    as_torch = model.complete(torch.from_numpy(rgb).permute(2, 0, 1), torch.from_numpy(sparse), events)
+    model, rgb, sparse, events, depth, calib = (snippet[k] for k in ("model", "rgb", "sparse", "events", "depth",
+                                                                      "calib"))
+    extra = {"K": calib["K"], "sparse_time": eventdc.point_times(sparse, calib)}
+    assert (extra["sparse_time"] < 0).sum() == (sparse > 0).sum()  # every point has its instant
+    as_torch = model.complete(torch.from_numpy(rgb).permute(2, 0, 1), torch.from_numpy(sparse), events,
+                              K=torch.from_numpy(calib["K"]), sparse_time=torch.from_numpy(extra["sparse_time"]))
     assert torch.is_tensor(as_torch) and as_torch.shape == (H, W)
     np.testing.assert_array_equal(as_torch.numpy(), depth)
-    as_float = model.complete(rgb.astype(np.float32) / 255.0, sparse[None], events)
+    as_float = model.complete(rgb.astype(np.float32) / 255.0, sparse[None], events, **extra)
     np.testing.assert_array_equal(as_float, depth)
     grid = model.representation(events, H, W)
-    np.testing.assert_array_equal(model.complete(rgb, sparse, grid.numpy()), depth)
+    np.testing.assert_array_equal(model.complete(rgb, sparse, grid.numpy(), **extra), depth)
+    with pytest.warns(UserWarning, match="sparse_time"):
+        undeskewed = model.complete(rgb, sparse, events, K=calib["K"])  # no sweep: the points stay where measured
+    assert not np.array_equal(undeskewed, depth)
     t = 16_000
-    windowed = model.complete(rgb, sparse, events, timestamp_us=t)
+    windowed = model.complete(rgb, sparse, events, timestamp_us=t, **extra)
     np.testing.assert_array_equal(windowed, _infer(inputs, timestamp_us=t))
     assert not np.array_equal(windowed, depth)  # the window kept only part of the events
 
@@ -104,7 +116,11 @@ def test_bad_inputs_are_one_line_errors(snippet):
              ((rgb[..., 0], sparse, events), "H x W x 3")]
     for args, message in cases:
         with pytest.raises(EventDCError, match=message):
-            model.complete(*args)
+            model.complete(*args, K=np.eye(3))
+    with pytest.raises(EventDCError, match="no 'K'.*viewing rays"):
+        model.complete(rgb, sparse, events)
+    with pytest.raises(EventDCError, match="sparse_time must be finite seconds on the 72x40 image"):
+        model.complete(rgb, sparse, events, K=np.eye(3), sparse_time=np.zeros((H, W + 1)))
     with pytest.raises(EventDCError, match="no events in the window"):
         model.complete(rgb, sparse, events, timestamp_us=10**9)
     with pytest.raises(EventDCError, match="neither a checkpoint file nor the name of shipped"):
@@ -114,8 +130,10 @@ def test_bad_inputs_are_one_line_errors(snippet):
 def test_the_api_is_exported_typed_and_documented():
     import inspect
 
-    assert {"load", "read_events", "read_rgb", "read_depth", "write_depth", "EventDCError"} <= set(eventdc.__all__)
-    for fn in (eventdc.load, eventdc.read_events, eventdc.DepthCompleter.complete):
+    assert {"load", "read_events", "read_rgb", "read_depth", "write_depth", "read_calib", "point_times",
+            "EventDCError"} <= set(eventdc.__all__)
+    for fn in (eventdc.load, eventdc.read_events, eventdc.read_calib, eventdc.point_times,
+               eventdc.DepthCompleter.complete):
         sig = inspect.signature(fn)
         assert fn.__doc__ and sig.return_annotation is not inspect.Signature.empty
         assert all(p.annotation is not inspect.Parameter.empty for p in sig.parameters.values() if p.name != "self")

@@ -13,7 +13,10 @@ from eventdc.models.propagation import closest_depth_fill, convex_propagate, nei
 def _sample(b=2, h=64, w=96, density=0.05, seed=0):
     g = torch.Generator().manual_seed(seed)
     sparse = (torch.rand(b, 1, h, w, generator=g) * 40 + 2) * (torch.rand(b, 1, h, w, generator=g) < density)
-    return {"rgb": torch.rand(b, 3, h, w, generator=g), "sparse": sparse, "events": torch.randn(b, 5, h, w, generator=g)}
+    sample = {"rgb": torch.rand(b, 3, h, w, generator=g), "sparse": sparse, "events": torch.randn(b, 5, h, w, generator=g)}
+    sample["sparse_time"] = -0.1 * torch.rand(b, 1, h, w, generator=g) * (sparse > 0)  # for eventdc-tiny's deskew
+    sample["K"] = torch.tensor([[w, 0.0, (w - 1) / 2], [0.0, w, (h - 1) / 2], [0.0, 0.0, 1.0]]).expand(b, 3, 3)
+    return sample
 
 
 def test_closest_fill_closed_form():
@@ -75,7 +78,9 @@ def test_ldf_is_the_identity_at_initialisation():
 def test_residual_head_keeps_the_measured_depth_and_stays_positive(steps):
     torch.manual_seed(0)
     x = _sample()
-    kept = build_model("eventdc-tiny", head="residual", propagation_steps=steps, lidar_trust=False, motion_fill=0).eval()
+    # Without the deskew, which moves the points (test_deskew_starts_as_the_identity_...)
+    kept = build_model("eventdc-tiny", head="residual", propagation_steps=steps, lidar_trust=False, motion_fill=0,
+                       deskew_max_px=0).eval()
     with torch.no_grad():
         for p in kept.residual_head.out.parameters():  # an arbitrary, non-zero head
             p.normal_(0, 0.5)
@@ -155,8 +160,10 @@ def test_misalignment_gate_is_checked():
                 {"motion_fill": 2}, {"motion_fill": -1}):
         with pytest.raises(EventDCError, match="misalignment_gate|point_fallback|motion_fill"):
             build_model("eventdc-tiny", **bad)
-    # The paper's head does not use the motion fill: the CPU presets' head="paper" ablation needs no more.
-    assert not hasattr(build_model("eventdc-tiny", head="paper", full_resolution_head=False), "residual_head")
+    # The paper's head does not use the motion fill; the CPU presets' head="paper" ablation turns the
+    # deskew and the rays off (configs/cpu-bench/eventdc-tiny-paper-head.yaml).
+    assert not hasattr(build_model("eventdc-tiny", head="paper", full_resolution_head=False, deskew_max_px=0,
+                                   guide_rays=False), "residual_head")
 
 
 def test_closest_in_window_closed_form():
@@ -261,7 +268,7 @@ def test_deskew_starts_as_the_identity_and_moves_points_by_velocity_times_their_
     x["sparse_time"] = torch.zeros(1, 1, 32, 32)
     x["sparse_time"][0, 0, 10, 10] = -0.02  # captured 20 ms before the image
     model = build_model("eventdc-tiny", deskew_max_px=8, propagation_steps=0, motion_fill=0, lidar_trust=False).eval()
-    plain = build_model("eventdc-tiny", propagation_steps=0, motion_fill=0, lidar_trust=False).eval()
+    plain = build_model("eventdc-tiny", propagation_steps=0, motion_fill=0, lidar_trust=False, deskew_max_px=0).eval()
     head = model.residual_head
     assert head.n_out == plain.residual_head.n_out + 2
     state = {k: v for k, v in model.state_dict().items() if not k.startswith("residual_head.out.")}
@@ -279,12 +286,21 @@ def test_deskew_starts_as_the_identity_and_moves_points_by_velocity_times_their_
         assert float(out["pred"][0, 0, 10, 13]) == pytest.approx(20.0, rel=1e-4)  # the point kept, moved
 
 
-def test_deskew_needs_the_points_instants():
+def test_deskew_without_the_points_instants_leaves_them_where_measured():
     from eventdc.errors import EventDCError
 
     model = build_model("eventdc-tiny", deskew_max_px=8).eval()
-    with pytest.raises(EventDCError, match="sparse_time.*point_times"):
-        model(_sample(b=1, h=32, w=32))
+    x = _sample(b=1, h=32, w=32)
+    with torch.no_grad():
+        for p in model.residual_head.out.parameters():  # a head that moves the points
+            p.normal_(0, 0.5)
+        at_zero = model(dict(x, sparse_time=torch.zeros_like(x["sparse_time"])))
+        assert float(model(x)["lidar_displacement"].abs().max()) > 0  # the instants given: the points move
+        del x["sparse_time"]
+        with pytest.warns(UserWarning, match="sparse_time.*point_times"):
+            without = model(x)  # a recording without a sweep model: every point as if at the image instant
+    assert float(at_zero["lidar_displacement"].abs().max()) == 0.0
+    torch.testing.assert_close(without["pred"], at_zero["pred"])
     with pytest.raises(EventDCError, match="deskew_max_px"):
         build_model("eventdc-tiny", deskew_max_px=-1)
 
@@ -299,6 +315,7 @@ def test_guide_rays_are_the_viewing_rays_of_K_and_need_it():
     assert float(rays[0, 0, 3, 15]) == pytest.approx((15 - 10) / 100) and float(rays[0, 1, 6, 0]) == pytest.approx((6 - 4) / 50)
     model = build_model("eventdc-tiny", guide_rays=True).eval()
     x = _sample(b=1, h=32, w=32)
+    del x["K"]
     with pytest.raises(EventDCError, match="'K'"):
         model(x)
     with torch.no_grad():

@@ -61,11 +61,30 @@ def test_file_inputs_equal_the_dataset_sample(odd, ckpt, tmp_path):
     out_files, out_dir = tmp_path / "files", tmp_path / "dir"
     assert main(["infer", "--checkpoint", str(ckpt), "--rgb", str(seq / "rgb" / "000000.png"),
                  "--sparse", str(seq / "sparse" / "000000.png"), "--events", str(seq / "events.h5"),
-                 "--timestamp-us", str(t_us), "--out", str(out_files)]) == 0
+                 "--calib", str(seq / "calib.yaml"), "--timestamp-us", str(t_us), "--out", str(out_files)]) == 0
     assert main(["infer", "--checkpoint", str(ckpt), "--sample", str(seq), "--index", "0",
                  "--out", str(out_dir)]) == 0
     np.testing.assert_array_equal(read_depth(out_files / "depth" / "000000.png"),  # named after --rgb
                                   read_depth(out_dir / "depth" / "toy_000" / "000000.png"))
+
+
+def test_file_inputs_take_the_points_instants_from_the_calibrations_sweep(tmp_path, rng):
+    """``--calib`` with a lidar_sweep gives a deskewing model the same ``sparse_time`` as the dataset does."""
+    from eventdc.events.representations import make_representation
+    from eventdc.infer import sample_from_files
+    from test_dataset import write_swept_dataset
+
+    write_swept_dataset(tmp_path, rng, {"rate_hz": 10.0, "latency_us": 20000})
+    seq, voxel = tmp_path / "seq_a", make_representation("voxel", num_bins=5)
+    files = [str(seq / "rgb" / "000000.png"), str(seq / "sparse" / "000000.png"), str(seq / "events.h5")]
+    expected = EventDCDataset(tmp_path, "train", representation=voxel, point_times=True)[0]
+    batch = sample_from_files(*files, voxel, str(seq / "calib.yaml"), 20000, point_times=True)
+    assert (expected["sparse_time"] != 0).any()
+    torch.testing.assert_close(batch["sparse_time"][0], expected["sparse_time"])
+    torch.testing.assert_close(batch["K"][0], expected["K"])
+    assert "sparse_time" not in sample_from_files(*files, voxel, str(seq / "calib.yaml"), 20000)  # not needed
+    (seq / "calib.yaml").write_text("K: [[40, 0, 23.5], [0, 40, 15.5], [0, 0, 1]]\n")  # no sweep
+    assert "sparse_time" not in sample_from_files(*files, voxel, str(seq / "calib.yaml"), 20000, point_times=True)
 
 
 def test_infer_errors(odd, ckpt, tmp_path, capsys):

@@ -17,9 +17,13 @@ def _sample(h: int, w: int, batch: int = 1, event_channels: int = 5, seed: int =
     gen = torch.Generator().manual_seed(seed)
     sparse = torch.rand(batch, 1, h, w, generator=gen) * 30
     sparse[torch.rand(batch, 1, h, w, generator=gen) > 0.1] = 0
-    return {"rgb": torch.rand(batch, 3, h, w, generator=gen), "sparse": sparse,
-            "events": torch.randn(batch, event_channels, h, w, generator=gen),
-            "gt": torch.rand(batch, 1, h, w, generator=gen) * 30 + 1}
+    sample = {"rgb": torch.rand(batch, 3, h, w, generator=gen), "sparse": sparse,
+              "events": torch.randn(batch, event_channels, h, w, generator=gen),
+              "gt": torch.rand(batch, 1, h, w, generator=gen) * 30 + 1}
+    # eventdc-tiny's deskew and viewing rays: each point's capture instant (a 10 Hz sweep) and K
+    sample["sparse_time"] = -0.1 * torch.rand(batch, 1, h, w, generator=gen) * (sparse > 0)
+    sample["K"] = torch.tensor([[w, 0.0, (w - 1) / 2], [0.0, w, (h - 1) / 2], [0.0, 0.0, 1.0]]).expand(batch, 3, 3)
+    return sample
 
 
 def _params(model) -> int:
@@ -131,8 +135,8 @@ def test_early_fusion_control_concatenates_events_to_rgb():
     assert model.event_encoder is None and not hasattr(model, "ema") and not hasattr(model, "ldf")
     assert model.rgb_encoder[0][0][0].in_channels == 3 + 5
     out = model(_sample(32, 64))
-    assert set(out) == {"pred", "initial", "lidar_trust", "moving"}  # the residual head's outputs; no EMA/LDF ones
-    assert model.guide.conv[0].in_channels == 3 + 5 + 3  # its guidance sees the events too
+    assert set(out) == {"pred", "initial", "lidar_trust", "moving", "lidar_displacement"}  # the residual head's; no EMA/LDF ones
+    assert model.guide.conv[0].in_channels == 3 + 5 + 3 + 2  # its guidance sees the events too (and the rays)
     with pytest.raises(EventDCError, match="early"):
         build_model("eventdc-tiny", event_fusion="early")
 
@@ -187,19 +191,20 @@ def test_checkpoints_outlive_a_preset_change(monkeypatch):
         torch.testing.assert_close(loaded(sample)["pred"], trained(sample)["pred"])
 
 
-def test_checkpoints_from_before_the_motion_fill_still_load():
-    """An eventdc-tiny checkpoint trained before the preset had the motion fill records no motion_fill;
-    it loads as the model it was (motion_fill=0), and other mismatches still fail clearly."""
+def test_checkpoints_from_before_the_motion_fill_and_the_deskew_still_load():
+    """An eventdc-tiny checkpoint trained before the preset had the motion fill or the deskew records no
+    resolved options; it loads as the model it was, and other mismatches still fail clearly."""
     from eventdc.checkpoint import model_from_checkpoint
 
-    old = build_model("eventdc-tiny", motion_fill=0).eval()
-    state = {"model_spec": {"name": "eventdc-tiny", "overrides": {}}, "config": {}, "model": old.state_dict()}
-    loaded = model_from_checkpoint(state)
-    assert loaded.residual_head.motion_fill == 0
     sample = _sample(32, 64)
-    with torch.no_grad():
-        torch.testing.assert_close(loaded(sample)["pred"], old(sample)["pred"])
-    other = build_model("eventdc-tiny", motion_fill=0, guide_channels=16).state_dict()
+    for before in ({"motion_fill": 0}, {}):  # before design round 3, and between rounds 3 and 5 (no deskew)
+        old = build_model("eventdc-tiny", **before, deskew_max_px=0, guide_rays=False).eval()
+        state = {"model_spec": {"name": "eventdc-tiny", "overrides": {}}, "config": {}, "model": old.state_dict()}
+        loaded = model_from_checkpoint(state)
+        assert loaded.config == old.config
+        with torch.no_grad():
+            torch.testing.assert_close(loaded(sample)["pred"], old(sample)["pred"])
+    other = build_model("eventdc-tiny", motion_fill=0, deskew_max_px=0, guide_rays=False, guide_channels=16).state_dict()
     with pytest.raises(EventDCError, match="weights do not fit this model"):
         model_from_checkpoint(dict(state, model=other))
 

@@ -90,6 +90,8 @@ def tiny_checkpoint(base: Path, model: str = TEST_MODEL, **overrides) -> Path:
         settings = {"model.name": model, "train.steps": 2, "train.val_every": 100, "train.image_every": 100}
         if model != TEST_MODEL:  # EventDC's encoders stride by 32: train on the whole 64x64 frames
             settings.update({"data.crop": "[64,64]", "optim.lr": 1e-3})
+        if model == TINY:  # as its configs read the data: each point's instant for the deskew
+            settings["data.options"] = "{point_times: true}"
         cfg = tiny_config(data, out, **{**settings, **overrides})
         Trainer(cfg, progress=False).run()
     return last

@@ -4,4 +4,7 @@ base: [../_base/cpu.yaml, ../_data/fullsyn-cpu.yaml]
 name: eventdc-tiny-fullsyn-cpu
 out_dir: runs/eventdc-tiny/fullsyn-cpu
 model: {name: eventdc-tiny}
-data: {crop: null}   # full 256x128 frames
+# eventdc-tiny's deskew reads each LiDAR point's capture instant (point_times, from calib.yaml's
+# lidar_sweep), and L_deskew trains it against the engine's lidar_motion (engine v3 data).
+data: {crop: null, options: {point_times: true, lidar_motion: true}}   # full 256x128 frames
+loss: {w_deskew: 1.0}

@@ -5,5 +5,8 @@ base: [../_base/paper-gpu.yaml, ../_data/fullsyn.yaml]
 name: eventdc-tiny-fullsyn-gpu
 out_dir: runs/eventdc-tiny/fullsyn-gpu
 model: {name: eventdc-tiny}
-data: {crop: null}   # full 512x256 frames
+# eventdc-tiny's deskew reads each LiDAR point's capture instant (point_times, from calib.yaml's
+# lidar_sweep), and L_deskew trains it against the engine's lidar_motion (engine v3 data).
+data: {crop: null, options: {point_times: true, lidar_motion: true}}   # full 512x256 frames
 train: {steps: 157500}
+loss: {w_deskew: 1.0}

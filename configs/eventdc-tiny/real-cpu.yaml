@@ -4,4 +4,6 @@ base: [../_base/cpu.yaml, ../_data/real.yaml]
 name: eventdc-tiny-real-cpu
 out_dir: runs/eventdc-tiny/real-cpu
 model: {name: eventdc-tiny}
-data: {crop: [128, 160]}   # random 160x128 crops of the 320x256 frames
+# eventdc-tiny's deskew reads each LiDAR point's capture instant (point_times, from calib.yaml's
+# lidar_sweep); without a sweep it leaves the points where measured.
+data: {crop: [128, 160], options: {point_times: true}}   # random 160x128 crops of the 320x256 frames

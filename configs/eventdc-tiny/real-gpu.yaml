@@ -5,5 +5,7 @@ base: [../_base/paper-gpu.yaml, ../_data/real.yaml]
 name: eventdc-tiny-real-gpu
 out_dir: runs/eventdc-tiny/real-gpu
 model: {name: eventdc-tiny}
-data: {crop: null}   # full 320x256 frames
+# eventdc-tiny's deskew reads each LiDAR point's capture instant (point_times, from calib.yaml's
+# lidar_sweep); without a sweep it leaves the points where measured.
+data: {crop: null, options: {point_times: true}}   # full 320x256 frames
 train: {steps: 111330}

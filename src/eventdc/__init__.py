@@ -9,7 +9,8 @@ The Python API (``eventdc.api``; nothing heavy is imported until it is used)::
 
 from eventdc.version import __version__
 from eventdc.errors import EventDCError
-from eventdc.api import DepthCompleter, load, read_depth, read_events, read_rgb, write_depth  # noqa: E402
+from eventdc.api import (DepthCompleter, load, point_times, read_calib, read_depth, read_events,  # noqa: E402
+                         read_rgb, write_depth)
 
-__all__ = ["DepthCompleter", "EventDCError", "__version__", "load", "read_depth", "read_events", "read_rgb",
-           "write_depth"]
+__all__ = ["DepthCompleter", "EventDCError", "__version__", "load", "point_times", "read_calib", "read_depth",
+           "read_events", "read_rgb", "write_depth"]

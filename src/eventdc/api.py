@@ -5,7 +5,8 @@
     sparse = eventdc.read_depth("lidar.png")       # H x W metres, 0 = no point
     events = eventdc.read_events("rec.raw")        # any supported format
     model = eventdc.load("eventdc-tiny")           # shipped weights or a checkpoint path
-    depth = model.complete(rgb, sparse, events)    # H x W metres, at the input's own size
+    calib = eventdc.read_calib("calib.yaml")       # K and, optionally, the LiDAR's sweep
+    depth = model.complete(rgb, sparse, events, K=calib["K"], sparse_time=eventdc.point_times(sparse, calib))
 
 Nothing heavy is imported until a function here runs, so ``import eventdc`` stays fast.
 """
@@ -46,7 +47,8 @@ class DepthCompleter:
 
     def complete(self, rgb: np.ndarray | torch.Tensor, sparse: np.ndarray | torch.Tensor,
                  events: EventStream | np.ndarray | torch.Tensor, *, timestamp_us: int | None = None,
-                 K: np.ndarray | torch.Tensor | None = None) -> np.ndarray | torch.Tensor:
+                 K: np.ndarray | torch.Tensor | None = None,
+                 sparse_time: np.ndarray | torch.Tensor | None = None) -> np.ndarray | torch.Tensor:
         """Dense depth in metres for one sample of any size (H x W).
 
         - ``rgb``: a numpy H x W x 3 array or a torch 3 x H x W tensor, uint8 (0-255) or float in [0, 1].
@@ -55,7 +57,11 @@ class DepthCompleter:
           model's representation (with ``timestamp_us``: only the events in the model's training window
           around that image time; without: every event of the stream), or an already represented
           C x H x W array/tensor with the model's channel count.
-        - ``K``: 3 x 3 intrinsics, for models that use them.
+        - ``K``: 3 x 3 intrinsics, for models that use them (eventdc-tiny's guidance sees the viewing rays).
+        - ``sparse_time``: H x W, each LiDAR point's capture instant in s relative to the image
+          (negative: before it; ``eventdc.geometry.sweep_times`` for a rotating LiDAR), for a model
+          that deskews the points (eventdc-tiny). Without it such a model takes every instant as 0
+          and leaves the points where they were measured (with a warning).
 
         Returns a float32 H x W array if ``rgb`` is a numpy array, else a CPU torch tensor.
         The result equals ``eventdc infer``'s on the same inputs.
@@ -65,8 +71,8 @@ class DepthCompleter:
         from eventdc.runtime.batch import check_inputs, make_batch, predict
         from eventdc.runtime.device import to_device
 
-        batch = make_batch(rgb, sparse, events, self.representation, K=K, timestamp_us=timestamp_us,
-                           window_us=self.window_us)
+        batch = make_batch(rgb, sparse, events, self.representation, K=K, sparse_time=sparse_time,
+                           timestamp_us=timestamp_us, window_us=self.window_us)
         check_inputs(batch, self.event_channels)
         depth = predict(self.model, to_device(batch, self.device))[0, 0].cpu()
         return depth if torch.is_tensor(rgb) else depth.numpy()
@@ -89,6 +95,25 @@ def read_events(path: str | os.PathLike, format: str | None = None, **options: A
     from eventdc.events.formats import read_events as read
 
     return read(path, format, **options)
+
+
+def read_calib(path: str | os.PathLike) -> dict:
+    """A calib.yaml (docs/dataset-format.md): ``K`` as a 3 x 3 array, and the optional ``extrinsics``
+    and ``lidar_sweep``, checked (a clear error naming the file otherwise)."""
+    from pathlib import Path
+
+    from eventdc.datasets.layout import read_calib as read
+
+    return read(Path(path))
+
+
+def point_times(sparse: np.ndarray, calib: dict) -> np.ndarray | None:
+    """Each LiDAR point's capture instant (H x W s relative to the image, 0 where ``sparse`` is 0) from
+    a :func:`read_calib` calibration's ``lidar_sweep``, for ``complete(sparse_time=...)``; None
+    without a sweep (eventdc-tiny then leaves the points where they were measured)."""
+    from eventdc.datasets.layout import point_times_of
+
+    return point_times_of(sparse, calib)
 
 
 def read_rgb(path: str | os.PathLike) -> np.ndarray:

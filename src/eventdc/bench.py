@@ -48,7 +48,10 @@ def synthetic_batch(width: int, height: int, event_channels: int = 5, batch: int
     events *= torch.rand(batch, 1, height, width, generator=g) < 0.1
     K = torch.tensor([[width, 0, (width - 1) / 2], [0, width, (height - 1) / 2], [0, 0, 1]],
                      dtype=torch.float32).expand(batch, 3, 3).contiguous()
-    return {"rgb": torch.rand(batch, 3, height, width, generator=g), "sparse": sparse, "events": events, "K": K}
+    rgb = torch.rand(batch, 3, height, width, generator=g)
+    # A 10 Hz sweep: each point captured 0-100 ms before the image.
+    sparse_time = -0.1 * torch.rand(batch, 1, height, width, generator=g) * (sparse > 0)
+    return {"rgb": rgb, "sparse": sparse, "events": events, "K": K, "sparse_time": sparse_time}
 
 
 def count_macs(model: nn.Module, batch: dict) -> int:

@@ -15,19 +15,21 @@ import numpy as np
 
 from eventdc.errors import EventDCError
 from eventdc.runtime.batch import (DEFAULT_WINDOW_US, as_batch, check_inputs, event_channels_of, event_window_of,
-                                   make_batch, predict)
+                                   make_batch, needs_point_times, predict)
 from eventdc.runtime.device import resolve_device, to_device
 
 
 # -- inputs -------------------------------------------------------------------------------------
-def samples_from_dir(path: Path, representation, split: str, index: int | None) -> Iterator[tuple[str, dict]]:
-    """(``SEQUENCE/NNNNNN``, batch) for a dataset root, or one sequence folder inside it."""
+def samples_from_dir(path: Path, representation, split: str, index: int | None,
+                     point_times: bool = False) -> Iterator[tuple[str, dict]]:
+    """(``SEQUENCE/NNNNNN``, batch) for a dataset root, or one sequence folder inside it; with
+    ``point_times``, each batch has ``sparse_time`` (the model's deskew reads it)."""
     from eventdc.datasets.eventdc_dataset import EventDCDataset
 
     root, only_seq = path, None
     if not (path / "meta.yaml").is_file() and (path.parent / "meta.yaml").is_file():
         root, only_seq = path.parent, path.name
-    dataset = EventDCDataset(root, split, representation=representation)
+    dataset = EventDCDataset(root, split, representation=representation, point_times=point_times)
     keep = [i for i, ref in enumerate(dataset.samples)
             if (only_seq is None or ref.sequence == only_seq) and (index is None or ref.index == index)]
     if not keep:
@@ -38,19 +40,21 @@ def samples_from_dir(path: Path, representation, split: str, index: int | None) 
 
 
 def sample_from_files(rgb: str, sparse: str, events: str, representation, calib: str | None = None,
-                      timestamp_us: int | None = None, window_us: tuple[int, int] | None = None) -> dict:
-    """A batch of one from an RGB PNG, a uint16 sparse-depth PNG and an event file (any format)."""
+                      timestamp_us: int | None = None, window_us: tuple[int, int] | None = None,
+                      point_times: bool = False) -> dict:
+    """A batch of one from an RGB PNG, a uint16 sparse-depth PNG and an event file (any format), with
+    ``K`` from ``calib`` (calib.yaml) and, with ``point_times``, ``sparse_time`` from its LiDAR sweep."""
+    from eventdc.datasets.layout import point_times_of, read_calib
     from eventdc.events import read_events
-    from eventdc.io import read_depth, read_rgb, read_yaml
+    from eventdc.io import read_depth, read_rgb
 
-    K = None
-    if calib:
-        K = np.asarray((read_yaml(calib) or {}).get("K", []), dtype=np.float64)
-        if K.shape != (3, 3):
-            raise EventDCError(f"K must be a 3x3 matrix, got shape {K.shape}", calib)
-    return make_batch(read_rgb(rgb), read_depth(sparse), read_events(events), representation, K=K,
+    depth = read_depth(sparse)
+    calibration = read_calib(Path(calib)) if calib else None
+    times = point_times_of(depth, calibration) if point_times and calibration else None
+    return make_batch(read_rgb(rgb), depth, read_events(events), representation,
+                      K=None if calibration is None else calibration["K"], sparse_time=times,
                       timestamp_us=timestamp_us, window_us=tuple(window_us or DEFAULT_WINDOW_US),
-                      sources={"rgb": rgb, "sparse": sparse, "events": events, "K": calib})
+                      sources={"rgb": rgb, "sparse": sparse, "events": events, "K": calib, "sparse_time": calib})
 
 
 # -- command ------------------------------------------------------------------------------------
@@ -70,8 +74,8 @@ def infer(checkpoint: str | os.PathLike, out: str | os.PathLike, *, sample: str 
           progress: bool = True) -> int:
     """Depth maps of ``checkpoint`` (a file or shipped weights' name) into ``out`` (:func:`write_prediction`):
     for the samples of a dataset folder (``sample``: its root or one sequence folder; ``split``,
-    ``index``), or for one sample from files (``rgb``, ``sparse``, ``events``, optional ``calib``
-    with K), named after the RGB image. ``window_us``: the events around ``timestamp_us`` (default:
+    ``index``), or for one sample from files (``rgb``, ``sparse``, ``events``, optional ``calib``:
+    calib.yaml with K and, for a deskewing model, the LiDAR sweep), named after the RGB image. ``window_us``: the events around ``timestamp_us`` (default:
     the training data's window). Returns the number of depth maps written."""
     from tqdm import tqdm
 
@@ -84,8 +88,9 @@ def infer(checkpoint: str | os.PathLike, out: str | os.PathLike, *, sample: str 
     target = resolve_device(device)
     model.to(target)
     representation = make_representation(**state["config"]["data"]["representation"])
+    point_times = needs_point_times(state)
     if sample:
-        items = samples_from_dir(Path(sample), representation, split, index)
+        items = samples_from_dir(Path(sample), representation, split, index, point_times)
     else:
         missing = [n for n, v in (("rgb", rgb), ("sparse", sparse), ("events", events)) if v is None]
         if missing:
@@ -94,7 +99,7 @@ def infer(checkpoint: str | os.PathLike, out: str | os.PathLike, *, sample: str 
         window = tuple(window_us or event_window_of(state))
         # Named after the RGB image: several inferences can share one out folder.
         items = iter([(Path(rgb).stem, sample_from_files(rgb, sparse, events, representation, calib, timestamp_us,
-                                                          window))])
+                                                          window, point_times))])
     count = 0
     for key, batch in tqdm(items, desc="infer", unit=" samples", disable=not progress):
         check_inputs(batch, event_channels_of(state), sample or rgb)
@@ -134,7 +139,8 @@ def add_parser(subparsers) -> None:
                                                          "the window around it are used (default: every event "
                                                          "in the file)")
     add_window_argument(p, None, "--timestamp-us (default: the training data's)")
-    p.add_argument("--calib", help="calib.yaml with K, for models that use intrinsics")
+    p.add_argument("--calib", help="calib.yaml with K (eventdc-tiny needs it) and, for its deskew, the LiDAR "
+                                   "sweep (docs/dataset-format.md)")
     p.add_argument("--out", required=True, help="output folder: depth/ (uint16 PNG, m x 256) and color/")
     p.add_argument("--device", default="auto", help="cpu, cuda, cuda:N or auto")
     p.add_argument("--no-ema", action="store_true", help="use the raw weights even if EMA weights exist")

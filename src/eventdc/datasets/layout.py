@@ -22,7 +22,7 @@ from __future__ import annotations
 import os
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Iterable
+from typing import Any, Callable, Iterable
 
 import numpy as np
 
@@ -39,6 +39,38 @@ REQUIRED_META = ("name", "width", "height", "depth_unit", "event_window_us")
 # calib.yaml's rotating-LiDAR timing (geometry.sweep_times): revolutions per second, and how long
 # before the image the sweep passes the LiDAR's forward axis.
 SWEEP_KEYS = ("rate_hz", "latency_us")
+
+
+def read_calib(path: Path, default_sweep: Callable[[], dict | None] | None = None) -> dict:
+    """calib.yaml (docs/dataset-format.md), checked: ``K`` as a 3x3 array, and a ``lidar_sweep`` (its
+    own, else ``default_sweep()`` where there is a camera_from_lidar) with the numbers it needs."""
+    calib = read_yaml(path) or {}
+    if not isinstance(calib, dict):
+        raise EventDCError("calib.yaml must be a mapping with K", path)
+    K = np.asarray(calib.get("K", []), dtype=np.float64)
+    if K.shape != (3, 3):
+        raise EventDCError(f"K must be a 3x3 matrix, got shape {K.shape}", path)
+    calib["K"] = K
+    sweep = calib.get("lidar_sweep")
+    if sweep is None and default_sweep is not None and "camera_from_lidar" in (calib.get("extrinsics") or {}):
+        sweep = default_sweep()
+    if sweep is not None:
+        missing = [k for k in SWEEP_KEYS if not isinstance(sweep.get(k), (int, float))]
+        if missing or "camera_from_lidar" not in (calib.get("extrinsics") or {}):
+            raise EventDCError(f"lidar_sweep needs numbers {', '.join(SWEEP_KEYS)} and "
+                               f"extrinsics.camera_from_lidar (missing: {missing or 'the extrinsic'})", path)
+        calib["lidar_sweep"] = sweep
+    return calib
+
+
+def point_times_of(sparse: np.ndarray, calib: dict) -> np.ndarray | None:
+    """Each point's capture instant (``sparse_time``, s relative to the image) from a :func:`read_calib`
+    calibration's sweep; None without one (a deskewing model then leaves the points where measured)."""
+    sweep = calib.get("lidar_sweep")
+    if sweep is None:
+        return None
+    return sweep_times(sparse, calib["K"], np.asarray(calib["extrinsics"]["camera_from_lidar"]),
+                       sweep["rate_hz"], sweep["latency_us"])
 
 
 def frame_name(index: int) -> str:
@@ -215,22 +247,7 @@ class EventDCLayout:
 
     def calib(self, sequence: str) -> dict:
         if sequence not in self._calib:
-            path = self.root / sequence / "calib.yaml"
-            calib = read_yaml(path) or {}
-            K = np.asarray(calib.get("K", []), dtype=np.float64)
-            if K.shape != (3, 3):
-                raise EventDCError(f"K must be a 3x3 matrix, got shape {K.shape}", path)
-            calib["K"] = K
-            sweep = calib.get("lidar_sweep")
-            if sweep is None and "camera_from_lidar" in (calib.get("extrinsics") or {}):
-                sweep = self._synth_sweep()
-            if sweep is not None:
-                missing = [k for k in SWEEP_KEYS if not isinstance(sweep.get(k), (int, float))]
-                if missing or "camera_from_lidar" not in (calib.get("extrinsics") or {}):
-                    raise EventDCError(f"lidar_sweep needs numbers {', '.join(SWEEP_KEYS)} and "
-                                       f"extrinsics.camera_from_lidar (missing: {missing or 'the extrinsic'})", path)
-                calib["lidar_sweep"] = sweep
-            self._calib[sequence] = calib
+            self._calib[sequence] = read_calib(self.root / sequence / "calib.yaml", self._synth_sweep)
         return self._calib[sequence]
 
     def _synth_sweep(self) -> dict | None:
@@ -250,8 +267,9 @@ class EventDCLayout:
                     point_times: bool = False, lidar_motion: bool = False) -> dict[str, Any]:
         """Raw sample: numpy images (metres for depth), the event window as an EventStream, K, and,
         with ``point_times`` and a calibration with a ``lidar_sweep``, ``sparse_time`` (each point's
-        capture instant, s relative to the image). On request only: no shipped model reads it, and it
-        costs about a tenth of a sample's reading. With ``lidar_motion``, ``lidar_motion`` H x W x 2
+        capture instant, s relative to the image). On request only: it costs about a tenth of a
+        sample's reading, and only eventdc-tiny's deskew reads it (without it, that model leaves the
+        points where they were measured). With ``lidar_motion``, ``lidar_motion`` H x W x 2
         (px; 0 where there is no point): each point's image motion from its capture to the image
         instant, a training target that only the data engine records."""
         d = self.root / ref.sequence
@@ -297,10 +315,9 @@ class EventDCLayout:
         sample = {"rgb": rgb, "sparse": sparse, "gt": gt, "motion": motion, "events": window,
                   "event_window_us": (t_us + int(lo), t_us + int(hi)),
                   "K": calib["K"].copy(), "timestamp_us": t_us, "sequence": ref.sequence, "index": ref.index}
-        if point_times and "lidar_sweep" in calib:
-            sweep = calib["lidar_sweep"]
-            sample["sparse_time"] = sweep_times(sparse, calib["K"], np.asarray(calib["extrinsics"]["camera_from_lidar"]),
-                                                sweep["rate_hz"], sweep["latency_us"])
+        times = point_times_of(sparse, calib) if point_times else None
+        if times is not None:
+            sample["sparse_time"] = times
         if motion_of_points is not None:
             sample["lidar_motion"] = motion_of_points
         return sample

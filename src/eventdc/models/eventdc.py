@@ -8,6 +8,7 @@ of it (``build_model("eventdc", ldf=False)``), so that a checkpoint rebuilds its
 from __future__ import annotations
 
 import dataclasses
+import warnings
 from dataclasses import dataclass
 
 import torch
@@ -62,8 +63,8 @@ class EventDCConfig:
     motion_fill: int | tuple[int, ...] = 0
     # Residual head: m > 0 predicts each pixel's image velocity and moves each LiDAR point by it times the
     # time from its capture to the image, at most m px, before the replacement and the motion fill
-    # (loss.w_deskew trains it against the engine's lidar_motion; ours; docs/model.md, "Deskew"). The
-    # input then needs ``sparse_time`` (data.options.point_times: true).
+    # (loss.w_deskew trains it against the engine's lidar_motion; ours; docs/model.md, "Deskew"). It reads
+    # ``sparse_time`` (data.options.point_times: true); without it, every instant is 0 (no deskew; a warning).
     deskew_max_px: float = 0.0
     # Residual head: the guidance also sees each pixel's viewing ray ((u - cx) / fx, (v - cy) / fy, from
     # the input's K), so that a translation-invariant network can tell where the ego's flow points
@@ -178,17 +179,21 @@ class EventDC(nn.Module):
 
     def _check(self, sample: dict) -> tuple[Tensor, Tensor, Tensor | None]:
         needed = ("rgb", "sparse") + (("events",) if self.config.use_events else ()) + (
-            ("sparse_time",) if self.config.deskew_max_px else ()) + (("K",) if self.config.guide_rays else ())
+            ("K",) if self.config.guide_rays else ())
         for key in needed:
             if key not in sample:
-                hint = (" (the deskew needs each LiDAR point's capture instant: data.options.point_times: true, on a "
-                        "dataset whose calib.yaml has a lidar_sweep)" if key == "sparse_time" else "")
+                hint = " (the guidance's viewing rays need the intrinsics)" if key == "K" else ""
                 raise EventDCError(f"EventDC input has no {key!r} (got keys: {', '.join(sorted(sample))}){hint}")
+        if self.config.deskew_max_px and "sparse_time" not in sample:
+            # Recordings without a sweep model still run: every point as if captured at the image instant.
+            warnings.warn("EventDC input has no 'sparse_time' (each LiDAR point's capture instant: "
+                          "data.options.point_times: true, with a calib.yaml lidar_sweep): the deskew leaves the "
+                          "points where they were measured", stacklevel=3)
         rgb, sparse = sample["rgb"], sample["sparse"]
         events = sample["events"] if self.config.use_events else None
         b, _, h, w = rgb.shape
         expected = {"rgb": (b, 3, h, w), "sparse": (b, 1, h, w)}
-        if self.config.deskew_max_px:
+        if self.config.deskew_max_px and "sparse_time" in sample:
             expected["sparse_time"] = (b, 1, h, w)
         if events is not None:
             expected["events"] = (b, self.config.event_channels, h, w)
@@ -235,7 +240,10 @@ class EventDC(nn.Module):
             if cfg.guide_rays:
                 guide_in.append(pixel_rays(sample["K"], *rgb.shape[-2:]).to(rgb.dtype))
             guide = self.guide(torch.cat(guide_in, 1))
-            head = self.residual_head(d, guide, s, fill, has_points, sample.get("sparse_time"))
+            times = sample.get("sparse_time")
+            if cfg.deskew_max_px and times is None:
+                times = torch.zeros_like(s)
+            head = self.residual_head(d, guide, s, fill, has_points, times)
             out["pred"] = head["depth"] * cfg.depth_scale
             out["initial"] = head["initial"] * cfg.depth_scale
             out["lidar_trust"] = head["lidar_trust"]
@@ -288,12 +296,13 @@ PRESETS: dict[str, tuple[str, dict]] = {
     "eventdc-effb0": ("EventDC with EfficientNet-B0 encoders (no pretrained weights)", {"backbone": "effb0"}),
     # The CPU variants: encoders from 1/4 resolution (4 stages), and our residual head with
     # event-guided propagation for full-resolution depth (docs/model.md; cpu-bench v2's pilot chose it)
-    # and the motion fill on moving objects (design round 3, benchmarks/design.py).
+    # the motion fill on moving objects (design round 3, benchmarks/design.py), and the learned deskew
+    # with the viewing rays in the guidance (design round 5): eventdc-tiny needs ``K`` and reads ``sparse_time``.
     "eventdc-tiny": ("EventDC for real-time CPU inference (encoders from 1/4 resolution, residual head at full "
-                     "resolution)",
+                     "resolution, learned LiDAR deskew)",
                      {"channels": (16, 32, 48, 64), "strides": (2, 2, 2, 2), "stem_stride": 2, "blocks": 1,
                       "head_blocks": 0, "full_resolution_head": False, "head": "residual", "guide_channels": 24,
-                      "propagation_steps": 12, "motion_fill": 5}),
+                      "propagation_steps": 12, "motion_fill": 5, "deskew_max_px": 16, "guide_rays": True}),
     # eventdc-small has no motion fill yet: its weights and cpu-bench rows predate design round 3.
     "eventdc-small": ("EventDC, mid-size CPU variant: eventdc-tiny's layout, wider, two blocks per stage "
                       "(without the motion fill)",
@@ -309,14 +318,20 @@ TINY_V1 = {"channels": (16, 24, 48, 80), "head": "paper", "propagation_steps": 0
 
 def legacy_overrides(model: nn.Module, overrides: dict, weights: dict) -> dict:
     """Overrides that rebuild the model a checkpoint's ``weights`` were trained as, when its recorded
-    ``overrides`` predate a preset change: eventdc-tiny checkpoints from before design round 3 have no
-    motion-fill channel (one output channel fewer in the residual head) and record no ``motion_fill``."""
-    head = getattr(model, "residual_head", None)
+    ``overrides`` predate a preset change (checkpoints that record no resolved options):
+    - every such checkpoint predates design round 5, so it has no deskew and no viewing rays;
+    - eventdc-tiny checkpoints from before design round 3 have no motion-fill channel (one output
+      channel fewer in the residual head) and record no ``motion_fill``."""
+    if not isinstance(model, EventDC) or getattr(model, "residual_head", None) is None:
+        return {}
+    legacy = {key: default for key, default in (("deskew_max_px", 0.0), ("guide_rays", False))
+              if key not in overrides and getattr(model.config, key) != default}
     out = weights.get("residual_head.out.weight")
-    if (isinstance(model, EventDC) and head is not None and head.motion_fill and "motion_fill" not in overrides
-            and out is not None and out.shape[1] == head.n_out - 1):
-        return {"motion_fill": 0}
-    return {}
+    if model.config.motion_fill and "motion_fill" not in overrides and out is not None:
+        n_out = model.residual_head.n_out - (2 if "deskew_max_px" in legacy else 0)  # the two velocity channels
+        if out.shape[1] == n_out - 1:
+            legacy["motion_fill"] = 0
+    return legacy
 
 
 def _register(name: str, description: str, base: dict) -> None:

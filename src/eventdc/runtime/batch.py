@@ -16,8 +16,8 @@ from eventdc.errors import EventDCError
 
 DEFAULT_WINDOW_US = (-15000, 15000)  # the event window of checkpoints that record none (+-15 ms)
 
-# The image-shaped inputs of a batch, and how each is padded (``sparse_time``, each LiDAR point's
-# instant, only where the dataset has a LiDAR sweep; no shipped model reads it).
+# The image-shaped inputs of a batch, and how each is padded (``sparse_time``: each LiDAR point's
+# capture instant, which eventdc-tiny's deskew reads; ``lidar_motion``: a training target).
 _PAD_MODE = {"rgb": "replicate", "sparse": "constant", "events": "constant", "sparse_time": "constant",
              "lidar_motion": "constant"}
 
@@ -42,7 +42,7 @@ def pad_inputs(batch: dict, multiple: int = 32) -> dict:
 def check_inputs(batch: dict, event_channels: int | None = None, source=None) -> None:
     """Sizes agree between modalities, and the event channels match what the model was trained on."""
     H, W = batch["rgb"].shape[-2:]
-    for key in ("sparse", "events", "gt"):
+    for key in ("sparse", "events", "gt", "sparse_time"):
         if key in batch and tuple(batch[key].shape[-2:]) != (H, W):
             h, w = batch[key].shape[-2:]
             raise EventDCError(f"{key} is {w}x{h} but rgb is {W}x{H}", source)
@@ -127,11 +127,12 @@ def events_tensor(stream, representation, height: int, width: int, timestamp_us:
     return representation(stream, height, width, window=window)
 
 
-def make_batch(rgb, sparse, events, representation, *, K=None, timestamp_us: int | None = None,
+def make_batch(rgb, sparse, events, representation, *, K=None, sparse_time=None, timestamp_us: int | None = None,
                window_us: tuple[int, int] = DEFAULT_WINDOW_US, sources: dict | None = None) -> dict:
     """A batch of one from arrays (numpy or torch): ``rgb`` (:func:`rgb_tensor`), ``sparse`` H x W
     metres, ``events`` an EventStream (:func:`events_tensor`) or an already represented C x H x W
-    array, ``K`` 3 x 3 or None. ``sources`` names the file of each input in errors."""
+    array, ``K`` 3 x 3 or None, ``sparse_time`` H x W s (each point's capture instant relative to the
+    image) or None. ``sources`` names the file of each input in errors."""
     from eventdc.events.stream import EventStream
 
     src = sources or {}
@@ -150,6 +151,12 @@ def make_batch(rgb, sparse, events, representation, *, K=None, timestamp_us: int
     else:
         grid = plane_tensor(events, "events", channels=True, source=src.get("events"))
     batch = {"rgb": image[None], "sparse": depth[None], "events": grid[None]}
+    if sparse_time is not None:
+        times = plane_tensor(sparse_time, "sparse_time", source=src.get("sparse_time"))
+        if tuple(times.shape[-2:]) != (H, W) or not torch.isfinite(times).all():
+            raise EventDCError(f"sparse_time must be finite seconds on the {W}x{H} image, got shape "
+                               f"{tuple(times.shape)}", src.get("sparse_time"))
+        batch["sparse_time"] = times[None] * (depth[None] > 0)  # an instant only where there is a point
     if K is not None:  # no made-up intrinsics: a model that needs K asks for them
         K = torch.as_tensor(np.asarray(K, dtype=np.float32))
         if K.shape != (3, 3):
@@ -157,6 +164,11 @@ def make_batch(rgb, sparse, events, representation, *, K=None, timestamp_us: int
         batch["K"] = K[None]
     check_inputs(batch, source=src.get("events"))
     return batch
+
+
+def needs_point_times(state: dict) -> bool:
+    """Whether the checkpoint's model reads ``sparse_time`` (its training data had ``point_times``)."""
+    return bool((state["config"]["data"].get("options") or {}).get("point_times"))
 
 
 def event_window_of(state: dict) -> tuple[int, int]:
