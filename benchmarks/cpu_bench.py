@@ -487,7 +487,9 @@ def cmd_ship(args) -> None:
     for name in [n for n in read_index() if n not in shipped]:  # the set stays within 20 MB
         remove_pretrained(name)
         _log(f"removed {name} from the shipped weights")
-    for method in shipped:
+    for method in args.only or shipped:
+        if method not in shipped:
+            raise SystemExit(f"{method} is not among the shipped methods ({', '.join(shipped)})")
         run = run_name(method, args.steps, args.seed)
         steps = args.steps or protocol_steps(method)
         cmd = EVENTDC_CLI + ["pretrained", "add", method, "--from", str(checkpoint_of(run)), "--replace",
@@ -497,7 +499,7 @@ def cmd_ship(args) -> None:
                              "--metrics", str(result_path(run, "blur")),
                              "--metrics-command", f"python benchmarks/cpu_bench.py eval --only {method} --steps {steps} "
                              f"--seed {args.seed}",
-                             "--notes", f"cpu-bench v2 (docs/benchmark.md): fullsyn-cpu engine v2 seed 0, {steps} steps "
+                             "--notes", f"cpu-bench v2 (docs/benchmark.md): fullsyn-cpu engine v3 seed 0, {steps} steps "
                              "of batch 4, 128x128 crops, final weights; metrics on its 400 test samples with blur, "
                              "GT to 80 m"]
         subprocess.run(cmd, cwd=ROOT, check=True)
@@ -512,7 +514,7 @@ def main(argv: list[str] | None = None) -> None:
         s = sub.add_parser(name)
         if name != "ship":
             s.add_argument("--jobs", type=int, default=2, help="runs side by side (one core each)")
-            s.add_argument("--only", nargs="+", help="these methods only")
+        s.add_argument("--only", nargs="+", help="these methods only")
         s.add_argument("--steps", type=_positive, help="training steps (default: the protocol's, the common budget)")
         s.add_argument("--seed", type=_non_negative, default=0, help="training seed (default 0)")
     sub.choices["eval"].add_argument("--sets", nargs="+", choices=list(DATA), default=list(DATA),

@@ -100,10 +100,11 @@ def test_the_deskew_exports_with_the_points_instants_as_an_input(tmp_path):
     sparse = (torch.rand(1, 1, 64, 64, generator=g) * 40 + 2) * (torch.rand(1, 1, 64, 64, generator=g) < 0.1)
     batch = {"rgb": torch.rand(1, 3, 64, 64, generator=g), "sparse": sparse,
              "events": torch.randn(1, 5, 64, 64, generator=g),
-             "sparse_time": -0.025 * torch.rand(1, 1, 64, 64, generator=g) * (sparse > 0)}
+             "sparse_time": -0.025 * torch.rand(1, 1, 64, 64, generator=g) * (sparse > 0),
+             "K": torch.tensor([[[64.0, 0.0, 31.5], [0.0, 64.0, 31.5], [0.0, 0.0, 1.0]]])}
     model_to_onnx(model, batch, tmp_path / "deskew.onnx")
     session = ort_session(tmp_path / "deskew.onnx")
-    assert {i.name for i in session.get_inputs()} == {"rgb", "sparse", "events", "sparse_time"}
+    assert {i.name for i in session.get_inputs()} == {"rgb", "sparse", "events", "sparse_time", "K"}
     with torch.no_grad():
         expected = model(batch)["pred"].numpy()
     got = session.run(None, ort_feeds(session, batch))[0]

@@ -4,155 +4,159 @@ weights:
   eventdc-tiny:
     file: eventdc-tiny.pt
     model: eventdc-tiny
-    overrides: {}
-    params: 912144
-    size_bytes: 3783663
-    sha256: 228686d6473d8be435a564436df2a5bd3ca112970ed98170d09fc01e4803c080
+    overrides:
+      deskew_max_px: 16
+      guide_rays: true
+    params: 913682
+    size_bytes: 3793327
+    sha256: d6e1a3a14a784d54bfae3c7241033cc89048eae11340d76b7ea3812fd0991ee1
     demo: true
-    notes: 'cpu-bench v2 (docs/benchmark.md): fullsyn-cpu engine v2 seed 0, 2000 steps
+    notes: 'cpu-bench v2 (docs/benchmark.md): fullsyn-cpu engine v3 seed 0, 4000 steps
       of batch 4, 128x128 crops, final weights; metrics on its 400 test samples with
       blur, GT to 80 m'
     added: '2026-12-17'
     trained:
-      command: python benchmarks/cpu_bench.py train --only eventdc-tiny --steps 2000
-        --seed 0  (= eventdc train --config configs/cpu-bench/eventdc-tiny.yaml train.steps=2000
+      command: python benchmarks/cpu_bench.py train --only eventdc-tiny --steps 4000
+        --seed 0  (= eventdc train --config configs/cpu-bench/eventdc-tiny.yaml train.steps=4000
         seed=0)
-      source: /work/main/runs/cpu-bench/eventdc-tiny/checkpoints/last.pt
-      config_name: cpu-bench-eventdc-tiny
+      source: /work/main/runs/cpu-bench/eventdc-tiny.steps4000/checkpoints/last.pt
+      config_name: design-eventdc-tiny-deskew-rays-4k
       data:
         dataset: eventdc
         root: data/cpu-bench/fullsyn-cpu
         representation:
           name: voxel
           num_bins: 5
-      steps: 2000
+      steps: 4000
       ema: false
-      git: e722515cbcfc30c932296ac2ea9db3ae4673998f+dirty
-      time: '2026-12-17T06:06:21Z'
+      git: da604fe6abcb5dc899b1e5c11b0d9c5384f01369
+      time: '2026-12-17T12:11:53Z'
     test_metrics:
-      command: python benchmarks/cpu_bench.py eval --only eventdc-tiny --steps 2000
+      command: python benchmarks/cpu_bench.py eval --only eventdc-tiny --steps 4000
         --seed 0
       all:
-        rmse_mm: 3402.908985376996
-        mae_mm: 1242.8339629130878
-        irmse_per_km: 22.001649883768778
-        imae_per_km: 8.037706504688972
-        rel: 0.08031248829357818
-        sq_rel: 0.1115877441798596
-        silog: 0.1660856061309201
-        log_mae: 0.06892257197409142
-        log_rmse: 0.16761229794765878
-        delta_1_05: 73.89700307100172
-        delta_1_10: 82.70308416307651
-        delta_1_15: 87.40363835826429
-        delta_1_25: 92.30540400403359
+        rmse_mm: 3306.461671988496
+        mae_mm: 1263.0138035447776
+        irmse_per_km: 22.97065007459325
+        imae_per_km: 9.334917442680478
+        rel: 0.08527804099377971
+        sq_rel: 0.08532537735090466
+        silog: 0.16160640826282363
+        log_mae: 0.07454374267823809
+        log_rmse: 0.16319187867939916
+        delta_1_05: 68.69867632741558
+        delta_1_10: 81.12701078285102
+        delta_1_15: 86.7284578957468
+        delta_1_25: 91.9552382795402
         num_images: 400
       dynamic:
-        rmse_mm: 3899.35673458793
-        mae_mm: 1491.9908543761974
-        irmse_per_km: 33.9729155696189
-        imae_per_km: 15.86893827252353
-        rel: 0.15254784347571632
-        sq_rel: 0.3159863299824001
-        silog: 0.21962051124528287
-        log_mae: 0.10341327111965384
-        log_rmse: 0.23217151753319995
-        delta_1_05: 72.64609880222675
-        delta_1_10: 81.4215470372509
-        delta_1_15: 84.86398099675112
-        delta_1_25: 88.4718750623287
+        rmse_mm: 3510.224088637967
+        mae_mm: 1352.9065343749262
+        irmse_per_km: 35.222293801332455
+        imae_per_km: 17.293973257021992
+        rel: 0.14761936351307398
+        sq_rel: 0.28144200306661954
+        silog: 0.20771737009240188
+        log_mae: 0.10268877236991517
+        log_rmse: 0.22246773528443264
+        delta_1_05: 69.7560973109246
+        delta_1_10: 80.6984454467814
+        delta_1_15: 85.06538523846349
+        delta_1_25: 88.66071973343163
         num_images: 400
       static:
-        rmse_mm: 3429.801852357943
-        mae_mm: 1308.0440682015435
-        irmse_per_km: 15.65523134867414
-        imae_per_km: 6.124894134190988
-        rel: 0.06814794893242024
-        sq_rel: 0.06832880698443615
-        silog: 0.1487795645039449
-        log_mae: 0.06430471541575955
-        log_rmse: 0.1507285294680953
-        delta_1_05: 73.4719056509187
-        delta_1_10: 82.47792344327925
-        delta_1_15: 87.47879711511119
-        delta_1_25: 92.6955872271989
+        rmse_mm: 3385.7411568102193
+        mae_mm: 1344.5822924025786
+        irmse_per_km: 15.986172258340618
+        imae_per_km: 7.323976606813265
+        rel: 0.07426675705935208
+        sq_rel: 0.04821721699866876
+        silog: 0.1456355738597884
+        log_mae: 0.07041237785025774
+        log_rmse: 0.1473003528377504
+        delta_1_05: 68.01872995435843
+        delta_1_10: 80.9750308836864
+        delta_1_15: 86.83297431900954
+        delta_1_25: 92.38552044285136
         num_images: 400
   eventdc-tiny-no-events:
     file: eventdc-tiny-no-events.pt
     model: eventdc-tiny
     overrides:
+      deskew_max_px: 16
+      guide_rays: true
       use_events: false
-    params: 623736
-    size_bytes: 2597425
-    sha256: b99acb61dc12e4201c7f03da06e304faea2cb5b24487d4a2cbed2ee49963c0aa
+    params: 625274
+    size_bytes: 2607025
+    sha256: 27405260689cb220adee6280170f89903410d544bd7b095862eb0d7066a8efe1
     demo: true
-    notes: 'cpu-bench v2 (docs/benchmark.md): fullsyn-cpu engine v2 seed 0, 2000 steps
+    notes: 'cpu-bench v2 (docs/benchmark.md): fullsyn-cpu engine v3 seed 0, 4000 steps
       of batch 4, 128x128 crops, final weights; metrics on its 400 test samples with
       blur, GT to 80 m'
     added: '2026-12-17'
     trained:
       command: python benchmarks/cpu_bench.py train --only eventdc-tiny-no-events
-        --steps 2000 --seed 0  (= eventdc train --config configs/cpu-bench/eventdc-tiny-no-events.yaml
-        train.steps=2000 seed=0)
-      source: /work/main/runs/cpu-bench/eventdc-tiny-no-events/checkpoints/last.pt
-      config_name: cpu-bench-eventdc-tiny-no-events
+        --steps 4000 --seed 0  (= eventdc train --config configs/cpu-bench/eventdc-tiny-no-events.yaml
+        train.steps=4000 seed=0)
+      source: /work/main/runs/cpu-bench/eventdc-tiny-no-events.steps4000/checkpoints/last.pt
+      config_name: design-eventdc-tiny-deskew-rays-no-events-4k
       data:
         dataset: eventdc
         root: data/cpu-bench/fullsyn-cpu
         representation:
           name: voxel
           num_bins: 5
-      steps: 2000
+      steps: 4000
       ema: false
-      git: e722515cbcfc30c932296ac2ea9db3ae4673998f+dirty
-      time: '2026-12-17T06:05:30Z'
+      git: da604fe6abcb5dc899b1e5c11b0d9c5384f01369
+      time: '2026-12-17T12:10:32Z'
     test_metrics:
       command: python benchmarks/cpu_bench.py eval --only eventdc-tiny-no-events --steps
-        2000 --seed 0
+        4000 --seed 0
       all:
-        rmse_mm: 3450.9452636766973
-        mae_mm: 1268.1351804970984
-        irmse_per_km: 23.008882640625988
-        imae_per_km: 8.359990695776496
-        rel: 0.08460336917644817
-        sq_rel: 0.14988320186272802
-        silog: 0.1698303591047631
-        log_mae: 0.07096269011070247
-        log_rmse: 0.17167168692808482
-        delta_1_05: 73.97474004588963
-        delta_1_10: 82.34614371746095
-        delta_1_15: 86.88800090256724
-        delta_1_25: 91.7034760549855
+        rmse_mm: 3306.805258689775
+        mae_mm: 1244.6858892703358
+        irmse_per_km: 24.331099783540857
+        imae_per_km: 9.691543837154256
+        rel: 0.08613512088649884
+        sq_rel: 0.10490778964065633
+        silog: 0.1665930177055218
+        log_mae: 0.07523140910895183
+        log_rmse: 0.16833015077150285
+        delta_1_05: 70.16709325489931
+        delta_1_10: 82.2362959690079
+        delta_1_15: 87.21143634858967
+        delta_1_25: 91.9224000735246
         num_images: 400
       dynamic:
-        rmse_mm: 3942.613578552089
-        mae_mm: 1527.3623416948894
-        irmse_per_km: 35.50752332358413
-        imae_per_km: 16.982654985752287
-        rel: 0.16191472115127803
-        sq_rel: 0.33786541583711277
-        silog: 0.22320065732105937
-        log_mae: 0.10832498871109662
-        log_rmse: 0.23774982020694452
-        delta_1_05: 72.35108061535934
-        delta_1_10: 80.85763172648568
-        delta_1_15: 84.17885899758735
-        delta_1_25: 87.7689833983857
+        rmse_mm: 3727.438914186678
+        mae_mm: 1431.9033211170106
+        irmse_per_km: 37.517514862597466
+        imae_per_km: 18.061752027081315
+        rel: 0.1632099197931743
+        sq_rel: 0.33493500638096735
+        silog: 0.2223169580598292
+        log_mae: 0.1092650028269131
+        log_rmse: 0.23833451726816132
+        delta_1_05: 71.70825529195379
+        delta_1_10: 81.18327646098615
+        delta_1_15: 84.55213085929883
+        delta_1_25: 87.9226228417745
         num_images: 400
       static:
-        rmse_mm: 3467.8517049786087
-        mae_mm: 1323.0359321008143
-        irmse_per_km: 15.764636237273084
-        imae_per_km: 6.18417087984927
-        rel: 0.06938863444425201
-        sq_rel: 0.09924109109998015
-        silog: 0.1486582463536049
-        log_mae: 0.06485286855807472
-        log_rmse: 0.15089660511101619
-        delta_1_05: 73.66147924506623
-        delta_1_10: 82.30071728520029
-        delta_1_15: 87.14892288067736
-        delta_1_25: 92.26277511101209
+        rmse_mm: 3348.7649204800105
+        mae_mm: 1306.7050666835185
+        irmse_per_km: 16.51610837009971
+        imae_per_km: 7.467586131452863
+        rel: 0.07084175864704699
+        sq_rel: 0.05484676036061294
+        silog: 0.14411683057845484
+        log_mae: 0.06926849126372803
+        log_rmse: 0.1465200883904539
+        delta_1_05: 69.3268462521609
+        delta_1_10: 82.14926090325729
+        delta_1_15: 87.50261768221391
+        delta_1_25: 92.53583267018219
         num_images: 400
   nlspn-cpu:
     file: nlspn-cpu.pt
