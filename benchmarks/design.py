@@ -18,7 +18,7 @@ at inference, so one training shows what dropping more or fewer points does); ro
 motion mask would let a model gain by taking the closest LiDAR point on moving objects, and how well
 the motion-fill models find the moving objects; round 4: that probability's AUC with an aligned LiDAR
 and without blur, by class of road user on scenes where some stand still, and the window oracle
-(what choosing the motion fill's window per pixel or per object would be worth); round 5: the shipped
+(what choosing the motion fill's window per pixel or per object would be worth); round 5: round 3's shipped
 eventdc-tiny and its twin by lighting and with the LiDAR deskewed by the engine's ground truth (the
 deskew oracle), a night-only pilot, and the learned deskew (``deskew_max_px``). Scores are cached in
 benchmarks/results/design/, so the report rebuilds on a clone.
@@ -65,8 +65,11 @@ AMBIGUOUS_SYNTH = ["--seed", "0", "--first-sequence", "120", "--sequences", "140
                    "stopped_vehicle_share=0.5"]
 # The val scenes as recorded, on their own (round 5's lighting table reads them without the training set).
 VAL_DATA = ROOT / "data" / "cpu-bench" / "fullsyn-cpu-val"
-# The shipped weights (cpu-bench's seed-0 runs of today's preset) that round 5 diagnoses by lighting.
-SHIPPED = ("eventdc-tiny", "eventdc-tiny-no-events")
+# The weights shipped after design round 3 (cpu-bench's seed-0 runs of that preset) that round 5 diagnoses
+# by lighting and with the deskew oracle; round 5 then replaced them. Their sha256, so that a missing cache
+# is never silently recomputed with other weights (commit 99cbb16 holds the files).
+SHIPPED = {"eventdc-tiny": "228686d6473d8be435a564436df2a5bd3ca112970ed98170d09fc01e4803c080",
+           "eventdc-tiny-no-events": "b99acb61dc12e4201c7f03da06e304faea2cb5b24487d4a2cbed2ee49963c0aa"}
 LIGHTINGS = ("day", "dusk", "night")
 # Round 5's pilot: the same sequences at night (25 ms exposure, dim, more event noise), where the shipped
 # eventdc-tiny leads its twin most on the val scenes (``by-lighting`` table).
@@ -222,9 +225,14 @@ def _shipped_diagnosis(name: str, kind: str, compute) -> dict:
     from eventdc.pretrained import pretrained_path
     from eventdc.runtime.scoring import load_method
 
+    from eventdc.pretrained import read_index
+
     cached = RESULTS / f"shipped-{name}.{kind}.json"
     if cached.is_file():
         return json.loads(cached.read_text())
+    if read_index().get(name, {}).get("sha256") != SHIPPED[name]:
+        raise SystemExit(f"{cached.name} is missing and today's shipped {name} is not the one round 5 diagnosed: "
+                         f"put back design round 3's weights (git show 99cbb16:src/eventdc/weights/{name}.pt)")
     method = load_method(str(pretrained_path(name)))
     result = compute(method, lambda: _decoded_val(str(VAL_DATA), json.dumps(method.data_config, sort_keys=True)))
     write_json(cached, result)
@@ -701,7 +709,7 @@ def cmd_report(args) -> None:
         for name, row in windows.items():
             lines.append(f"| {name} | " + " | ".join(f"{row[r]:.0f}" for r in REGIONS) + " |")
     lighting = {name: _shipped_diagnosis(name, "by-lighting", _by_lighting) for name in SHIPPED}
-    lines += ["", "Round 5. By lighting: the shipped eventdc-tiny and its no-events twin (cpu-bench's seed-0 runs) "
+    lines += ["", "Round 5. By lighting: eventdc-tiny and its no-events twin as shipped after round 3 (cpu-bench's seed-0 runs) "
               "on the val scenes of each lighting (day: 8 ms exposure; dusk: 16 ms; night: 25 ms, dim, more "
               "event noise). Val RMSE in mm; the events' gain is 1 - eventdc-tiny / twin.", "",
               "| lighting | scenes | " + " | ".join(f"{r}: tiny / twin / gain" for r in REGIONS) + " |",
@@ -722,7 +730,7 @@ def cmd_report(args) -> None:
             lines.append(f"| {run} | " + " | ".join(f"{res[r]['epe_px']:.2f} / {res[r]['zero_predictor_px']:.2f}"
                                                     for r in ("moving", "static")) + " |")
     oracle = {name: _shipped_diagnosis(name, "deskew-oracle", _deskew_oracle) for name in SHIPPED}
-    lines += ["", "Round 5. The deskew oracle: the shipped eventdc-tiny and its twin (not retrained) on the val "
+    lines += ["", "Round 5. The deskew oracle: eventdc-tiny and its twin as shipped after round 3 (not retrained) on the val "
               "scenes with the LiDAR as recorded and deskewed by the engine's ground truth (every return moved "
               "to where its surface point is at the image instant, with that instant's depth or its measured "
               "one; the same z-buffer). Val RMSE in mm.", "",

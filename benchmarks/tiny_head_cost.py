@@ -4,8 +4,8 @@
 
 Times, round-robin in one process, ONNX Runtime and PyTorch eager (batch 1, synthetic input):
 cpu-bench v1's eventdc-tiny (the paper's head at 1/4 resolution, ``TINY_V1``), today's eventdc-tiny,
-today's without the motion fill (cpu-bench v2 before design round 3) and today's with fewer
-propagation steps. Prints the median per model (over rounds x 3 timed calls) and its ratio to v1's.
+today's without the deskew and the viewing rays (design round 3's), without the motion fill too
+(cpu-bench v2 before design round 3) and today's with fewer propagation steps. Prints the median per model (over rounds x 3 timed calls) and its ratio to v1's.
 Run it on a machine with nothing else running.
 """
 
@@ -23,7 +23,9 @@ import numpy as np
 import torch
 
 V1 = "v1 (paper head at 1/4)"
-VARIANTS = {"eventdc-tiny": {}, "without the motion fill (v2)": {"motion_fill": 0},
+NO_DESKEW = {"deskew_max_px": 0, "guide_rays": False}
+VARIANTS = {"eventdc-tiny": {}, "without the deskew and rays (round 3)": NO_DESKEW,
+            "without the motion fill (v2)": {**NO_DESKEW, "motion_fill": 0},
             "residual, 6 propagation steps": {"propagation_steps": 6},
             "residual, no propagation": {"propagation_steps": 0}}  # and V1: eventdc.models.eventdc.TINY_V1
 
@@ -32,7 +34,7 @@ BLOCK = 4
 
 
 def main(argv: list[str] | None = None) -> None:
-    from eventdc.bench import parse_size
+    from eventdc.bench import parse_size, synthetic_batch
     from eventdc.runtime.onnx import model_to_onnx, ort_feeds, ort_session
     from eventdc.models import build_model
     from eventdc.models.eventdc import TINY_V1
@@ -46,12 +48,10 @@ def main(argv: list[str] | None = None) -> None:
     args = p.parse_args(argv)
     width, height = parse_size(args.size)
     torch.set_num_threads(args.threads)
-    g = torch.Generator().manual_seed(0)
-    x = {"rgb": torch.rand(1, 3, height, width, generator=g), "events": torch.randn(1, 5, height, width, generator=g),
-         "sparse": torch.rand(1, 1, height, width, generator=g) * 50 * (torch.rand(1, 1, height, width, generator=g) < 0.05)}
+    x = synthetic_batch(width, height)  # with K and each point's instant, which the deskew reads
     runners, params = {}, {}
     tmp = Path(tempfile.mkdtemp())
-    for name, overrides in {V1: TINY_V1, **VARIANTS}.items():
+    for name, overrides in {V1: {**TINY_V1, **NO_DESKEW}, **VARIANTS}.items():
         model = build_model("eventdc-tiny", **overrides).eval()
         path = tmp / f"{len(params)}.onnx"
         model_to_onnx(model, x, path)

@@ -17,7 +17,7 @@ def cpu_bench(tmp_path, monkeypatch):
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
     data = toy_dataset(tmp_path / "toy")
-    monkeypatch.setattr(module, "DATA", {"blur": data, "no-blur": data, "fresh": data})
+    monkeypatch.setattr(module, "DATA", {name: data for name in module.DATA})
     monkeypatch.setattr(module, "RESULTS", tmp_path / "results")
     (tmp_path / "results").mkdir()
     return module
@@ -76,3 +76,19 @@ def test_eval_skips_runs_still_training(cpu_bench, monkeypatch):
     monkeypatch.setattr(cpu_bench, "_eval_group", lambda item: scored.append(item) or "")
     cpu_bench.main(["eval", "--jobs", "1", "--only", "eventdc-tiny", "nearest", "--sets", "blur"])
     assert scored == [(("nearest",), "blur")]
+
+
+@pytest.mark.parametrize("design, method", [("eventdc-tiny-deskew-rays", "eventdc-tiny"),
+                                            ("eventdc-tiny-deskew-rays-no-events", "eventdc-tiny-no-events")])
+def test_the_frozen_design_runs_are_the_cpu_bench_runs(design, method):
+    """eventdc-tiny's cpu-bench rows are design round 5's runs, copied (docs/benchmark.md): their configs
+    resolve to the same training and the same model once the preset took the deskew and the rays."""
+    from eventdc.config import load_config
+    from eventdc.models import build_model
+
+    root = BENCH.parents[1] / "configs"
+    a, b = load_config(root / "design" / f"{design}.yaml"), load_config(root / "cpu-bench" / f"{method}.yaml")
+    assert {k: v for k, v in a.items() if k not in ("name", "out_dir", "model")} == \
+           {k: v for k, v in b.items() if k not in ("name", "out_dir", "model")}
+    built = [build_model(c["model"]["name"], **c["model"]["overrides"]) for c in (a, b)]
+    assert built[0].config == built[1].config
