@@ -304,13 +304,21 @@ def _load(run: str):
 
 
 def _latency_ms(run: str, threads: int) -> tuple[int, float]:
+    """(parameters, median ms) of the method's model as its config builds it: the weights do not change
+    the time, so a method is timed on a machine that does not hold its checkpoint too."""
     import torch
 
     from eventdc.bench import synthetic_batch
+    from eventdc.config import load_config
+    from eventdc.models import build_model
     from eventdc.runtime.device import median_latency_ms
 
     torch.set_num_threads(threads)
-    model = _load(run).eval()
+    if method_of(run) in TRAINED:
+        spec = load_config(CONFIGS / f"{method_of(run)}.yaml")["model"]
+        model = build_model(spec["name"], **(spec.get("overrides") or {})).eval()
+    else:
+        model = _load(run).eval()
     inputs = synthetic_batch(256, 128)
 
     def forward():
