@@ -446,7 +446,8 @@ def cmd_figure(args) -> None:
     from eventdc.runtime.data import build_eval_dataset
     from eventdc.viz import colorize_depth, colorize_sparse, compose_panel, error_map, event_frame_image, write_panel
 
-    dataset = build_eval_dataset(str(DATA["blur"]), "test")
+    # Each point's capture instant for eventdc-tiny's deskew; the other methods do not read it.
+    dataset = build_eval_dataset(str(DATA["blur"]), "test", {"options": {"point_times": True}})
     # The test frames with the largest moving area, one per sequence.
     raws = [dataset.raw(i) for i in range(len(dataset))]
     moving = sorted(((float((r["motion"] > 0).mean()) if r.get("motion") is not None else 0.0, i)

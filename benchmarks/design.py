@@ -617,7 +617,8 @@ def cmd_report(args) -> None:
     stamp = f"{platform.machine()} CPU ({os.cpu_count()} cores), {datetime.date.today().isoformat()}"
     lines = [f"Design rounds 2 to 5 (cpu-bench v2's val split, GT to 80 m, final weights): `python benchmarks/design.py "
              f"report`, {stamp}. RMSE in mm; the first {len(REFERENCES)} rows are cpu-bench runs (eventdc-tiny-v2: "
-             f"eventdc-tiny before round 3; eventdc-tiny-motion-last is today's preset). The `-ambiguous` runs (round 4's "
+             f"eventdc-tiny before round 3; eventdc-tiny-motion-last is round 3's preset, eventdc-tiny-deskew-rays "
+             f"round 5's, today's). The `-ambiguous` runs (round 4's "
              f"pilot) are trained and scored on their own data: the same val scenes with pedestrians standing and "
              f"vehicles stopped; so are the `-night` runs (round 5's pilot: other scenes of the same sequences, "
              f"all at night).", "",
