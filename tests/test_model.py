@@ -209,6 +209,22 @@ def test_checkpoints_from_before_the_motion_fill_and_the_deskew_still_load():
         model_from_checkpoint(dict(state, model=other))
 
 
+def test_checkpoints_that_recorded_options_before_the_deskew_existed_still_load():
+    """A checkpoint of design round 3's preset records every option of its day: the deskew's and the
+    rays' are missing, and take their defaults (off), not today's preset values."""
+    from eventdc.checkpoint import model_from_checkpoint
+
+    old = build_model("eventdc-tiny", deskew_max_px=0, guide_rays=False).eval()
+    resolved = {k: v for k, v in old.eventdc_spec["resolved"].items() if k not in ("deskew_max_px", "guide_rays")}
+    state = {"model_spec": {"name": "eventdc-tiny", "overrides": {}, "resolved": resolved}, "config": {},
+             "model": old.state_dict()}
+    loaded = model_from_checkpoint(state)
+    assert loaded.config == old.config
+    sample = _sample(32, 64)
+    with torch.no_grad():
+        torch.testing.assert_close(loaded(sample)["pred"], old(sample)["pred"])
+
+
 def test_registry_tells_a_wrong_option_from_a_bug_in_the_factory(monkeypatch):
     from eventdc.models import registry
 

@@ -89,6 +89,7 @@ def model_from_checkpoint(state: dict[str, Any], use_ema: bool = True,
                           expect_model: str | None = None) -> nn.Module:
     """The checkpoint's model with its weights (the EMA weights when present and ``use_ema``), in eval mode."""
     from eventdc.models import build_model
+    from eventdc.models.registry import option_defaults
 
     spec = state["model_spec"]
     source = state.get("path")
@@ -99,7 +100,11 @@ def model_from_checkpoint(state: dict[str, Any], use_ema: bool = True,
     import_modules(state["config"].get("imports", []))
     weights = state["ema"] if use_ema and state.get("ema") is not None else state["model"]
     if "resolved" in spec:  # every option as trained, whatever the preset says today
-        model = build_model(spec["name"], **spec["resolved"])
+        # An option added since the checkpoint was written takes its default (it did not exist then),
+        # not today's preset value (eventdc-tiny's deskew came after its motion fill).
+        resolved = {**{k: v for k, v in option_defaults(spec["name"]).items() if k not in spec["resolved"]},
+                    **spec["resolved"]}
+        model = build_model(spec["name"], **resolved)
         model.eventdc_spec = dict(spec)  # as recorded: the overrides the user gave, not every option
     else:  # checkpoints from before the resolved options were recorded
         overrides = dict(spec.get("overrides", {}))

@@ -52,6 +52,17 @@ def build_model(name: str, /, **overrides: Any) -> nn.Module:
     return model
 
 
+def option_defaults(name: str) -> dict[str, Any]:
+    """The defaults of a registered model's dataclass options (empty for a plain factory): what an option
+    meant before it existed, for checkpoints whose recorded options predate it."""
+    import dataclasses
+
+    options = _OPTIONS.get(name)
+    if not dataclasses.is_dataclass(options):
+        return {}
+    return {f.name: f.default for f in dataclasses.fields(options) if f.default is not dataclasses.MISSING}
+
+
 def list_models() -> dict[str, str]:
     """Registered model names and their one-line descriptions."""
     return {name: _DESCRIPTIONS[name] for name in sorted(_MODELS)}
