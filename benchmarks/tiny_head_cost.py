@@ -5,7 +5,8 @@
 Times, round-robin in one process, ONNX Runtime and PyTorch eager (batch 1, synthetic input):
 cpu-bench v1's eventdc-tiny (the paper's head at 1/4 resolution, ``TINY_V1``), today's eventdc-tiny,
 today's without the deskew and the viewing rays (design round 3's), without the motion fill too
-(cpu-bench v2 before design round 3) and today's with fewer propagation steps. Prints the median per model (over rounds x 3 timed calls) and its ratio to v1's.
+(cpu-bench v2 before design round 3) and today's with fewer propagation steps. Prints the median
+per model (over rounds x 3 timed calls) and its ratio to v1's.
 Run it on a machine with nothing else running.
 """
 

@@ -119,8 +119,10 @@ def test_bad_inputs_are_one_line_errors(snippet):
             model.complete(*args, K=np.eye(3))
     with pytest.raises(EventDCError, match="no 'K'.*viewing rays"):
         model.complete(rgb, sparse, events)
-    with pytest.raises(EventDCError, match="sparse_time must be finite seconds on the 72x40 image"):
+    with pytest.raises(EventDCError, match="sparse_time is 73x40 but the RGB image is 72x40"):
         model.complete(rgb, sparse, events, K=np.eye(3), sparse_time=np.zeros((H, W + 1)))
+    with pytest.raises(EventDCError, match="sparse_time must be finite seconds"):
+        model.complete(rgb, sparse, events, K=np.eye(3), sparse_time=np.full((H, W), np.nan))
     with pytest.raises(EventDCError, match="no events in the window"):
         model.complete(rgb, sparse, events, timestamp_us=10**9)
     with pytest.raises(EventDCError, match="neither a checkpoint file nor the name of shipped"):

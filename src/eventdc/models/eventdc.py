@@ -324,8 +324,9 @@ def legacy_overrides(model: nn.Module, overrides: dict, weights: dict) -> dict:
       channel fewer in the residual head) and record no ``motion_fill``."""
     if not isinstance(model, EventDC) or getattr(model, "residual_head", None) is None:
         return {}
-    legacy = {key: default for key, default in (("deskew_max_px", 0.0), ("guide_rays", False))
-              if key not in overrides and getattr(model.config, key) != default}
+    defaults = {f.name: f.default for f in dataclasses.fields(EventDCConfig)}
+    legacy = {key: defaults[key] for key in ("deskew_max_px", "guide_rays")
+              if key not in overrides and getattr(model.config, key) != defaults[key]}
     out = weights.get("residual_head.out.weight")
     if model.config.motion_fill and "motion_fill" not in overrides and out is not None:
         n_out = model.residual_head.n_out - (2 if "deskew_max_px" in legacy else 0)  # the two velocity channels

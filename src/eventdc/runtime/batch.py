@@ -153,9 +153,11 @@ def make_batch(rgb, sparse, events, representation, *, K=None, sparse_time=None,
     batch = {"rgb": image[None], "sparse": depth[None], "events": grid[None]}
     if sparse_time is not None:
         times = plane_tensor(sparse_time, "sparse_time", source=src.get("sparse_time"))
-        if tuple(times.shape[-2:]) != (H, W) or not torch.isfinite(times).all():
-            raise EventDCError(f"sparse_time must be finite seconds on the {W}x{H} image, got shape "
-                               f"{tuple(times.shape)}", src.get("sparse_time"))
+        if tuple(times.shape[-2:]) != (H, W):
+            raise EventDCError(f"sparse_time is {times.shape[-1]}x{times.shape[-2]} but the RGB image is {W}x{H}",
+                               src.get("sparse_time"))
+        if not torch.isfinite(times).all():
+            raise EventDCError("sparse_time must be finite seconds", src.get("sparse_time"))
         batch["sparse_time"] = times[None] * (depth[None] > 0)  # an instant only where there is a point
     if K is not None:  # no made-up intrinsics: a model that needs K asks for them
         K = torch.as_tensor(np.asarray(K, dtype=np.float32))
