@@ -17,6 +17,7 @@ from torch import Tensor
 import eventdc.ops.deform_conv_tiled as tiled
 from eventdc.errors import EventDCError
 import eventdc.ops.deform_conv as deform_conv_module
+import eventdc.ops.dispatch as dispatch
 from eventdc.ops import DeformConv2d, deform_conv2d, get_default_backend, set_default_backend
 
 
@@ -165,6 +166,61 @@ def test_onnx_export_runs_in_onnxruntime(tmp_path):
     with torch.no_grad():
         y = layer(x).numpy()
     assert np.abs(y_ort - y).max() < 1e-4
+
+
+class _Functional(torch.nn.Module):
+    def __init__(self, names: list[str], kwargs: dict):
+        super().__init__()
+        self.names, self.kwargs = names, kwargs
+
+    def forward(self, *tensors):
+        named = dict(zip(self.names, tensors))
+        return deform_conv2d(named["x"], named["offset"], named["weight"], named.get("bias"), mask=named.get("mask"),
+                             **self.kwargs)
+
+
+@pytest.mark.parametrize("case", [
+    dict(mask=True, bias=True), dict(mask=False, bias=True), dict(mask=True, bias=False),
+    dict(mask=False, bias=False), dict(mask=True, bias=True, stride=2, dilation=2, padding=2),
+    dict(mask=True, bias=True, offset_groups=2), dict(mask=True, bias=True, groups=2)])
+def test_onnx_deform_conv_operator_matches_torchvision(tmp_path, case):
+    """At opset >= 19 (inside deform_conv_operator, as model_to_onnx exports) a DCN becomes ONNX's
+    DeformConv, absent bias and mask stay absent inputs, and ONNX Runtime's kernel gives torchvision's
+    result; at opset 17 the same call exports as GridSample."""
+    onnxruntime = pytest.importorskip("onnxruntime")
+    onnx = pytest.importorskip("onnx")
+    from eventdc.ops.deform_conv_onnx import deform_conv_operator
+
+    case = dict(case)
+    use_mask, use_bias = case.pop("mask"), case.pop("bias")
+    groups, offset_groups = case.pop("groups", 1), case.pop("offset_groups", 1)
+    stride, dilation, padding = case.get("stride", 1), case.get("dilation", 1), case.setdefault("padding", 1)
+    gen = torch.Generator().manual_seed(3)
+    x = torch.randn(2, 8, 11, 13, generator=gen)
+    ho, wo = ((s + 2 * padding - dilation * 2 - 1) // stride + 1 for s in (11, 13))
+    offset = 1.5 * torch.randn(2, 2 * 9 * offset_groups, ho, wo, generator=gen)
+    weight = torch.randn(6, 8 // groups, 3, 3, generator=gen)
+    tensors = {"x": x, "offset": offset, "weight": weight}
+    if use_bias:
+        tensors["bias"] = torch.randn(6, generator=gen)
+    if use_mask:
+        tensors["mask"] = torch.rand(2, 9 * offset_groups, ho, wo, generator=gen)
+    names, args = list(tensors), tuple(tensors.values())
+    module = _Functional(names, case)
+    want = torchvision.ops.deform_conv2d(x, offset, weight, tensors.get("bias"), stride=stride, padding=padding,
+                                         dilation=dilation, mask=tensors.get("mask")).numpy()
+    for opset, op in ((19, "DeformConv"), (17, "GridSample")):
+        path = tmp_path / f"dcn{opset}.onnx"
+        with deform_conv_operator(opset):
+            torch.onnx.export(module, args, str(path), input_names=names, opset_version=opset, dynamo=False)
+        graph = onnx.load(str(path)).graph
+        assert op in {node.op_type for node in graph.node}
+        if op == "DeformConv":
+            (node,) = [n for n in graph.node if n.op_type == "DeformConv"]
+            assert len(node.input) == 3 + use_bias + use_mask or (use_mask and not use_bias and len(node.input) == 5)
+        session = onnxruntime.InferenceSession(str(path), providers=["CPUExecutionProvider"])
+        (got,) = session.run(None, {i.name: tensors[i.name].numpy() for i in session.get_inputs()})
+        assert np.abs(got - want).max() < 1e-4 * max(1.0, np.abs(want).max()), (opset, case)
 
 
 # --- backend="numba": the optional fused CPU kernels -------------------------------------------------
@@ -399,7 +455,7 @@ def test_default_falls_back_to_pure_pytorch_without_numba(numba_calls, monkeypat
     """Where numba cannot be imported the default (and backend="numba") runs the pure-PyTorch paths."""
     tensors, kwargs = _random_case(4, groups=1)
     ref = _outputs_and_grads(_torch, tensors, kwargs)
-    monkeypatch.setattr(deform_conv_module, "_numba_kernels", False)  # as after a failed import
+    monkeypatch.setitem(dispatch._modules, "deform_conv_numba", None)  # as after a failed import
     assert deform_conv_module.numba_kernels() is None
     for fn in (deform_conv2d, lambda *a, **k: deform_conv2d(*a, backend="numba", **k)):
         ours = _outputs_and_grads(fn, tensors, kwargs)

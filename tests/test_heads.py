@@ -46,7 +46,25 @@ def test_closest_fill_top_level_gaps_take_the_mean_inverse_depth():
     torch.testing.assert_close(fill[0, 0, :, 8:], torch.full((4, 4), 1 / ((1 / 2 + 1 / 4) / 2)))
 
 
-def test_convex_propagation_keeps_constants_and_positivity():
+@pytest.fixture(params=["numba", "torch"])
+def propagation_path(request, monkeypatch):
+    """Runs a test on the numba kernel (counting its calls, so a silent fallback cannot pass) and on the
+    pure-PyTorch path (numba made unimportable)."""
+    import eventdc.ops.dispatch as dispatch
+
+    calls = []
+    if request.param == "torch":
+        monkeypatch.setitem(dispatch._modules, "propagation_numba", None)
+    else:
+        import eventdc.ops.propagation_numba as kernels
+
+        propagate = kernels.propagate
+        monkeypatch.setattr(kernels, "propagate", lambda *a: calls.append(1) or propagate(*a))
+    yield request.param
+    assert bool(calls) == (request.param == "numba")
+
+
+def test_convex_propagation_keeps_constants_and_positivity(propagation_path):
     g = torch.Generator().manual_seed(1)
     const = torch.full((1, 1, 9, 11), 7.0)
     logits = torch.randn(1, 9, 9, 11, generator=g) * 3
@@ -63,6 +81,75 @@ def test_convex_propagation_keeps_constants_and_positivity():
     anchor, weight = torch.full_like(initial, 3.0), torch.zeros_like(initial)
     weight[0, 0, 4, 5] = 1.0
     assert convex_propagate(initial, logits, 4, anchor, weight)[0, 0, 4, 5] == 3.0
+
+
+@pytest.mark.parametrize("dtype", [torch.float32, torch.float64])
+def test_numba_propagation_equals_the_pure_pytorch_path(dtype, monkeypatch):
+    """The kernel runs the fallback's steps in the same order: equal results, with and without anchors,
+    per image of a batch; and where a gradient is wanted the pure-PyTorch path runs (autograd)."""
+    import eventdc.ops.dispatch as dispatch
+    import eventdc.ops.propagation_numba as kernels
+
+    g = torch.Generator().manual_seed(2)
+    initial = (torch.rand(2, 1, 13, 17, generator=g) * 30 + 1).to(dtype)
+    logits = (torch.randn(2, 9, 13, 17, generator=g) * 2).to(dtype)
+    anchor = (torch.rand(2, 1, 13, 17, generator=g) * 30 + 1).to(dtype) * (torch.rand(2, 1, 13, 17, generator=g) < 0.2)
+    weight = torch.rand(2, 1, 13, 17, generator=g).to(dtype) * (anchor > 0)
+    fast = [convex_propagate(initial, logits, 12, anchor, weight), convex_propagate(initial, logits, 5)]
+    with monkeypatch.context() as m:
+        m.setitem(dispatch._modules, "propagation_numba", None)
+        reference = [convex_propagate(initial, logits, 12, anchor, weight), convex_propagate(initial, logits, 5)]
+    for got, want in zip(fast, reference):
+        torch.testing.assert_close(got, want, rtol=1e-6 if dtype == torch.float32 else 1e-12, atol=0)
+    calls = []
+    monkeypatch.setattr(kernels, "propagate", lambda *a: calls.append(1))
+    logits.requires_grad_(True)
+    convex_propagate(initial, logits, 3, anchor, weight).sum().backward()
+    assert not calls and logits.grad is not None and logits.grad.abs().sum() > 0
+
+
+def test_transposed_conv_by_parities_equals_conv_transpose(tmp_path):
+    """The head's 4x4 stride-2 transposed conv as a 2x2 conv and an interleave: ConvTranspose2d's output
+    and gradients eagerly, and its output from the form ONNX export traces, run in ONNX Runtime."""
+    onnxruntime = pytest.importorskip("onnxruntime")
+    from eventdc.models.heads import transposed_conv4x4_s2
+
+    torch.manual_seed(4)
+    conv = torch.nn.ConvTranspose2d(5, 7, 4, 2, 1)
+    x = torch.randn(2, 5, 6, 9, requires_grad=True)
+    want = conv(x)
+    got = transposed_conv4x4_s2(x, conv)
+    torch.testing.assert_close(got, want, rtol=1e-5, atol=1e-5)
+    grad = torch.randn_like(want)
+    for g_got, g_want in zip(torch.autograd.grad(got, (x, conv.weight, conv.bias), grad),
+                             torch.autograd.grad(want, (x, conv.weight, conv.bias), grad)):
+        torch.testing.assert_close(g_got, g_want, rtol=1e-5, atol=1e-5)
+
+    class ByParities(torch.nn.Module):
+        def __init__(self):
+            super().__init__()
+            self.conv = conv
+
+        def forward(self, x):
+            return transposed_conv4x4_s2(x, self.conv)
+
+    path = tmp_path / "head.onnx"
+    torch.onnx.export(ByParities().eval(), (x.detach(),), str(path), input_names=["x"], opset_version=17, dynamo=False)
+    (exported,) = onnxruntime.InferenceSession(str(path), providers=["CPUExecutionProvider"]).run(
+        None, {"x": x.detach().numpy()})
+    torch.testing.assert_close(torch.from_numpy(exported), want.detach(), rtol=1e-5, atol=1e-5)
+
+
+def test_guide_stem_zero_planes_leave_the_conv_unchanged():
+    from eventdc.models.heads import GuideStem
+
+    torch.manual_seed(5)
+    stem = GuideStem(13, 6)
+    assert stem.zero_planes == 3
+    inputs = [torch.randn(2, 3, 16, 20), torch.randn(2, 10, 16, 20)]
+    want = torch.relu(stem.conv[0](torch.cat(inputs, 1)))
+    torch.testing.assert_close(stem(inputs), want, rtol=1e-5, atol=1e-6)
+    assert GuideStem(16, 6).zero_planes == 0
 
 
 def test_ldf_is_the_identity_at_initialisation():

@@ -93,7 +93,7 @@ def test_the_graph_sees_every_kind_of_import():
     assert "eventdc.errors" in graph["eventdc.io"]  # module level
     assert "eventdc.datasets.layout" in graph["eventdc.synth.dataset"]  # ``from a.b import name``
     assert "eventdc.models.registry" in graph["eventdc.models"]  # in a package's __init__
-    assert "eventdc.ops.deform_conv_numba" in graph["eventdc.ops.deform_conv"]  # function-local
+    assert "eventdc.ops.deform_conv_numba" in graph["eventdc.ops.dispatch"]  # function-local
 
 
 def test_no_import_cycles():

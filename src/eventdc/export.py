@@ -19,12 +19,12 @@ import numpy as np
 from eventdc.errors import EventDCError
 from eventdc.runtime.batch import as_batch, check_inputs, event_channels_of, pad_inputs, predict
 from eventdc.runtime.device import median_latency_ms
-from eventdc.runtime.onnx import INPUTS, model_to_onnx, ort_feeds, ort_session
+from eventdc.runtime.onnx import DEFAULT_OPSET, INPUTS, MIN_OPSET, model_to_onnx, ort_feeds, ort_session
 
 
 def export_onnx(checkpoint: str | os.PathLike, out: str | os.PathLike, sample: dict | None = None,
                 check_parity: bool = True, *, data: str | os.PathLike | None = None, split: str = "val",
-                opset: int = 17, dynamic: bool = False, tolerance: float = 1e-3, use_ema: bool = True,
+                opset: int = DEFAULT_OPSET, dynamic: bool = False, tolerance: float = 1e-3, use_ema: bool = True,
                 runs: int = 0, warmup: int = 3, threads: int = 0) -> dict:
     """Export ``checkpoint`` (a file or shipped weights' name) to the ONNX file ``out``.
 
@@ -109,7 +109,9 @@ def add_parser(subparsers) -> None:
     p.add_argument("--out", required=True, help="the .onnx file to write (only if the parity check passes)")
     p.add_argument("--data", help="dataset for the parity sample (default: the checkpoint's data.root)")
     p.add_argument("--split", default="val", help="split of --data the parity sample comes from")
-    p.add_argument("--opset", type=number(int, 17), default=17, help="ONNX opset, 17 or newer")
+    p.add_argument("--opset", type=number(int, MIN_OPSET), default=DEFAULT_OPSET,
+                   help=f"ONNX opset, {MIN_OPSET} or newer (from 19 deformable convs are ONNX's DeformConv; "
+                        f"default {DEFAULT_OPSET})")
     p.add_argument("--dynamic", action="store_true", help="dynamic batch, height and width axes")
     p.add_argument("--tolerance", type=nonneg_float, default=1e-3, help="parity tolerance in metres")
     p.add_argument("--runs", type=positive_int, default=20, help="timed runs of the latency comparison")

@@ -239,7 +239,7 @@ class EventDC(nn.Module):
             guide_in = [rgb] + ([events] if cfg.use_events else []) + [s, validity, fill]
             if cfg.guide_rays:
                 guide_in.append(pixel_rays(sample["K"], *rgb.shape[-2:]).to(rgb.dtype))
-            guide = self.guide(torch.cat(guide_in, 1))
+            guide = self.guide(guide_in)
             times = sample.get("sparse_time")
             if cfg.deskew_max_px and times is None:
                 times = torch.zeros_like(s)

@@ -16,6 +16,7 @@ import torch.nn.functional as F
 from torch import Tensor, nn
 
 from eventdc.models.propagation import closest_depth_fill, closest_in_window, convex_propagate, move_points
+from eventdc.ops.dispatch import tracing
 
 # Initial trust in a LiDAR point: sigmoid(3) = 0.95, so measured points start (almost) kept.
 LIDAR_TRUST_INIT = 3.0
@@ -38,6 +39,31 @@ def fill_inputs(sparse_units: Tensor) -> tuple[Tensor, Tensor, Tensor]:
     return fill, has_points, (sparse_units > 0).to(sparse_units.dtype)
 
 
+# Output-row parity a of a 4x4 stride-2 transposed conv with padding 1 reads input rows m - 1 + a and
+# m + a, through these kernel rows (the same for columns).
+_PARITY_TAPS = ((3, 1), (2, 0))
+
+
+def transposed_conv4x4_s2(x: Tensor, conv: nn.ConvTranspose2d) -> Tensor:
+    """``conv(x)`` (a 4x4 stride-2 transposed conv with padding 1: B×C×h×w -> B×C'×2h×2w), computed as
+    one 2x2 conv that gives the four output parities side by side, then interleaved. The same sums,
+    and much faster on a CPU: PyTorch's and ONNX Runtime's transposed convs scatter overlapping
+    windows (col2im), and this one was the slowest op of eventdc-tiny (BENCHMARKS.md)."""
+    w, bias = conv.weight, conv.bias  # C×C'×4×4
+    c_out, (h, wd) = w.shape[1], x.shape[-2:]
+    kernels = [w[:, :, list(_PARITY_TAPS[a])][..., list(_PARITY_TAPS[b])].transpose(0, 1)
+               for a in (0, 1) for b in (0, 1)]  # per parity (a, b): C'×C×2×2
+    y = F.conv2d(x, torch.cat(kernels), None if bias is None else bias.repeat(4), padding=1)  # 4C'×(h+1)×(w+1)
+    planes = [y[:, i * c_out:(i + 1) * c_out, a:a + h, b:b + wd] for i, (a, b) in enumerate(((0, 0), (0, 1), (1, 0), (1, 1)))]
+    if tracing():  # ONNX has no strided write; two interleaving concats are fast in ONNX Runtime
+        rows = [torch.stack(planes[i:i + 2], -1).reshape(x.shape[0], c_out, h, 2 * wd) for i in (0, 2)]
+        return torch.stack(rows, -2).reshape(x.shape[0], c_out, 2 * h, 2 * wd)
+    out = y.new_empty(x.shape[0], c_out, 2 * h, 2 * wd)
+    for plane, (a, b) in zip(planes, ((0, 0), (0, 1), (1, 0), (1, 1))):
+        out[:, :, a::2, b::2] = plane
+    return out
+
+
 class GuideStem(nn.Module):
     """Guidance features from [RGB, events, sparse, validity, fill] at full resolution, computed at half
     resolution: a 4x4 stride-2 conv sees every pixel of its 2x2 cell and a one-pixel ring, so no pixel
@@ -47,9 +73,19 @@ class GuideStem(nn.Module):
     def __init__(self, in_channels: int, channels: int):
         super().__init__()
         self.conv = nn.Sequential(nn.Conv2d(in_channels, channels, 4, 2, 1), nn.ReLU(inplace=True))
+        # Zero input planes (and zero weights) up to a multiple of 8 channels: the same sums, but oneDNN
+        # and ONNX Runtime run a conv over 16 channels ~1.5x faster than over eventdc-tiny's 13.
+        self.zero_planes = -in_channels % 8
 
-    def forward(self, x: Tensor) -> Tensor:
-        return self.conv(x)  # B×g×H/2×W/2
+    def forward(self, inputs: list[Tensor]) -> Tensor:
+        """The full-resolution inputs (each B×c×H×W), concatenated in order -> B×g×H/2×W/2."""
+        conv = self.conv[0]
+        weight = conv.weight
+        if self.zero_planes:
+            # x * 0, not zeros_like: ONNX export would fold that into a constant of the input's size.
+            inputs = [*inputs, (inputs[0][:, :1] * 0).expand(-1, self.zero_planes, -1, -1)]
+            weight = torch.cat((weight, weight.new_zeros(weight.shape[0], self.zero_planes, *weight.shape[2:])), 1)
+        return torch.relu(F.conv2d(torch.cat(inputs, 1), weight, conv.bias, conv.stride, conv.padding))
 
 
 class ResidualHead(nn.Module):
@@ -131,7 +167,7 @@ class ResidualHead(nn.Module):
         if decoded.shape[-2:] != guide.shape[-2:]:
             decoded = F.interpolate(decoded, size=guide.shape[-2:], mode="bilinear", align_corners=False)
         x = self.body(self.lateral(decoded) + guide)  # B×g×H/2×W/2
-        out = self.out(x)  # B×n_out×H×W
+        out = transposed_conv4x4_s2(x, self.out)  # B×n_out×H×W: self.out(x)
         # A smooth bound: a hard clamp has no gradient once saturated and traps the pixel there.
         correction = MAX_LOG_CORRECTION * torch.tanh(out[:, :1] / MAX_LOG_CORRECTION)
         measured = (sparse > 0).to(sparse.dtype)

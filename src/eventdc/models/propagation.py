@@ -7,6 +7,8 @@ import torch
 import torch.nn.functional as F
 from torch import Tensor
 
+from eventdc.ops.dispatch import numba_module, tracing
+
 
 def neighbours_3x3(x: Tensor) -> Tensor:
     """The 8 neighbours of every pixel of ``x`` (B×1×H×W) as B×8×H×W, zero outside the image (CSPN's
@@ -47,7 +49,9 @@ def closest_depth_fill(sparse: Tensor, levels: int = 5) -> tuple[Tensor, Tensor]
 def closest_in_window(sparse: Tensor, size: int) -> Tensor:
     """The closest point of each pixel's ``size``×``size`` window of sparse depth (B×1×H×W, 0 = none;
     0 where the window has no point): a max-pool of the inverse depth."""
-    return _reciprocal_or_zero(F.max_pool2d(_reciprocal_or_zero(sparse), size, stride=1, padding=size // 2))
+    # Separable (a row max, then a column max): the same maximum, at half the cost of a k×k window.
+    rows = F.max_pool2d(_reciprocal_or_zero(sparse), (1, size), stride=1, padding=(0, size // 2))
+    return _reciprocal_or_zero(F.max_pool2d(rows, (size, 1), stride=1, padding=(size // 2, 0)))
 
 
 def move_points(sparse: Tensor, displacement: Tensor) -> Tensor:
@@ -72,26 +76,35 @@ def convex_propagate(initial: Tensor, logits: Tensor, iterations: int, anchor: T
     ``logits`` (B×9×H×W): channel 0 is the weight of ``initial`` at the pixel, channels 1-8 those of
     the 8 neighbours of the current estimate, normalised by a softmax (NLSPN's form with CSPN's pull
     towards the initial depth). After each step ``anchor`` (e.g. the LiDAR depth) is blended back in
-    with ``anchor_weight`` in [0, 1] (0 where there is no anchor).
+    with ``anchor_weight`` in [0, 1] (0 where there is no anchor); all B×1×H×W. Where no gradient is
+    needed on a CPU, a fused numba kernel computes the same (``eventdc.ops.propagation_numba``).
     """
     # The softmax written out: ONNX Runtime's Softmax over the channel axis of NCHW transposes the
     # tensor twice and cost more than all the propagation steps.
     e = torch.exp(logits - logits.amax(1, keepdim=True))
     weights = e / e.sum(1, keepdim=True)
-    H, W = initial.shape[-2:]
-    # The neighbour order of neighbours_3x3, as shifted views of one copy padded with the border pixel
-    # (so a convex combination of positive depths stays positive there): 8 slices, not an unfold.
-    shifts = [(dy, dx) for dy in range(3) for dx in range(3) if (dy, dx) != (1, 1)]
-    pulled = weights[:, :1] * initial
+    # The anchor's blend folded into the step, h <- (1 - a)(w0 initial + sum_k wk nk) + a anchor as
+    # base + sum_k w'k nk: two full-plane passes fewer per step.
+    base, neighbour_weights = weights[:, :1] * initial, weights[:, 1:]
     if anchor is not None:
-        kept = anchor_weight * anchor
         released = 1 - anchor_weight
+        base = released * base + anchor_weight * anchor
+        neighbour_weights = released * neighbour_weights
+    if iterations and not tracing() and initial.shape == base.shape:
+        kernels = numba_module("propagation_numba")
+        if kernels and kernels.supports(initial, base, neighbour_weights):
+            return kernels.propagate(initial, base, neighbour_weights, iterations)
+    H, W = initial.shape[-2:]
+    planes = neighbour_weights.split(1, dim=1)  # sliced once, not once per step
     h = initial
     for _ in range(iterations):
+        # The neighbour order of neighbours_3x3, as shifted views of one copy padded with the border
+        # pixel (so a convex combination of positive depths stays positive there): 8 slices, not an unfold.
         padded = F.pad(h, (1, 1, 1, 1), mode="replicate")
-        h = pulled
-        for k, (dy, dx) in enumerate(shifts):
-            h = h + weights[:, k + 1:k + 2] * padded[..., dy:dy + H, dx:dx + W]
-        if anchor is not None:
-            h = released * h + kept
+        h = base
+        for wk, (dy, dx) in zip(planes, _SHIFTS):
+            h = h + wk * padded[..., dy:dy + H, dx:dx + W]
     return h
+
+
+_SHIFTS = [(dy, dx) for dy in range(3) for dx in range(3) if (dy, dx) != (1, 1)]

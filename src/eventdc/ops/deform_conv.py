@@ -5,12 +5,13 @@ Three kernels compute the same function; the backend picks one per call:
   float32/float64 tensors with conv groups == 1 (any offset groups), compiled on first use and
   cached on disk. Exact to the pure-PyTorch path (forward and every gradient, 1e-5, tested), and
   the fastest CPU path (BENCHMARKS.md). Everywhere else (other devices or dtypes, groups > 1, while
-  tracing for ONNX or ``torch.compile``, or numba not importable) it takes the pure-PyTorch paths,
-  so ONNX export always uses ``grid_sample``.
+  tracing for ONNX or ``torch.compile``, or numba not importable) it takes the pure-PyTorch paths.
 - ``"torch"``, pure PyTorch: on CPU (groups == 1, >= 16 channels per offset group) a tiled im2col
   through ``embedding_bag`` with a hand-written backward (``deform_conv_tiled.py``); everywhere
   else one ``grid_sample`` for all taps into an im2col buffer and one matmul, differentiated by
-  autograd. ``grid_sample`` exports to ONNX (opset >= 16), so exported models run in ONNX Runtime.
+  autograd. ``grid_sample`` exports to ONNX (opset >= 16), so exported models run in ONNX Runtime;
+  ``eventdc.runtime.onnx.model_to_onnx`` at opset >= 19 writes ONNX's ``DeformConv`` operator instead
+  (``deform_conv_onnx.py``).
 - ``"torchvision"`` calls ``torchvision.ops.deform_conv2d``.
 All use torchvision's bilinear rule: corners outside the image contribute zero. The process-wide
 default is set with :func:`set_default_backend` (or per call / per module, or a run's
@@ -26,12 +27,13 @@ import torch.nn.functional as F
 from torch import Tensor, nn
 
 from eventdc.errors import EventDCError
+from eventdc.ops.deform_conv_onnx import OPERATOR, exporting_operator
+from eventdc.ops.dispatch import numba_module, tracing
 from eventdc.ops.deform_conv_tiled import TiledDeformConv2d, supports
 
 BACKENDS = ("torch", "numba", "torchvision")
 DEFAULT_BACKEND = "numba"  # the process-wide default until set_default_backend changes it
 _default_backend = DEFAULT_BACKEND
-_numba_kernels = None  # the module once imported; False where numba cannot be imported
 
 
 def set_default_backend(name: str) -> None:
@@ -111,11 +113,14 @@ def deform_conv2d(input: Tensor, offset: Tensor, weight: Tensor, bias: Tensor | 
     if ho <= 0 or wo <= 0:
         raise EventDCError(f"input {h}x{w} is too small for kernel {kh}x{kw} with this padding/dilation")
     groups, offset_groups = _check_shapes(input, offset, weight, mask, (ho, wo), taps)
-    if backend == "numba" and input.device.type == "cpu" and not _tracing():
+    if backend == "numba" and input.device.type == "cpu" and not tracing():
         kernels = numba_kernels()
         if kernels and kernels.supports(input, groups, offset, mask, weight, bias):
             return kernels.NumbaDeformConv2d.apply(input, offset, mask, weight, bias, stride, padding, dilation)
-    if groups == 1 and input.device.type == "cpu" and supports(input, offset_groups) and not _tracing():
+    if exporting_operator():  # one node that exports as ONNX's DeformConv
+        return _deform_conv2d_operator(input, offset, weight, bias, mask, list(stride), list(padding),
+                                       list(dilation), groups, offset_groups)
+    if groups == 1 and input.device.type == "cpu" and supports(input, offset_groups) and not tracing():
         out = TiledDeformConv2d.apply(input, offset, mask, weight, stride, padding, dilation)
         return out if bias is None else out.add_(bias.view(1, c_out, 1, 1))  # in place: no second output
     return _reference_deform_conv2d(input, offset, weight, bias, stride, padding, dilation, mask,
@@ -123,21 +128,9 @@ def deform_conv2d(input: Tensor, offset: Tensor, weight: Tensor, bias: Tensor | 
 
 
 def numba_kernels():
-    """The numba kernels' module, imported on first use (numba loads in ~1 s), or None where numba
-    cannot be imported (then the "numba" backend runs the pure-PyTorch paths)."""
-    global _numba_kernels
-    if _numba_kernels is None:
-        try:
-            from eventdc.ops import deform_conv_numba
-        except ImportError:
-            _numba_kernels = False
-        else:
-            _numba_kernels = deform_conv_numba
-    return _numba_kernels or None
-
-
-def _tracing() -> bool:
-    return torch.onnx.is_in_onnx_export() or torch.jit.is_tracing() or torch.compiler.is_compiling()
+    """The numba kernels' module, or None where numba cannot be imported (then the "numba" backend runs
+    the pure-PyTorch paths)."""
+    return numba_module("deform_conv_numba")
 
 
 def _reference_deform_conv2d(input, offset, weight, bias, stride, padding, dilation, mask, out_hw,
@@ -168,6 +161,21 @@ def _reference_deform_conv2d(input, offset, weight, bias, stride, padding, dilat
     if bias is not None:
         out = out + bias.view(1, c_out, 1, 1)
     return out
+
+
+@torch.library.custom_op(OPERATOR, mutates_args=())
+def _deform_conv2d_operator(input: Tensor, offset: Tensor, weight: Tensor, bias: Tensor | None, mask: Tensor | None,
+                            stride: list[int], padding: list[int], dilation: list[int], groups: int,
+                            offset_groups: int) -> Tensor:
+    """What the ONNX exporter traces as one node (deform_conv_onnx.py); it runs the grid_sample path."""
+    out_hw = tuple(offset.shape[-2:])
+    return _reference_deform_conv2d(input, offset, weight, bias, tuple(stride), tuple(padding), tuple(dilation),
+                                    mask, out_hw, groups, offset_groups)
+
+
+@_deform_conv2d_operator.register_fake
+def _(input, offset, weight, bias, mask, stride, padding, dilation, groups, offset_groups):
+    return input.new_empty((input.shape[0], weight.shape[0], *offset.shape[-2:]))
 
 
 class DeformConv2d(nn.Module):

@@ -15,6 +15,7 @@ import torch
 from torch import nn
 
 from eventdc.errors import EventDCError
+from eventdc.ops.deform_conv_onnx import deform_conv_operator
 
 INPUTS = ("rgb", "sparse", "events", "K", "sparse_time")
 
@@ -30,23 +31,28 @@ class _Positional(nn.Module):
         return self.model(dict(zip(self.names, tensors)))["pred"]
 
 
-def model_to_onnx(model: nn.Module, batch: dict, path: str | Path, opset: int = 17, dynamic: bool = False,
+DEFAULT_OPSET = 19  # ONNX's DeformConv (ONNX Runtime runs it about twice as fast as GridSample + MatMul)
+MIN_OPSET = 17
+
+
+def model_to_onnx(model: nn.Module, batch: dict, path: str | Path, opset: int = DEFAULT_OPSET, dynamic: bool = False,
                   metadata: dict | None = None) -> None:
     """Write ``model`` traced on ``batch`` (already padded to the model's multiple) to ``path``
     (atomically), checked by ``onnx.checker``; ``metadata`` goes into the model properties as JSON.
-    ``dynamic``: batch, height and width axes are dynamic."""
+    ``dynamic``: batch, height and width axes are dynamic. From opset 19, deformable convs are
+    written as ONNX's ``DeformConv``; opsets 17 and 18 get ``GridSample`` + ``MatMul``."""
     import onnx
 
     from eventdc.io import atomic_path
 
-    if opset < 17:
-        raise EventDCError(f"opset {opset} is too old: use 17 or newer")
+    if opset < MIN_OPSET:
+        raise EventDCError(f"opset {opset} is too old: use {MIN_OPSET} or newer")
     names = tuple(n for n in INPUTS if n in batch)
     args = tuple(batch[n] for n in names)
     axes = {n: {0: "batch", 2: "height", 3: "width"} for n in names if n != "K"} if dynamic else None
     if dynamic:
         axes["pred"] = {0: "batch", 2: "height", 3: "width"}
-    with atomic_path(path) as tmp, warnings.catch_warnings():
+    with atomic_path(path) as tmp, warnings.catch_warnings(), deform_conv_operator(opset):
         warnings.simplefilter("ignore")  # the TorchScript exporter's deprecation and tracer notes
         try:
             # The wrapper must be in eval mode too: the exporter restores the wrapper's mode

@@ -1,0 +1,77 @@
+"""The numba fast path of ``models.propagation.convex_propagate`` for inference: the steps in one kernel.
+
+Why: in PyTorch eager every propagation step is 8 multiplies and 8 adds of whole full-resolution
+planes plus a pad, so 12 steps at 320×256 stream ~200 planes through memory (6-10 ms of eventdc-tiny's
+eager latency). Here a step is one pass over the pixels that reads the 8 weights and the 3×3
+neighbourhood of the previous estimate and writes the new one (~0.1 ms per step on the reference machine).
+
+The caller computes the weights (the softmax, the anchor folded in) with the very tensors the
+pure-PyTorch path uses; the kernel runs its steps, ``h ← base + Σₖ w'ₖ·neighbourₖ(h)``, in the same
+order of operations (neighbours row-major, centre skipped, the border pixel replicated), so the two
+agree to the last bit unless the compiler contracts a multiply-add. No gradient: ``convex_propagate``
+takes it only where none is needed.
+"""
+
+from __future__ import annotations
+
+import numba
+import numpy as np
+import torch
+from torch import Tensor
+
+
+def supports(*tensors: Tensor) -> bool:
+    """CPU float32/float64, all alike, and no gradient wanted through any of them."""
+    first = tensors[0]
+    return (first.device.type == "cpu" and first.dtype in (torch.float32, torch.float64)
+            and all(t.device == first.device and t.dtype == first.dtype for t in tensors)
+            and not (torch.is_grad_enabled() and any(t.requires_grad for t in tensors)))
+
+
+@numba.njit(cache=True, nogil=True)
+def _propagate_kernel(initial, base, weights, iterations, out):
+    """initial, base (B, H, W), weights (B, H, 8, W: row-major, so a row's weights are contiguous) -> out."""
+    n, h, w = initial.shape
+    current = np.empty((h + 2, w + 2), initial.dtype)  # replicate-padded by one pixel
+    following = np.empty((h + 2, w + 2), initial.dtype)
+    for b in range(n):
+        current[1:h + 1, 1:w + 1] = initial[b]
+        _replicate_border(current)
+        for _ in range(iterations):
+            for y in range(h):
+                wy, by = weights[b, y], base[b, y]
+                above, row, below, result = current[y], current[y + 1], current[y + 2], following[y + 1]
+                for x in range(w):
+                    acc = by[x]
+                    acc += wy[0, x] * above[x]
+                    acc += wy[1, x] * above[x + 1]
+                    acc += wy[2, x] * above[x + 2]
+                    acc += wy[3, x] * row[x]
+                    acc += wy[4, x] * row[x + 2]
+                    acc += wy[5, x] * below[x]
+                    acc += wy[6, x] * below[x + 1]
+                    acc += wy[7, x] * below[x + 2]
+                    result[x + 1] = acc
+            _replicate_border(following)
+            current, following = following, current
+        out[b] = current[1:h + 1, 1:w + 1]
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def _replicate_border(padded):
+    h, w = padded.shape
+    padded[0, 1:w - 1] = padded[1, 1:w - 1]
+    padded[h - 1, 1:w - 1] = padded[h - 2, 1:w - 1]
+    padded[:, 0] = padded[:, 1]
+    padded[:, w - 1] = padded[:, w - 2]
+
+
+def propagate(initial: Tensor, base: Tensor, neighbour_weights: Tensor, iterations: int) -> Tensor:
+    """``iterations`` steps from ``initial`` (B×1×H×W) with ``base`` (B×1×H×W) and the neighbours'
+    weights (B×8×H×W), as ``convex_propagate`` computes them."""
+    b, _, h, w = initial.shape
+    out = np.empty((b, h, w), initial.detach().numpy().dtype)
+    _propagate_kernel(initial.detach().reshape(b, h, w).contiguous().numpy(),
+                      base.detach().reshape(b, h, w).contiguous().numpy(),
+                      neighbour_weights.detach().permute(0, 2, 1, 3).contiguous().numpy(), int(iterations), out)
+    return torch.from_numpy(out).view(b, 1, h, w)
