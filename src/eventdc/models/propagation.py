@@ -49,9 +49,23 @@ def closest_depth_fill(sparse: Tensor, levels: int = 5) -> tuple[Tensor, Tensor]
 def closest_in_window(sparse: Tensor, size: int) -> Tensor:
     """The closest point of each pixel's ``size``×``size`` window of sparse depth (B×1×H×W, 0 = none;
     0 where the window has no point): a max-pool of the inverse depth."""
-    # Separable (a row max, then a column max): the same maximum, at half the cost of a k×k window.
-    rows = F.max_pool2d(_reciprocal_or_zero(sparse), (1, size), stride=1, padding=(0, size // 2))
-    return _reciprocal_or_zero(F.max_pool2d(rows, (size, 1), stride=1, padding=(size // 2, 0)))
+    return _reciprocal_or_zero(_window_max(_reciprocal_or_zero(sparse), size))
+
+
+def _window_max(x: Tensor, size: int) -> Tensor:
+    """The max of each pixel's size×size window of ``x`` >= 0 (B×1×H×W), zero outside the image: a
+    row max then a column max, each of shifted views. The max_pool2d it equals is ~10x slower on a CPU
+    (it also computes the argmax)."""
+    r, (H, W) = size // 2, x.shape[-2:]
+    padded = F.pad(x, (r, r, 0, 0))
+    rows = padded[..., :W]
+    for i in range(1, size):
+        rows = torch.maximum(rows, padded[..., i:i + W])
+    padded = F.pad(rows, (0, 0, r, r))
+    out = padded[..., :H, :]
+    for i in range(1, size):
+        out = torch.maximum(out, padded[..., i:i + H, :])
+    return out
 
 
 def move_points(sparse: Tensor, displacement: Tensor) -> Tensor:

@@ -30,7 +30,7 @@ def supports(*tensors: Tensor) -> bool:
 
 @numba.njit(cache=True, nogil=True)
 def _propagate_kernel(initial, base, weights, iterations, out):
-    """initial, base (B, H, W), weights (B, H, 8, W: row-major, so a row's weights are contiguous) -> out."""
+    """initial, base (B, H, W), weights (B, 8, H, W) -> out (B, H, W)."""
     n, h, w = initial.shape
     current = np.empty((h + 2, w + 2), initial.dtype)  # replicate-padded by one pixel
     following = np.empty((h + 2, w + 2), initial.dtype)
@@ -39,18 +39,20 @@ def _propagate_kernel(initial, base, weights, iterations, out):
         _replicate_border(current)
         for _ in range(iterations):
             for y in range(h):
-                wy, by = weights[b, y], base[b, y]
-                above, row, below, result = current[y], current[y + 1], current[y + 2], following[y + 1]
+                # Contiguous rows, so that the loop over x vectorises.
+                w0, w1, w2, w3 = weights[b, 0, y], weights[b, 1, y], weights[b, 2, y], weights[b, 3, y]
+                w4, w5, w6, w7 = weights[b, 4, y], weights[b, 5, y], weights[b, 6, y], weights[b, 7, y]
+                by, above, row, below, result = base[b, y], current[y], current[y + 1], current[y + 2], following[y + 1]
                 for x in range(w):
                     acc = by[x]
-                    acc += wy[0, x] * above[x]
-                    acc += wy[1, x] * above[x + 1]
-                    acc += wy[2, x] * above[x + 2]
-                    acc += wy[3, x] * row[x]
-                    acc += wy[4, x] * row[x + 2]
-                    acc += wy[5, x] * below[x]
-                    acc += wy[6, x] * below[x + 1]
-                    acc += wy[7, x] * below[x + 2]
+                    acc += w0[x] * above[x]
+                    acc += w1[x] * above[x + 1]
+                    acc += w2[x] * above[x + 2]
+                    acc += w3[x] * row[x]
+                    acc += w4[x] * row[x + 2]
+                    acc += w5[x] * below[x]
+                    acc += w6[x] * below[x + 1]
+                    acc += w7[x] * below[x + 2]
                     result[x + 1] = acc
             _replicate_border(following)
             current, following = following, current
@@ -73,5 +75,5 @@ def propagate(initial: Tensor, base: Tensor, neighbour_weights: Tensor, iteratio
     out = np.empty((b, h, w), initial.detach().numpy().dtype)
     _propagate_kernel(initial.detach().reshape(b, h, w).contiguous().numpy(),
                       base.detach().reshape(b, h, w).contiguous().numpy(),
-                      neighbour_weights.detach().permute(0, 2, 1, 3).contiguous().numpy(), int(iterations), out)
+                      neighbour_weights.detach().contiguous().numpy(), int(iterations), out)
     return torch.from_numpy(out).view(b, 1, h, w)
