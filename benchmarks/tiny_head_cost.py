@@ -5,14 +5,18 @@
 Times, round-robin in one process, ONNX Runtime and PyTorch eager (batch 1, synthetic input):
 cpu-bench v1's eventdc-tiny (the paper's head at 1/4 resolution, ``TINY_V1``), today's eventdc-tiny,
 today's without the deskew and the viewing rays (design round 3's), without the motion fill too
-(cpu-bench v2 before design round 3) and today's with fewer propagation steps. Prints the median
-per model (over rounds x 3 timed calls) and its ratio to v1's.
+(cpu-bench v2 before design round 3) and today's with fewer propagation steps; and what two fast paths
+buy: today's exported at opset 17 (deformable convs as GridSample + MatMul instead of ONNX's
+DeformConv) and today's in eager with the pure-PyTorch propagation instead of the numba kernel.
+Prints the median per model (over rounds x 3 timed calls) and its ratio to v1's (whose eager row is
+untouched by either fast path: a yardstick of the machine's speed at that moment).
 Run it on a machine with nothing else running.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import datetime
 import os
 import platform
@@ -29,6 +33,8 @@ VARIANTS = {"eventdc-tiny": {}, "without the deskew and rays (round 3)": NO_DESK
             "without the motion fill (v2)": {**NO_DESKEW, "motion_fill": 0},
             "residual, 6 propagation steps": {"propagation_steps": 6},
             "residual, no propagation": {"propagation_steps": 0}}  # and V1: eventdc.models.eventdc.TINY_V1
+OPSET_17 = "eventdc-tiny, DCNs as GridSample (opset 17)"  # ONNX Runtime only
+TORCH_PROPAGATION = "eventdc-tiny, propagation in PyTorch (no numba)"  # eager only
 
 
 BLOCK = 4
@@ -39,6 +45,7 @@ def main(argv: list[str] | None = None) -> None:
     from eventdc.runtime.onnx import model_to_onnx, ort_feeds, ort_session
     from eventdc.models import build_model
     from eventdc.models.eventdc import TINY_V1
+    from eventdc.ops.dispatch import without_numba
 
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--size", default="320x256", help="WIDTHxHEIGHT")
@@ -52,19 +59,22 @@ def main(argv: list[str] | None = None) -> None:
     x = synthetic_batch(width, height)  # with K and each point's instant, which the deskew reads
     runners, params = {}, {}
     tmp = Path(tempfile.mkdtemp())
-    for name, overrides in {V1: {**TINY_V1, **NO_DESKEW}, **VARIANTS}.items():
+    for name, overrides in {V1: {**TINY_V1, **NO_DESKEW}, **VARIANTS, OPSET_17: {}, TORCH_PROPAGATION: {}}.items():
         model = build_model("eventdc-tiny", **overrides).eval()
-        path = tmp / f"{len(params)}.onnx"
-        model_to_onnx(model, x, path)
-        session = ort_session(path, threads=args.threads)
-        feeds = ort_feeds(session, x)
-        runners[f"{name} | ONNX Runtime"] = lambda s=session, f=feeds: s.run(None, f)
+        params[name] = sum(p.numel() for p in model.parameters())
+        if name != TORCH_PROPAGATION:
+            path = tmp / f"{len(params)}.onnx"
+            model_to_onnx(model, x, path, **({"opset": 17} if name == OPSET_17 else {}))
+            session = ort_session(path, threads=args.threads)
+            feeds = ort_feeds(session, x)
+            runners[f"{name} | ONNX Runtime"] = lambda s=session, f=feeds: s.run(None, f)
+        if name == OPSET_17:
+            continue
 
-        def eager(m=model):
-            with torch.no_grad():
+        def eager(m=model, fallback=name == TORCH_PROPAGATION):
+            with torch.no_grad(), without_numba("propagation_numba") if fallback else contextlib.nullcontext():
                 m(x)
         runners[f"{name} | torch"] = eager
-        params[name] = sum(p.numel() for p in model.parameters())
     for run in runners.values():  # warm-up
         run()
         run()
@@ -89,7 +99,7 @@ def main(argv: list[str] | None = None) -> None:
 
 
     if args.profile:
-        profile(tmp / "1.onnx", x, args.threads)  # the second variant: eventdc-tiny
+        profile(tmp / "2.onnx", x, args.threads)  # the second variant: eventdc-tiny
 
 
 def profile(path: Path, x: dict, threads: int, calls: int = 10) -> None:

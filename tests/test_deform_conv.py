@@ -17,7 +17,7 @@ from torch import Tensor
 import eventdc.ops.deform_conv_tiled as tiled
 from eventdc.errors import EventDCError
 import eventdc.ops.deform_conv as deform_conv_module
-import eventdc.ops.dispatch as dispatch
+from eventdc.ops.dispatch import without_numba
 from eventdc.ops import DeformConv2d, deform_conv2d, get_default_backend, set_default_backend
 
 
@@ -455,11 +455,11 @@ def test_default_falls_back_to_pure_pytorch_without_numba(numba_calls, monkeypat
     """Where numba cannot be imported the default (and backend="numba") runs the pure-PyTorch paths."""
     tensors, kwargs = _random_case(4, groups=1)
     ref = _outputs_and_grads(_torch, tensors, kwargs)
-    monkeypatch.setitem(dispatch._modules, "deform_conv_numba", None)  # as after a failed import
-    assert deform_conv_module.numba_kernels() is None
-    for fn in (deform_conv2d, lambda *a, **k: deform_conv2d(*a, backend="numba", **k)):
-        ours = _outputs_and_grads(fn, tensors, kwargs)
-        assert all(torch.equal(a, b) for a, b in zip(ours, ref))  # the very same computation
+    with without_numba("deform_conv_numba"):  # as after a failed import
+        assert deform_conv_module.numba_kernels() is None
+        for fn in (deform_conv2d, lambda *a, **k: deform_conv2d(*a, backend="numba", **k)):
+            ours = _outputs_and_grads(fn, tensors, kwargs)
+            assert all(torch.equal(a, b) for a, b in zip(ours, ref))  # the very same computation
     assert not numba_calls
 
 

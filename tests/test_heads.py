@@ -50,17 +50,17 @@ def test_closest_fill_top_level_gaps_take_the_mean_inverse_depth():
 def propagation_path(request, monkeypatch):
     """Runs a test on the numba kernel (counting its calls, so a silent fallback cannot pass) and on the
     pure-PyTorch path (numba made unimportable)."""
-    import eventdc.ops.dispatch as dispatch
+    import eventdc.ops.propagation_numba as kernels
+    from eventdc.ops.dispatch import without_numba
 
     calls = []
+    propagate = kernels.propagate
+    monkeypatch.setattr(kernels, "propagate", lambda *a: calls.append(1) or propagate(*a))
     if request.param == "torch":
-        monkeypatch.setitem(dispatch._modules, "propagation_numba", None)
+        with without_numba("propagation_numba"):
+            yield request.param
     else:
-        import eventdc.ops.propagation_numba as kernels
-
-        propagate = kernels.propagate
-        monkeypatch.setattr(kernels, "propagate", lambda *a: calls.append(1) or propagate(*a))
-    yield request.param
+        yield request.param
     assert bool(calls) == (request.param == "numba")
 
 
@@ -87,8 +87,8 @@ def test_convex_propagation_keeps_constants_and_positivity(propagation_path):
 def test_numba_propagation_equals_the_pure_pytorch_path(dtype, monkeypatch):
     """The kernel runs the fallback's steps in the same order: equal results, with and without anchors,
     per image of a batch; and where a gradient is wanted the pure-PyTorch path runs (autograd)."""
-    import eventdc.ops.dispatch as dispatch
     import eventdc.ops.propagation_numba as kernels
+    from eventdc.ops.dispatch import without_numba
 
     g = torch.Generator().manual_seed(2)
     initial = (torch.rand(2, 1, 13, 17, generator=g) * 30 + 1).to(dtype)
@@ -96,8 +96,7 @@ def test_numba_propagation_equals_the_pure_pytorch_path(dtype, monkeypatch):
     anchor = (torch.rand(2, 1, 13, 17, generator=g) * 30 + 1).to(dtype) * (torch.rand(2, 1, 13, 17, generator=g) < 0.2)
     weight = torch.rand(2, 1, 13, 17, generator=g).to(dtype) * (anchor > 0)
     fast = [convex_propagate(initial, logits, 12, anchor, weight), convex_propagate(initial, logits, 5)]
-    with monkeypatch.context() as m:
-        m.setitem(dispatch._modules, "propagation_numba", None)
+    with without_numba("propagation_numba"):
         reference = [convex_propagate(initial, logits, 12, anchor, weight), convex_propagate(initial, logits, 5)]
     for got, want in zip(fast, reference):
         torch.testing.assert_close(got, want, rtol=1e-6 if dtype == torch.float32 else 1e-12, atol=0)

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from types import ModuleType
 
+from contextlib import contextmanager
+
 import torch
 
 _modules: dict[str, ModuleType | None] = {}
@@ -23,6 +25,22 @@ def numba_module(name: str) -> ModuleType | None:
         except ImportError:
             _modules[name] = None
     return _modules[name]
+
+
+@contextmanager
+def without_numba(name: str):
+    """Within this block ``numba_module(name)`` is None, as where numba cannot be imported: the callers
+    take their pure-PyTorch paths (for benchmarks and for tests of the fallbacks)."""
+    missing = object()
+    saved = _modules.get(name, missing)
+    _modules[name] = None
+    try:
+        yield
+    finally:
+        if saved is missing:
+            del _modules[name]
+        else:
+            _modules[name] = saved
 
 
 def _import(name: str) -> ModuleType:
