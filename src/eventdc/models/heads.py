@@ -15,7 +15,8 @@ import torch
 import torch.nn.functional as F
 from torch import Tensor, nn
 
-from eventdc.models.propagation import closest_depth_fill, closest_in_window, convex_propagate, move_points
+from eventdc.models.propagation import (channel_softmax, closest_depth_fill, closest_in_window, convex_propagate,
+                                        move_points)
 from eventdc.ops.dispatch import tracing
 
 # Initial trust in a LiDAR point: sigmoid(3) = 0.95, so measured points start (almost) kept.
@@ -205,10 +206,8 @@ class ResidualHead(nn.Module):
             closest = [torch.where(c > 0, c, depth) for c in closest]
             if len(closest) == 1:
                 target = closest[0]
-            else:  # the softmax written out, as in convex_propagate (ONNX Runtime's is slow on NCHW)
-                logits = out[:, k + 1:k + 1 + len(closest)]
-                e = torch.exp(logits - logits.amax(1, keepdim=True))
-                weights = e / e.sum(1, keepdim=True)
+            else:
+                weights = channel_softmax(out[:, k + 1:k + 1 + len(closest)])
                 target = sum(weights[:, i:i + 1] * c for i, c in enumerate(closest))
                 result["motion_window_weights"] = weights
             depth = (1 - moving) * depth + moving * target

@@ -83,6 +83,16 @@ def move_points(sparse: Tensor, displacement: Tensor) -> Tensor:
     return _reciprocal_or_zero(moved.view(B, 1, H, W))
 
 
+def channel_softmax(logits: Tensor) -> Tensor:
+    """Softmax over dim 1 of B×C×H×W. Written out while tracing: ONNX Runtime's Softmax over the channel
+    axis of NCHW transposes the tensor twice (it cost more than all the propagation steps). Eager,
+    torch.softmax is one pass, ~6x faster than the written-out form (equal to rounding)."""
+    if not tracing():
+        return torch.softmax(logits, 1)
+    e = torch.exp(logits - logits.amax(1, keepdim=True))
+    return e / e.sum(1, keepdim=True)
+
+
 def convex_propagate(initial: Tensor, logits: Tensor, iterations: int, anchor: Tensor | None = None,
                      anchor_weight: Tensor | None = None) -> Tensor:
     """Spatial propagation whose every step is a convex combination (positive depths stay positive).
@@ -93,10 +103,7 @@ def convex_propagate(initial: Tensor, logits: Tensor, iterations: int, anchor: T
     with ``anchor_weight`` in [0, 1] (0 where there is no anchor); all B×1×H×W. Where no gradient is
     needed on a CPU, a fused numba kernel computes the same (``eventdc.ops.propagation_numba``).
     """
-    # The softmax written out: ONNX Runtime's Softmax over the channel axis of NCHW transposes the
-    # tensor twice and cost more than all the propagation steps.
-    e = torch.exp(logits - logits.amax(1, keepdim=True))
-    weights = e / e.sum(1, keepdim=True)
+    weights = channel_softmax(logits)
     # The anchor's blend folded into the step, h <- (1 - a)(w0 initial + sum_k wk nk) + a anchor as
     # base + sum_k w'k nk: two full-plane passes fewer per step.
     base, neighbour_weights = weights[:, :1] * initial, weights[:, 1:]
