@@ -268,6 +268,7 @@ def test_numba_backend_matches_torchvision(seed, numba_calls, monkeypatch):
 
     if seed % 3 == 0:  # many tiles, some of a single output pixel, split over the thread chunks
         monkeypatch.setattr(numba_path, "TILE_BYTES", 64 if seed % 2 else 4096)
+        monkeypatch.setattr(numba_path, "FORWARD_TILE_BYTES", 4096 if seed % 2 else 64)
     # The forward's two schedules: worker threads, or the calling thread (small convolutions).
     monkeypatch.setattr(numba_path, "SERIAL_COLUMN_VALUES", 0 if seed % 4 < 2 else 1 << 62)
     (x, offset, weight, bias, mask), kwargs = _random_case(seed, groups=1, with_mask=seed % 4 != 1)

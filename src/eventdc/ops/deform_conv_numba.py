@@ -53,6 +53,9 @@ from eventdc.ops.deform_conv_tiled import Shapes
 # Bytes of im2col columns per tile: the tile's columns, its grad_cols and a core's share of the
 # input stay in L2 (2 MiB per core on the reference machine) while the matmul reads them.
 TILE_BYTES = 1 << 20
+# The forward's tiles: its columns are written once and read once by the matmul, whose efficiency grows
+# with the tile (1 → 4 MiB made the forward 5-10 % faster at benchmarks/deform_conv.py's shapes).
+FORWARD_TILE_BYTES = 4 << 20
 
 # A forward whose columns would save the workers less than this many values (N·L·K·C·(1 - 1/T)
 # with T threads) runs without them: the calling thread writes the columns, torch's own threads
@@ -376,6 +379,7 @@ class _Plan(Shapes):
         self.one = np.float32(1) if x.dtype == torch.float32 else np.float64(1)
         self.limits = (self.one * self.h, self.one * self.w)
         self.tile = max(1, TILE_BYTES // (x.element_size() * self.k * self.c))
+        self.forward_tile = max(1, FORWARD_TILE_BYTES // (x.element_size() * self.k * self.c))
         self.conv_geometry = (self.k, self.kw, self.wo, *stride, *padding, *dilation)
         self.offset = offset.detach().reshape(self.n, self.g * self.k, 2, self.l).numpy()
         self.has_mask = mask is not None
@@ -401,13 +405,12 @@ class _Plan(Shapes):
             table[:, 1:-1, 1:-1].copy_(source)
         return table.numpy()
 
-    @property
-    def n_tiles(self) -> int:
-        return -(-self.l // self.tile)
+    def n_tiles(self, tile: int) -> int:
+        return -(-self.l // tile)
 
-    def tiles(self):
-        for lo in range(0, self.l, self.tile):
-            yield lo, min(self.l, lo + self.tile)
+    def tiles(self, tile: int):
+        for lo in range(0, self.l, tile):
+            yield lo, min(self.l, lo + tile)
 
     def geometry(self, b: int) -> tuple:
         """The kernels' arguments for image ``b`` after the table, up to the tile. (Copied, once per
@@ -441,11 +444,11 @@ class NumbaDeformConv2d(torch.autograd.Function):
         out = x.new_empty(plan.n, plan.c_out, plan.ho, plan.wo)
         out_rows = out.view(plan.n, plan.c_out, plan.l)
         bias_column = None if bias is None else bias.detach().view(-1, 1)
-        tiles = iter([(b, lo, hi) for b in range(plan.n) for lo, hi in plan.tiles()])
+        tiles = iter([(b, lo, hi) for b in range(plan.n) for lo, hi in plan.tiles(plan.forward_tile)])
 
         def job(_):
             # Tiles are taken in turn (list iterators are thread-safe): no reductions, any order.
-            cols = _scratch.get("cols", (plan.tile, plan.k * plan.c), x.dtype)
+            cols = _scratch.get("cols", (plan.forward_tile, plan.k * plan.c), x.dtype)
             cols_np = cols.numpy()
             for b, lo, hi in tiles:
                 _columns_kernel(table[b], *plan.geometry(b), lo, hi, plan.limits, plan.one, cols_np)
@@ -456,7 +459,7 @@ class NumbaDeformConv2d(torch.autograd.Function):
                     tile_out += bias_column  # while the tile is in cache
 
         if parallel:
-            _workers.run(job, min(_workers.threads, plan.n * plan.n_tiles))
+            _workers.run(job, min(_workers.threads, plan.n * plan.n_tiles(plan.forward_tile)))
         else:
             job(0)
         return out
@@ -484,7 +487,7 @@ class NumbaDeformConv2d(torch.autograd.Function):
         grad_mask = x.new_empty(mask.shape) if need_mask else x.new_empty(1, 1, 1)
         grad_offset_np = grad_offset.view(plan.offset.shape if need_offset else (1, 1, 1, 1)).numpy()
         grad_mask_np = grad_mask.view(plan.mask.shape if need_mask else (1, 1, 1)).numpy()
-        workers = min(_workers.threads, plan.n_tiles)
+        workers = min(_workers.threads, plan.n_tiles(plan.tile))
         kc = plan.k * plan.c
 
         def job(worker: int, b: int):
@@ -498,7 +501,7 @@ class NumbaDeformConv2d(torch.autograd.Function):
             grad_weight_kc = torch.zeros_like(plan.weight_kc) if need_weight else None
             g_offset = grad_offset_np[b if need_offset else 0]
             g_mask = grad_mask_np[b if need_mask else 0]
-            for lo, hi in list(plan.tiles())[worker::workers]:
+            for lo, hi in list(plan.tiles(plan.tile))[worker::workers]:
                 g_out = grad_rows[b, :, lo:hi]
                 torch.mm(g_out.t(), plan.weight_kc, out=grad_cols[:hi - lo])
                 _tile_kernel(table[b], *plan.geometry(b), lo, hi, plan.limits, plan.one,
