@@ -54,8 +54,9 @@ from eventdc.ops.deform_conv_tiled import Shapes
 # input stay in L2 (2 MiB per core on the reference machine) while the matmul reads them.
 TILE_BYTES = 1 << 20
 # The forward's tiles: its columns are written once and read once by the matmul, whose efficiency grows
-# with the tile (1 → 4 MiB made the forward 5-10 % faster at benchmarks/deform_conv.py's shapes).
-FORWARD_TILE_BYTES = 4 << 20
+# with the tile. Side by side (1, 2 and 4 MiB in one process): 2 and 4 MiB made the forward 4-10 %
+# faster than 1 MiB at benchmarks/deform_conv.py's shapes and neither helped nor hurt at eventdc-tiny's.
+FORWARD_TILE_BYTES = 2 << 20
 
 # A forward whose columns would save the workers less than this many values (N·L·K·C·(1 - 1/T)
 # with T threads) runs without them: the calling thread writes the columns, torch's own threads
