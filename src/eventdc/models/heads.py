@@ -55,12 +55,13 @@ def transposed_conv4x4_s2(x: Tensor, conv: nn.ConvTranspose2d) -> Tensor:
     kernels = [w[:, :, list(_PARITY_TAPS[a])][..., list(_PARITY_TAPS[b])].transpose(0, 1)
                for a in (0, 1) for b in (0, 1)]  # per parity (a, b): C'×C×2×2
     y = F.conv2d(x, torch.cat(kernels), None if bias is None else bias.repeat(4), padding=1)  # 4C'×(h+1)×(w+1)
-    planes = [y[:, i * c_out:(i + 1) * c_out, a:a + h, b:b + wd] for i, (a, b) in enumerate(((0, 0), (0, 1), (1, 0), (1, 1)))]
+    parities = ((0, 0), (0, 1), (1, 0), (1, 1))
+    planes = [y[:, i * c_out:(i + 1) * c_out, a:a + h, b:b + wd] for i, (a, b) in enumerate(parities)]
     if tracing():  # ONNX has no strided write; two interleaving concats are fast in ONNX Runtime
         rows = [torch.stack(planes[i:i + 2], -1).reshape(x.shape[0], c_out, h, 2 * wd) for i in (0, 2)]
         return torch.stack(rows, -2).reshape(x.shape[0], c_out, 2 * h, 2 * wd)
     out = y.new_empty(x.shape[0], c_out, 2 * h, 2 * wd)
-    for plane, (a, b) in zip(planes, ((0, 0), (0, 1), (1, 0), (1, 1))):
+    for plane, (a, b) in zip(planes, parities):
         out[:, :, a::2, b::2] = plane
     return out
 
@@ -75,7 +76,7 @@ class GuideStem(nn.Module):
         super().__init__()
         self.conv = nn.Sequential(nn.Conv2d(in_channels, channels, 4, 2, 1), nn.ReLU(inplace=True))
         # Zero input planes (and zero weights) up to a multiple of 8 channels: the same sums, but oneDNN
-        # and ONNX Runtime run a conv over 16 channels ~1.5x faster than over eventdc-tiny's 13.
+        # and ONNX Runtime ran a conv over 16 channels markedly faster than over eventdc-tiny's 13.
         self.zero_planes = -in_channels % 8
 
     def forward(self, inputs: list[Tensor]) -> Tensor:

@@ -54,8 +54,8 @@ def closest_in_window(sparse: Tensor, size: int) -> Tensor:
 
 def _window_max(x: Tensor, size: int) -> Tensor:
     """The max of each pixel's size×size window of ``x`` >= 0 (B×1×H×W), zero outside the image: a
-    row max then a column max, each of shifted views. The max_pool2d it equals is ~10x slower on a CPU
-    (it also computes the argmax)."""
+    row max then a column max, each of shifted views. The max_pool2d it equals is several times slower
+    on a CPU (it also computes the argmax)."""
     r, (H, W) = size // 2, x.shape[-2:]
     padded = F.pad(x, (r, r, 0, 0))
     rows = padded[..., :W]
@@ -85,12 +85,16 @@ def move_points(sparse: Tensor, displacement: Tensor) -> Tensor:
 
 def channel_softmax(logits: Tensor) -> Tensor:
     """Softmax over dim 1 of B×C×H×W. Written out while tracing: ONNX Runtime's Softmax over the channel
-    axis of NCHW transposes the tensor twice (it cost more than all the propagation steps). Eager,
-    torch.softmax is one pass, ~6x faster than the written-out form (equal to rounding)."""
+    axis of NCHW transposes the tensor twice (it cost more than all the propagation steps). Eagerly,
+    torch.softmax is one pass and several times faster than the written-out form (equal to rounding)."""
     if not tracing():
         return torch.softmax(logits, 1)
     e = torch.exp(logits - logits.amax(1, keepdim=True))
     return e / e.sum(1, keepdim=True)
+
+
+# The 8 neighbours in neighbours_3x3's order, as (row, column) offsets into a one-pixel-padded copy.
+_SHIFTS = [(dy, dx) for dy in range(3) for dx in range(3) if (dy, dx) != (1, 1)]
 
 
 def convex_propagate(initial: Tensor, logits: Tensor, iterations: int, anchor: Tensor | None = None,
@@ -127,5 +131,3 @@ def convex_propagate(initial: Tensor, logits: Tensor, iterations: int, anchor: T
             h = h + wk * padded[..., dy:dy + H, dx:dx + W]
     return h
 
-
-_SHIFTS = [(dy, dx) for dy in range(3) for dx in range(3) if (dy, dx) != (1, 1)]

@@ -28,8 +28,8 @@ from torch import Tensor, nn
 
 from eventdc.errors import EventDCError
 from eventdc.ops.deform_conv_onnx import OPERATOR, exporting_operator
-from eventdc.ops.dispatch import numba_module, tracing
 from eventdc.ops.deform_conv_tiled import TiledDeformConv2d, supports
+from eventdc.ops.dispatch import numba_module, tracing
 
 BACKENDS = ("torch", "numba", "torchvision")
 DEFAULT_BACKEND = "numba"  # the process-wide default until set_default_backend changes it

@@ -54,7 +54,7 @@ from eventdc.ops.deform_conv_tiled import Shapes
 # input stay in L2 (2 MiB per core on the reference machine) while the matmul reads them.
 TILE_BYTES = 1 << 20
 # The forward's tiles: its columns are written once and read once by the matmul, whose efficiency grows
-# with the tile. Side by side (1, 2 and 4 MiB in one process): 2 and 4 MiB made the forward 4-10 %
+# with the tile. Side by side (1, 2 and 4 MiB in one process), 2 and 4 MiB made the forward a little
 # faster than 1 MiB at benchmarks/deform_conv.py's shapes and neither helped nor hurt at eventdc-tiny's.
 FORWARD_TILE_BYTES = 2 << 20
 

@@ -1,8 +1,8 @@
 """Deformable convs exported as ONNX's own ``DeformConv`` operator (opset >= 19).
 
 Why: traced through the pure-PyTorch path, a DCN becomes a ``GridSample`` of every tap plus a
-``MatMul`` in the ONNX graph; ONNX Runtime's CPU ``DeformConv`` kernel computes the same in about
-half the time at eventdc-tiny's shapes (BENCHMARKS.md). ``eventdc.runtime.onnx.model_to_onnx`` turns
+``MatMul`` in the ONNX graph; ONNX Runtime's CPU ``DeformConv`` kernel computes the same faster
+(eventdc-tiny: BENCHMARKS.md, "eventdc-tiny's latency"). ``eventdc.runtime.onnx.model_to_onnx`` turns
 this on for opset 19 and newer (:func:`deform_conv_operator`); a plain ``torch.onnx.export`` keeps the
 ``GridSample`` form, which any opset >= 16 runs. The operator follows torchvision's convention
 (offsets as (dy, dx) per tap, zero outside the image), as ``deform_conv2d`` does: parity is tested.
@@ -45,9 +45,7 @@ def _register() -> None:
     if _registered:
         return
     from torch.onnx import register_custom_op_symbolic
-    from torch.onnx.symbolic_helper import parse_args
-
-    from torch.onnx.symbolic_helper import _is_none
+    from torch.onnx.symbolic_helper import _is_none, parse_args
 
     @parse_args("v", "v", "v", "v", "v", "is", "is", "is", "i", "i")
     def symbolic(g, input, offset, weight, bias, mask, stride, padding, dilation, groups, offset_groups):

@@ -1,9 +1,9 @@
 """The numba fast path of ``models.propagation.convex_propagate`` for inference: the steps in one kernel.
 
 Why: in PyTorch eager every propagation step is 8 multiplies and 8 adds of whole full-resolution
-planes plus a pad, so 12 steps at 320×256 stream ~200 planes through memory (6-10 ms of eventdc-tiny's
-eager latency). Here a step is one pass over the pixels that reads the 8 weights and the 3×3
-neighbourhood of the previous estimate and writes the new one (~0.1 ms per step on the reference machine).
+planes plus a pad, so 12 steps at 320×256 stream ~200 planes through memory. Here a step is one pass
+over the pixels that reads the 8 weights and the 3×3 neighbourhood of the previous estimate and
+writes the new one (BENCHMARKS.md, "eventdc-tiny's latency", says what it saves).
 
 The caller computes the weights (the softmax, the anchor folded in) with the very tensors the
 pure-PyTorch path uses; the kernel runs its steps, ``h ← base + Σₖ w'ₖ·neighbourₖ(h)``, in the same
