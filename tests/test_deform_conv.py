@@ -217,7 +217,8 @@ def test_onnx_deform_conv_operator_matches_torchvision(tmp_path, case):
         assert op in {node.op_type for node in graph.node}
         if op == "DeformConv":
             (node,) = [n for n in graph.node if n.op_type == "DeformConv"]
-            assert len(node.input) == 3 + use_bias + use_mask or (use_mask and not use_bias and len(node.input) == 5)
+            # x, weight, offset [, bias] [, mask]: a mask without a bias needs a zero bias before it
+            assert len(node.input) == (5 if use_mask else 3 + use_bias)
         session = onnxruntime.InferenceSession(str(path), providers=["CPUExecutionProvider"])
         (got,) = session.run(None, {i.name: tensors[i.name].numpy() for i in session.get_inputs()})
         assert np.abs(got - want).max() < 1e-4 * max(1.0, np.abs(want).max()), (opset, case)

@@ -2,9 +2,8 @@
 
 from __future__ import annotations
 
-from types import ModuleType
-
 from contextlib import contextmanager
+from types import ModuleType
 
 import torch
 
