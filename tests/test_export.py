@@ -109,3 +109,40 @@ def test_the_deskew_exports_with_the_points_instants_as_an_input(tmp_path):
         expected = model(batch)["pred"].numpy()
     got = session.run(None, ort_feeds(session, batch))[0]
     np.testing.assert_allclose(got, expected, rtol=1e-4, atol=1e-4)
+    ops = {node.op_type for node in onnx.load(str(tmp_path / "deskew.onnx")).graph.node}
+    assert "DeformConv" in ops and "GridSample" not in ops  # the default opset 19
+    assert "If" not in ops  # the scatter's constant rank check, inlined
+
+
+def test_inline_constant_ifs_keeps_what_the_graph_computes():
+    """An If on a constant condition becomes the branch it takes (one reading an outer value, one a
+    constant of its own); a non-constant If stays; the condition goes once nothing reads it."""
+    from onnx import TensorProto, helper
+
+    from eventdc.runtime.onnx import inline_constant_ifs
+
+    def branch(name, op, value):
+        const = helper.make_node("Constant", [], [f"{name}_c"], value=helper.make_tensor("v", TensorProto.FLOAT, [1], [value]))
+        node = helper.make_node(op, ["x", f"{name}_c"], [f"{name}_y"])
+        return helper.make_graph([const, node], name, [], [helper.make_tensor_value_info(f"{name}_y", TensorProto.FLOAT, None)])
+
+    cond = helper.make_node("Constant", [], ["cond"], value=helper.make_tensor("c", TensorProto.BOOL, [], [True]))
+    flag = helper.make_node("Greater", ["x_sum", "zero"], ["flag"])
+    nodes = [cond, helper.make_node("ReduceSum", ["x"], ["x_sum"], keepdims=0),
+             helper.make_node("Constant", [], ["zero"], value=helper.make_tensor("z", TensorProto.FLOAT, [], [0.0])), flag,
+             helper.make_node("If", ["cond"], ["a"], then_branch=branch("t1", "Add", 10.0), else_branch=branch("e1", "Mul", 0.0)),
+             helper.make_node("If", ["flag"], ["b"], then_branch=branch("t2", "Add", 1.0), else_branch=branch("e2", "Sub", 1.0)),
+             helper.make_node("Add", ["a", "b"], ["y"])]
+    graph = helper.make_graph(nodes, "g", [helper.make_tensor_value_info("x", TensorProto.FLOAT, [2])],
+                              [helper.make_tensor_value_info("y", TensorProto.FLOAT, [2])])
+    model = helper.make_model(graph, opset_imports=[helper.make_opsetid("", 17)])
+    onnxruntime = pytest.importorskip("onnxruntime")
+    x = np.array([1.0, -3.0], np.float32)
+    before = onnxruntime.InferenceSession(model.SerializeToString(), providers=["CPUExecutionProvider"]).run(None, {"x": x})[0]
+    assert inline_constant_ifs(model.graph) == 1
+    onnx.checker.check_model(model)
+    after = onnxruntime.InferenceSession(model.SerializeToString(), providers=["CPUExecutionProvider"]).run(None, {"x": x})[0]
+    np.testing.assert_array_equal(after, before)
+    np.testing.assert_array_equal(after, (x + 10) + (x - 1))  # sum(x) < 0: the second If's else branch
+    kinds = [n.op_type for n in model.graph.node]
+    assert kinds.count("If") == 1 and "cond" not in {o for n in model.graph.node for o in n.output}

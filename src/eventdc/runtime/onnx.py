@@ -65,10 +65,60 @@ def model_to_onnx(model: nn.Module, batch: dict, path: str | Path, opset: int = 
         finally:
             model.eval()
         proto = onnx.load(str(tmp))
+        changed = inline_constant_ifs(proto.graph) > 0
         onnx.checker.check_model(proto)
         if metadata:
             onnx.helper.set_model_props(proto, {k: json.dumps(v) for k, v in metadata.items()})
+        if metadata or changed:
             onnx.save(proto, str(tmp))
+
+
+def inline_constant_ifs(graph) -> int:
+    """Replace each top-level ``If`` whose condition is a constant by the branch it always takes
+    (its nodes, then an Identity per output; the condition goes where nothing else reads it); returns
+    how many. Why: torch's exporter writes such Ifs
+    (e.g. scatter_reduce's rank check, in eventdc-tiny's deskew), and ONNX Runtime warns about their
+    branches' differing output shapes at every session start."""
+    from onnx import helper, numpy_helper
+
+    constants = {t.name: numpy_helper.to_array(t) for t in graph.initializer}
+    for node in graph.node:
+        if node.op_type == "Constant" and node.attribute and node.attribute[0].name == "value":
+            constants[node.output[0]] = numpy_helper.to_array(node.attribute[0].t)
+    nodes, conditions, inlined = [], set(), 0
+    for node in graph.node:
+        condition = constants.get(node.input[0]) if node.op_type == "If" else None
+        if condition is None or condition.size != 1:
+            nodes.append(node)
+            continue
+        branch = next(a.g for a in node.attribute if a.name == ("then_branch" if bool(condition.item()) else "else_branch"))
+        nodes.extend(branch.node)
+        nodes.extend(helper.make_node("Identity", [value.name], [out], name=f"{node.name}/inlined_{i}")
+                     for i, (value, out) in enumerate(zip(branch.output, node.output)))
+        conditions.add(node.input[0])
+        inlined += 1
+    if inlined:
+        used = _names_read(nodes) | {o.name for o in graph.output}
+        nodes = [n for n in nodes if not (n.op_type == "Constant" and n.output[0] in conditions - used)]
+        del graph.node[:]
+        graph.node.extend(nodes)
+        for name in conditions - used:  # a condition stored as an initializer instead
+            for i, t in enumerate(graph.initializer):
+                if t.name == name:
+                    del graph.initializer[i]
+                    break
+    return inlined
+
+
+def _names_read(nodes) -> set[str]:
+    """Every value name the nodes read, in their subgraphs too (which may read outer names)."""
+    names = set()
+    for node in nodes:
+        names.update(node.input)
+        for attribute in node.attribute:
+            for sub in ([attribute.g] if attribute.HasField("g") else []) + list(attribute.graphs):
+                names |= _names_read(sub.node)
+    return names
 
 
 def ort_session(path: str | Path, threads: int = 0):
