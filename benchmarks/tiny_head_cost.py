@@ -57,13 +57,13 @@ def main(argv: list[str] | None = None) -> None:
     width, height = parse_size(args.size)
     torch.set_num_threads(args.threads)
     x = synthetic_batch(width, height)  # with K and each point's instant, which the deskew reads
-    runners, params = {}, {}
+    runners, params, files = {}, {}, {}
     tmp = Path(tempfile.mkdtemp())
     for name, overrides in {V1: {**TINY_V1, **NO_DESKEW}, **VARIANTS, OPSET_17: {}, TORCH_PROPAGATION: {}}.items():
         model = build_model("eventdc-tiny", **overrides).eval()
         params[name] = sum(p.numel() for p in model.parameters())
         if name != TORCH_PROPAGATION:
-            path = tmp / f"{len(params)}.onnx"
+            path = files[name] = tmp / f"{len(files)}.onnx"
             model_to_onnx(model, x, path, **({"opset": 17} if name == OPSET_17 else {}))
             session = ort_session(path, threads=args.threads)
             feeds = ort_feeds(session, x)
@@ -99,7 +99,7 @@ def main(argv: list[str] | None = None) -> None:
 
 
     if args.profile:
-        profile(tmp / "2.onnx", x, args.threads)  # the second variant: eventdc-tiny
+        profile(files["eventdc-tiny"], x, args.threads)
 
 
 def profile(path: Path, x: dict, threads: int, calls: int = 10) -> None:

@@ -137,6 +137,8 @@ def test_transposed_conv_by_parities_equals_conv_transpose(tmp_path):
     (exported,) = onnxruntime.InferenceSession(str(path), providers=["CPUExecutionProvider"]).run(
         None, {"x": x.detach().numpy()})
     torch.testing.assert_close(torch.from_numpy(exported), want.detach(), rtol=1e-5, atol=1e-5)
+    with pytest.raises(ValueError, match="4x4 stride-2"):  # another transposed conv is not silently miscomputed
+        transposed_conv4x4_s2(x, torch.nn.ConvTranspose2d(5, 7, 3, 2, 1))
 
 
 def test_guide_stem_zero_planes_leave_the_conv_unchanged():

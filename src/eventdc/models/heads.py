@@ -50,6 +50,9 @@ def transposed_conv4x4_s2(x: Tensor, conv: nn.ConvTranspose2d) -> Tensor:
     one 2x2 conv that gives the four output parities side by side, then interleaved. The same sums,
     and much faster on a CPU: PyTorch's and ONNX Runtime's transposed convs scatter overlapping
     windows (col2im), and this one was the slowest op of eventdc-tiny (BENCHMARKS.md)."""
+    if (conv.kernel_size, conv.stride, conv.padding, conv.output_padding, conv.dilation, conv.groups) != (
+            (4, 4), (2, 2), (1, 1), (0, 0), (1, 1), 1):
+        raise ValueError(f"transposed_conv4x4_s2 computes a 4x4 stride-2 padding-1 transposed conv, got {conv}")
     w, bias = conv.weight, conv.bias  # C×C'×4×4
     c_out, (h, wd) = w.shape[1], x.shape[-2:]
     kernels = [w[:, :, list(_PARITY_TAPS[a])][..., list(_PARITY_TAPS[b])].transpose(0, 1)

@@ -15,7 +15,7 @@ from contextlib import contextmanager
 
 import torch
 
-MIN_OPSET = 19  # DeformConv's first opset
+DEFORM_CONV_OPSET = 19  # DeformConv's first opset
 OPERATOR = "eventdc::deform_conv2d"  # the custom op deform_conv2d calls while exporting_operator()
 _state = threading.local()
 _registered = False
@@ -31,7 +31,7 @@ def deform_conv_operator(opset: int):
     """Around ``torch.onnx.export(..., opset_version=opset)``: DCNs export as ``DeformConv`` when
     ``opset >= 19``, else (and outside this block) as ``GridSample`` + ``MatMul``."""
     previous = getattr(_state, "enabled", False)
-    _state.enabled = opset >= MIN_OPSET
+    _state.enabled = opset >= DEFORM_CONV_OPSET
     if _state.enabled:
         _register()
     try:
@@ -49,24 +49,15 @@ def _register() -> None:
 
     @parse_args("v", "v", "v", "v", "v", "is", "is", "is", "i", "i")
     def symbolic(g, input, offset, weight, bias, mask, stride, padding, dilation, groups, offset_groups):
-        kh, kw = _symbolic_kernel_size(weight)
+        c_out, _, kh, kw = (int(v) for v in weight.type().sizes())
         # Absent optional inputs stay absent (the operator's defaults: no bias, a mask of 1), rather than
         # constants of the feature map's size in the file.
         optional = [] if _is_none(bias) else [bias]
         if not _is_none(mask):  # positional: a mask needs a bias before it
-            optional = (optional or [g.op("Constant", value_t=torch.zeros(_symbolic_channels(weight)))]) + [mask]
+            optional = (optional or [g.op("Constant", value_t=torch.zeros(c_out))]) + [mask]
         return g.op("DeformConv", input, weight, offset, *optional, kernel_shape_i=[kh, kw],
                     strides_i=stride, pads_i=[padding[0], padding[1], padding[0], padding[1]],
                     dilations_i=dilation, group_i=groups, offset_group_i=offset_groups)
 
-    register_custom_op_symbolic(OPERATOR, symbolic, MIN_OPSET)
+    register_custom_op_symbolic(OPERATOR, symbolic, DEFORM_CONV_OPSET)
     _registered = True
-
-
-def _symbolic_kernel_size(weight) -> tuple[int, int]:
-    sizes = weight.type().sizes()
-    return int(sizes[2]), int(sizes[3])
-
-
-def _symbolic_channels(weight) -> int:
-    return int(weight.type().sizes()[0])

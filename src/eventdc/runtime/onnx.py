@@ -31,7 +31,7 @@ class _Positional(nn.Module):
         return self.model(dict(zip(self.names, tensors)))["pred"]
 
 
-DEFAULT_OPSET = 19  # ONNX's DeformConv (ONNX Runtime runs it about twice as fast as GridSample + MatMul)
+DEFAULT_OPSET = 19  # deformable convs as ONNX's DeformConv, faster in ONNX Runtime than GridSample + MatMul
 MIN_OPSET = 17
 
 
@@ -76,9 +76,8 @@ def model_to_onnx(model: nn.Module, batch: dict, path: str | Path, opset: int = 
 def inline_constant_ifs(graph) -> int:
     """Replace each top-level ``If`` whose condition is a constant by the branch it always takes
     (its nodes, then an Identity per output; the condition goes where nothing else reads it); returns
-    how many. Why: torch's exporter writes such Ifs
-    (e.g. scatter_reduce's rank check, in eventdc-tiny's deskew), and ONNX Runtime warns about their
-    branches' differing output shapes at every session start."""
+    how many. Why: torch's exporter writes such Ifs (e.g. scatter_reduce's rank check, in eventdc-tiny's
+    deskew), and ONNX Runtime warns about their branches' differing output shapes at every session start."""
     from onnx import helper, numpy_helper
 
     constants = {t.name: numpy_helper.to_array(t) for t in graph.initializer}
