@@ -7,7 +7,7 @@ import torch
 
 from eventdc.models import build_model
 from eventdc.models.fusion import LDF
-from eventdc.models.propagation import closest_depth_fill, convex_propagate, neighbours_3x3
+from eventdc.models.propagation import closest_depth_fill, convex_propagate, depth_fill, neighbours_3x3
 
 
 def _sample(b=2, h=64, w=96, density=0.05, seed=0):
@@ -44,6 +44,29 @@ def test_closest_fill_top_level_gaps_take_the_mean_inverse_depth():
     sparse[0, 0, 0, 0], sparse[0, 0, 0, 4] = 2.0, 4.0  # third top cell empty
     fill, _ = closest_depth_fill(sparse, levels=2)
     torch.testing.assert_close(fill[0, 0, :, 8:], torch.full((4, 4), 1 / ((1 / 2 + 1 / 4) / 2)))
+
+
+def test_mean_fill_closed_form():
+    sparse = torch.zeros(1, 1, 8, 8)
+    sparse[0, 0, 1, 1], sparse[0, 0, 2, 2] = 20.0, 5.0  # one 4x4 cell, two 2x2 cells of it
+    sparse[0, 0, 0, 1] = 4.0  # the 2x2 cell of (1, 1) holds two points: 20 m and 4 m
+    sparse[0, 0, 6, 6] = 10.0
+    fill, has_points = depth_fill(sparse, "mean", levels=3)
+    assert has_points.item() == 1.0
+    assert fill[0, 0, 1, 1] == 20.0 and fill[0, 0, 0, 1] == 4.0 and fill[0, 0, 6, 6] == 10.0  # points kept
+    # An empty pixel of a 2x2 cell with points: their mean inverse depth, not the closest.
+    torch.testing.assert_close(fill[0, 0, 0, 0], torch.tensor(1 / ((1 / 20 + 1 / 4) / 2)))
+    assert fill[0, 0, 3, 3] == 5.0 and fill[0, 0, 7, 7] == 10.0
+    # An empty 2x2 cell: the mean over all three points of its 4x4 cell.
+    torch.testing.assert_close(fill[0, 0, 0, 3], torch.tensor(1 / ((1 / 20 + 1 / 4 + 1 / 5) / 3)))
+    # The 8x8 top cell's mean (four points) reaches the empty 4x4 cells.
+    torch.testing.assert_close(fill[0, 0, 0, 7], torch.tensor(1 / ((1 / 20 + 1 / 4 + 1 / 5 + 1 / 10) / 4)))
+    closest, _ = depth_fill(sparse, "closest", levels=3)
+    assert closest[0, 0, 0, 0] == 4.0  # where the closest fill takes the nearer point
+    none, has_none = depth_fill(torch.zeros(1, 1, 8, 8), "mean", levels=3)
+    assert has_none.item() == 0.0 and not none.any()
+    with pytest.raises(ValueError, match="unknown fill 'median'"):
+        depth_fill(sparse, "median")
 
 
 @pytest.fixture(params=["numba", "torch"])
@@ -408,3 +431,33 @@ def test_guide_rays_are_the_viewing_rays_of_K_and_need_it():
         model(x)
     with torch.no_grad():
         assert model(dict(x, K=K))["pred"].shape == (1, 1, 32, 32)
+
+
+def test_mean_fill_is_the_residual_heads_start_and_exports_to_onnx(tmp_path):
+    from eventdc.errors import EventDCError
+
+    model = build_model("eventdc-tiny", fill="mean").eval()
+    x = _sample(b=1, h=32, w=32)
+    with torch.no_grad():
+        out = model(x)
+    # At initialisation the correction is 0 and the deskew still: every empty pixel starts at the fill.
+    fill, _ = depth_fill(x["sparse"] / model.config.depth_scale, "mean")
+    empty = x["sparse"] == 0
+    torch.testing.assert_close(out["initial"][empty], (fill * model.config.depth_scale)[empty])
+    assert not torch.allclose(fill, closest_depth_fill(x["sparse"] / model.config.depth_scale)[0])
+    with pytest.raises(EventDCError, match="unknown fill 'median'"):
+        build_model("eventdc-tiny", fill="median")
+    with pytest.raises(EventDCError, match="needs head='residual'"):
+        build_model("eventdc-quarter", fill="mean")
+
+    onnxruntime = pytest.importorskip("onnxruntime")
+
+    class MeanFill(torch.nn.Module):
+        def forward(self, sparse):
+            return depth_fill(sparse, "mean")[0]
+
+    path = tmp_path / "fill.onnx"
+    torch.onnx.export(MeanFill(), (x["sparse"],), str(path), input_names=["sparse"], opset_version=17, dynamo=False)
+    (exported,) = onnxruntime.InferenceSession(str(path), providers=["CPUExecutionProvider"]).run(
+        None, {"sparse": x["sparse"].numpy()})
+    torch.testing.assert_close(torch.from_numpy(exported), MeanFill()(x["sparse"]), rtol=1e-5, atol=1e-5)

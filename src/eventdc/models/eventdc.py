@@ -19,6 +19,7 @@ from eventdc.errors import EventDCError
 from eventdc.models.encoders import BasicBlock, Encoder, effb0_encoder, make_norm, resnet_encoder
 from eventdc.models.fusion import EMA, LDF
 from eventdc.models.heads import GuideStem, ResidualHead, fill_inputs
+from eventdc.models.propagation import FILLS
 from eventdc.models.registry import register_model
 
 BACKBONES = ("resnet", "effb0")
@@ -45,6 +46,9 @@ class EventDCConfig:
     # full-resolution features of [RGB, events, sparse, validity, fill]; LiDAR points kept with a
     # learned trust; strictly positive output.
     head: str = "paper"
+    # Residual head: the dense initial depth under the correction (models/propagation.depth_fill): "closest"
+    # (each cell's closest point) or "mean" (the mean inverse depth of its points).
+    fill: str = "closest"
     guide_channels: int = 16  # residual head: width of its guidance (at H/2, from the full-resolution input)
     propagation_steps: int = 0  # residual head: convex propagation steps after the replacement
     lidar_trust: bool = True  # residual head: learn how much to trust each LiDAR point (False: keep all)
@@ -91,6 +95,8 @@ class EventDCConfig:
             raise EventDCError(f"strides must be 1 or 2, got {self.strides}, stem_stride {self.stem_stride}")
         if self.head not in HEADS:
             raise EventDCError(f"unknown head {self.head!r} (choose from {', '.join(HEADS)})")
+        if self.fill not in FILLS:
+            raise EventDCError(f"unknown fill {self.fill!r} (choose from {', '.join(FILLS)})")
         if not 0.0 <= self.misalignment_gate < 1.0:
             raise EventDCError(f"misalignment_gate must be in [0, 1), got {self.misalignment_gate}")
         if isinstance(self.motion_fill, (list, tuple)):
@@ -102,6 +108,8 @@ class EventDCConfig:
         residual_only = ("misalignment_gate", "point_fallback", "deskew_max_px", "guide_rays")
         if any(getattr(self, name) for name in residual_only) and self.head != "residual":
             raise EventDCError(f"{', '.join(residual_only)} need head='residual'")
+        if self.fill != "closest" and self.head != "residual":
+            raise EventDCError(f"fill={self.fill!r} needs head='residual' (the paper's head has no fill)")
         if not (self.deskew_max_px >= 0 and self.deskew_max_px < float("inf")):
             raise EventDCError(f"deskew_max_px must be a finite number >= 0, got {self.deskew_max_px}")
         if self.head == "residual" and (self.guide_channels < 1 or self.propagation_steps < 0):
@@ -165,7 +173,7 @@ class EventDC(nn.Module):
             self.guide = GuideStem(guide_in, cfg.guide_channels)
             self.residual_head = ResidualHead(chans[0], cfg.guide_channels, cfg.propagation_steps, cfg.lidar_trust,
                                               cfg.misalignment_gate, cfg.point_fallback, cfg.motion_fill,
-                                              cfg.deskew_max_px)
+                                              cfg.deskew_max_px, cfg.fill)
         else:
             n_up = _log2(strides[0]) if cfg.full_resolution_head else 0
             self.to_full = nn.ModuleList(_upsample(chans[0], chans[0], norm, 2) for _ in range(n_up))
@@ -235,7 +243,7 @@ class EventDC(nn.Module):
                 masks.append(mask)
         if cfg.head == "residual":
             s = sparse / cfg.depth_scale
-            fill, has_points, validity = fill_inputs(s)
+            fill, has_points, validity = fill_inputs(s, cfg.fill)
             guide_in = [rgb] + ([events] if cfg.use_events else []) + [s, validity, fill]
             if cfg.guide_rays:
                 guide_in.append(pixel_rays(sample["K"], *rgb.shape[-2:]).to(rgb.dtype))

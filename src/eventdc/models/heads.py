@@ -15,7 +15,7 @@ import torch
 import torch.nn.functional as F
 from torch import Tensor, nn
 
-from eventdc.models.propagation import (channel_softmax, closest_depth_fill, closest_in_window, convex_propagate,
+from eventdc.models.propagation import (channel_softmax, closest_in_window, convex_propagate, depth_fill,
                                         move_points)
 from eventdc.ops.dispatch import tracing
 
@@ -34,9 +34,10 @@ MAX_LOG_CORRECTION = 4.0  # |log(depth / fill)| at most this (a factor of e^4 = 
 MIN_DEPTH_UNITS = 1e-4  # floor of the output, in network units: strictly positive depth
 
 
-def fill_inputs(sparse_units: Tensor) -> tuple[Tensor, Tensor, Tensor]:
-    """(fill, has_points, validity) of sparse depth in network units, all B×1×H×W or B×1×1×1."""
-    fill, has_points = closest_depth_fill(sparse_units)
+def fill_inputs(sparse_units: Tensor, fill: str = "closest") -> tuple[Tensor, Tensor, Tensor]:
+    """(fill, has_points, validity) of sparse depth in network units, all B×1×H×W or B×1×1×1; ``fill``
+    names :func:`~eventdc.models.propagation.depth_fill`'s kind."""
+    fill, has_points = depth_fill(sparse_units, fill)
     return fill, has_points, (sparse_units > 0).to(sparse_units.dtype)
 
 
@@ -121,8 +122,9 @@ class ResidualHead(nn.Module):
 
     def __init__(self, decoder_channels: int, guide_channels: int, propagation_steps: int = 0,
                  lidar_trust: bool = True, misalignment_gate: float = 0.0, point_fallback: int = 0,
-                 motion_fill: int | tuple[int, ...] = 0, deskew_max_px: float = 0.0):
+                 motion_fill: int | tuple[int, ...] = 0, deskew_max_px: float = 0.0, fill: str = "closest"):
         super().__init__()
+        self.fill = fill  # depth_fill's kind, to refill after the misalignment gate
         self.deskew_max_px = float(deskew_max_px)
         g = guide_channels
         self.propagation_steps = int(propagation_steps)
@@ -191,7 +193,7 @@ class ResidualHead(nn.Module):
             # A hard gate, so no gradient through it: the probability learns from L_mis alone.
             measured = measured * (misaligned.detach() <= self.misalignment_gate).to(sparse.dtype)
             sparse = sparse * measured
-            fill, has_points = closest_depth_fill(sparse)
+            fill, has_points = depth_fill(sparse, self.fill)
         trust = torch.sigmoid(out[:, 1:2]) * measured if self.lidar_trust else measured
         if self.point_fallback:
             fill = torch.where(measured > 0, closest_in_window(sparse, self.point_fallback), fill)

@@ -22,18 +22,34 @@ def _reciprocal_or_zero(x: Tensor) -> Tensor:
     return torch.where(x > 0, 1.0 / x.clamp_min(1e-6), torch.zeros_like(x))
 
 
-def closest_depth_fill(sparse: Tensor, levels: int = 5) -> tuple[Tensor, Tensor]:
+# How an empty pixel takes its depth from the cells of the pyramid above it (depth_fill).
+FILLS = ("closest", "mean")
+
+
+def depth_fill(sparse: Tensor, kind: str = "closest", levels: int = 5) -> tuple[Tensor, Tensor]:
     """Dense depth from sparse depth (B×1×H×W, 0 = none), with no learned weights.
 
-    A pyramid of 2x2 max-pools of the inverse depth (so the closest point of a cell wins, as in
-    IP-Basic's dilation of inverted depth), then coarse to fine each empty pixel takes its parent
+    A pyramid of 2x2 cells of the inverse depth, then coarse to fine each empty pixel takes its parent
     cell's value; cells still empty at the top level take the image's mean inverse depth there.
+    ``kind="closest"``: a cell's value is its closest point (max-pools, as in IP-Basic's dilation of
+    inverted depth), which keeps a foreground object whole and fattens it over the background beside
+    it. ``kind="mean"``: the mean inverse depth of the cell's points (sums of values and counts), which
+    splits the difference at a depth edge instead.
     Returns the fill (B×1×H×W, same unit as ``sparse``; 0 only for an image without points) and
     ``has_points`` (B×1×1×1, 1 where the image has at least one point).
     """
+    if kind not in FILLS:
+        raise ValueError(f"unknown fill {kind!r} (choose from {', '.join(FILLS)})")
     pyramid = [_reciprocal_or_zero(sparse)]
-    for _ in range(levels):
-        pyramid.append(F.max_pool2d(pyramid[-1], 2, ceil_mode=True))
+    if kind == "closest":
+        for _ in range(levels):
+            pyramid.append(F.max_pool2d(pyramid[-1], 2, ceil_mode=True))
+    else:
+        # Average pools of the values and of the occupancy: their ratio is the mean over a cell's points.
+        sums, counts = pyramid[0], (sparse > 0).to(sparse.dtype)
+        for _ in range(levels):
+            sums, counts = F.avg_pool2d(sums, 2, ceil_mode=True), F.avg_pool2d(counts, 2, ceil_mode=True)
+            pyramid.append(torch.where(counts > 0, sums / counts.clamp_min(1e-12), torch.zeros_like(sums)))
     top = pyramid[-1]
     occupied = (top > 0).to(top.dtype)
     count = occupied.sum((2, 3), keepdim=True)
@@ -44,6 +60,11 @@ def closest_depth_fill(sparse: Tensor, levels: int = 5) -> tuple[Tensor, Tensor]
         filled = torch.where(finer > 0, finer, parent)
     has_points = (count > 0).to(sparse.dtype)
     return _reciprocal_or_zero(filled), has_points
+
+
+def closest_depth_fill(sparse: Tensor, levels: int = 5) -> tuple[Tensor, Tensor]:
+    """:func:`depth_fill` with each cell's closest point."""
+    return depth_fill(sparse, "closest", levels)
 
 
 def closest_in_window(sparse: Tensor, size: int) -> Tensor:
