@@ -566,6 +566,75 @@ def _gate_sweep(method, items) -> dict | None:
     return result
 
 
+# Round 6's diagnosis of where the LiDAR sees: today's shipped eventdc-tiny (round 5's preset, 4000 steps)
+# against the shipped best RGB-D baseline.
+FOV_DIAGNOSED = ("eventdc-tiny", "ognidc-cpu")
+# Bands of a static lidar_fov pixel's distance to its nearest LiDAR point (px).
+FOV_BANDS = {"at a point": (0.0, 0.0), "up to 1 px": (0.0, 1.0), "1-3 px": (1.0, 3.0), "farther than 3 px": (3.0, np.inf)}
+
+
+def _fov_anatomy(name: str) -> dict:
+    """Round 6: where a shipped model's squared error on the static pixels of ``lidar_fov`` lies, by
+    the pixel's distance to its nearest LiDAR point (val split), cached as
+    ``RESULTS/shipped-NAME.fov-anatomy.json`` with the weights' sha256."""
+    import cv2
+    import torch
+
+    from eventdc.metrics import lidar_fov_mask, write_json
+    from eventdc.pretrained import pretrained_path, read_index
+    from eventdc.runtime.scoring import load_method, quantize_depth
+
+    cached = RESULTS / f"shipped-{name}.fov-anatomy.json"
+    if cached.is_file():
+        return json.loads(cached.read_text())
+    method = load_method(str(pretrained_path(name)))
+    sse, count, model = {b: 0.0 for b in FOV_BANDS}, {b: 0 for b in FOV_BANDS}, method.model.eval()
+    with torch.no_grad():
+        for item in _decoded_val(str(DATA), json.dumps(method.data_config, sort_keys=True)):
+            pred = quantize_depth(model(_batch(item))["pred"][0, 0].numpy())
+            gt, sparse = item["gt"][0].numpy(), quantize_depth(item["sparse"][0].numpy())
+            fov = lidar_fov_mask(sparse)
+            if fov is None:
+                continue
+            static = fov & (gt > 0) & (gt <= MAX_DEPTH_M) & (item["motion"][0].numpy() == 0)
+            distance = cv2.distanceTransform((sparse == 0).astype(np.uint8), cv2.DIST_L2, cv2.DIST_MASK_PRECISE)
+            squared = ((pred - gt) * 1000.0) ** 2
+            for band, (low, high) in FOV_BANDS.items():
+                inside = static & ((distance == 0) if high == 0 else (distance > low) & (distance <= high))
+                sse[band] += float(squared[inside].sum())
+                count[band] += int(inside.sum())
+    total_sse, total = sum(sse.values()), sum(count.values())
+    result = {"sha256": read_index()[name]["sha256"], "static_rmse_mm": (total_sse / total) ** 0.5,
+              "bands": {b: {"pixel_share": count[b] / total, "sse_share": sse[b] / total_sse,
+                            "rmse_mm": (sse[b] / max(count[b], 1)) ** 0.5} for b in FOV_BANDS}}
+    write_json(cached, result)
+    return result
+
+
+def _fill_quality() -> dict:
+    """Round 6: val RMSE by region of the residual head's weight-free fills themselves (no network), cached
+    as ``RESULTS/fills.json``: how far each start is from the GT before any correction."""
+    import torch
+
+    from eventdc.metrics import MetricAccumulator, write_json
+    from eventdc.models.propagation import FILLS, depth_fill
+    from eventdc.runtime.scoring import quantize_depth
+
+    cached = RESULTS / "fills.json"
+    if cached.is_file():
+        return json.loads(cached.read_text())
+    accumulators = {kind: MetricAccumulator(max_depth=MAX_DEPTH_M) for kind in FILLS}
+    for item in _decoded_val(str(DATA), json.dumps({})):
+        sparse = item["sparse"][None]
+        moving = item["motion"][0].numpy() > 0
+        for kind, acc in accumulators.items():
+            fill = depth_fill(sparse, kind)[0][0, 0].numpy()
+            acc.add(quantize_depth(fill), item["gt"][0].numpy(), moving, quantize_depth(item["sparse"][0].numpy()))
+    result = {kind: {r: acc.result()[r]["rmse_mm"] for r in REGIONS} for kind, acc in accumulators.items()}
+    write_json(cached, result)
+    return result
+
+
 def _anatomy(method, items) -> dict:
     """Where a model's moving-object error is: the squared error on ``lidar_fov_dynamic`` (GT to 80 m,
     pooled over the val split) within 2 px of a misaligned point, 3-6 px from one, and farther; and
@@ -615,7 +684,7 @@ def cmd_report(args) -> None:
     design = [run for run in design if run not in REFERENCES]
     runs = [*REFERENCES, *design]
     stamp = f"{platform.machine()} CPU ({os.cpu_count()} cores), {datetime.date.today().isoformat()}"
-    lines = [f"Design rounds 2 to 5 (cpu-bench v2's val split, GT to 80 m, final weights): `python benchmarks/design.py "
+    lines = [f"Design rounds 2 to 6 (cpu-bench v2's val split, GT to 80 m, final weights): `python benchmarks/design.py "
              f"report`, {stamp}. RMSE in mm; the first {len(REFERENCES)} rows are cpu-bench runs (eventdc-tiny-v2: "
              f"eventdc-tiny before round 3; eventdc-tiny-motion-last is round 3's preset, eventdc-tiny-deskew-rays "
              f"round 5's, today's). The `-ambiguous` runs (round 4's "
@@ -750,6 +819,23 @@ def cmd_report(args) -> None:
                 row = sweep[f"{gate:g}"]
                 mark = " (trained)" if gate == sweep["trained_gate"] else ""
                 lines.append(f"| {run} | {gate:g}{mark} | " + " | ".join(f"{row[r]:.0f}" for r in REGIONS) + " |")
+    if DATA.is_dir() or (RESULTS / "fills.json").is_file():
+        fills = _fill_quality()
+        lines += ["", "Round 6. The residual head's weight-free fills alone (`fill`: each 2x2 cell's closest point, or "
+                  "the mean inverse depth of its points), as predictions: the start the correction works from. Val "
+                  "RMSE in mm.", "", "| fill | " + " | ".join(REGIONS) + " |", "|" + "---|" * (1 + len(REGIONS))]
+        for kind, row in fills.items():
+            lines.append(f"| {kind} | " + " | ".join(f"{row[r]:.0f}" for r in REGIONS) + " |")
+    if DATA.is_dir() or all((RESULTS / f"shipped-{n}.fov-anatomy.json").is_file() for n in FOV_DIAGNOSED):
+        fov = {name: _fov_anatomy(name) for name in FOV_DIAGNOSED}
+        lines += ["", "Round 6. Where the LiDAR sees, which pixels cost: the static pixels of lidar_fov on the val split by "
+                  "their distance to the nearest LiDAR point, for the shipped weights (sha256 prefix): share of the "
+                  "pixels / share of the squared error / RMSE (mm).", "",
+                  "| model | static lidar_fov RMSE | " + " | ".join(FOV_BANDS) + " |", "|" + "---|" * (2 + len(FOV_BANDS))]
+        for name, res in fov.items():
+            cells = [f"{b['pixel_share'] * 100:.1f} % / {b['sse_share'] * 100:.1f} % / {b['rmse_mm']:.0f}"
+                     for b in res["bands"].values()]
+            lines.append(f"| {name} ({res['sha256'][:8]}) | {res['static_rmse_mm']:.0f} | " + " | ".join(cells) + " |")
     text = "\n".join(lines) + "\n"
     write_text(RUNS / "report.md", text)
     print(text)
