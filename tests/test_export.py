@@ -146,3 +146,24 @@ def test_inline_constant_ifs_keeps_what_the_graph_computes():
     np.testing.assert_array_equal(after, (x + 10) + (x - 1))  # sum(x) < 0: the second If's else branch
     kinds = [n.op_type for n in model.graph.node]
     assert kinds.count("If") == 1 and "cond" not in {o for n in model.graph.node for o in n.output}
+
+
+def test_mean_fill_and_dilated_propagation_export(tmp_path):
+    from eventdc.models import build_model
+    from eventdc.runtime.onnx import model_to_onnx
+
+    torch.manual_seed(0)
+    model = build_model("eventdc-tiny", fill="mean", propagation_dilations=(1, 2, 4)).eval()
+    with torch.no_grad():  # propagation weights that spread, as trained ones do
+        model.residual_head.out.weight[-9:].normal_(0, 0.3)
+    g = torch.Generator().manual_seed(2)
+    sparse = (torch.rand(1, 1, 64, 64, generator=g) * 40 + 2) * (torch.rand(1, 1, 64, 64, generator=g) < 0.1)
+    batch = {"rgb": torch.rand(1, 3, 64, 64, generator=g), "sparse": sparse,
+             "events": torch.randn(1, 5, 64, 64, generator=g),
+             "sparse_time": -0.025 * torch.rand(1, 1, 64, 64, generator=g) * (sparse > 0),
+             "K": torch.tensor([[[64.0, 0.0, 31.5], [0.0, 64.0, 31.5], [0.0, 0.0, 1.0]]])}
+    model_to_onnx(model, batch, tmp_path / "options.onnx")
+    session = ort_session(tmp_path / "options.onnx")
+    with torch.no_grad():
+        expected = model(batch)["pred"].numpy()
+    np.testing.assert_allclose(session.run(None, ort_feeds(session, batch))[0], expected, rtol=1e-4, atol=1e-4)

@@ -106,6 +106,40 @@ def test_convex_propagation_keeps_constants_and_positivity(propagation_path):
     assert convex_propagate(initial, logits, 4, anchor, weight)[0, 0, 4, 5] == 3.0
 
 
+def test_dilated_propagation_reads_neighbours_d_pixels_away(monkeypatch):
+    import eventdc.ops.propagation_numba as kernels
+
+    calls = []
+    propagate = kernels.propagate
+    monkeypatch.setattr(kernels, "propagate", lambda *a: calls.append(1) or propagate(*a))
+    g = torch.Generator().manual_seed(3)
+    initial = torch.rand(1, 1, 9, 11, generator=g) + 1e-3
+    logits = torch.randn(1, 9, 9, 11, generator=g) * 3
+    w = torch.softmax(logits, 1)
+
+    def by_hand(h, d):  # one step over the replicate-padded neighbourhood d px away, by a dilated unfold
+        padded = torch.nn.functional.pad(h, (d, d, d, d), mode="replicate")
+        patches = torch.nn.functional.unfold(padded, 3, dilation=d).view(1, 9, 9, 11)
+        neighbours = torch.cat((patches[:, :4], patches[:, 5:]), 1)
+        return w[:, :1] * initial + (w[:, 1:] * neighbours).sum(1, keepdim=True)
+
+    torch.testing.assert_close(convex_propagate(initial, logits, 1, dilations=(3,)), by_hand(initial, 3))
+    # Dilations cycle over the steps: 1, 2, 1.
+    want = by_hand(by_hand(by_hand(initial, 1), 2), 1)
+    torch.testing.assert_close(convex_propagate(initial, logits, 3, dilations=(1, 2)), want)
+    assert not calls  # the numba kernel computes 3x3 steps only; dilated ones run in PyTorch
+    convex_propagate(initial, logits, 3, dilations=(1,))
+    assert calls
+    with pytest.raises(ValueError, match="dilations"):
+        convex_propagate(initial, logits, 3, dilations=(0,))
+    from eventdc.errors import EventDCError
+
+    model = build_model("eventdc-tiny", propagation_dilations=[1, 2, 4])
+    assert model.residual_head.propagation_dilations == (1, 2, 4)
+    with pytest.raises(EventDCError, match="propagation_dilations"):
+        build_model("eventdc-tiny", propagation_dilations=[])
+
+
 @pytest.mark.parametrize("dtype", [torch.float32, torch.float64])
 def test_numba_propagation_equals_the_pure_pytorch_path(dtype, monkeypatch):
     """The kernel runs the fallback's steps in the same order: equal results, with and without anchors,

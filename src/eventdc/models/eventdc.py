@@ -51,6 +51,8 @@ class EventDCConfig:
     fill: str = "closest"
     guide_channels: int = 16  # residual head: width of its guidance (at H/2, from the full-resolution input)
     propagation_steps: int = 0  # residual head: convex propagation steps after the replacement
+    # Residual head: step i's neighbours lie propagation_dilations[i % len] px away (ours; (1,) = 3x3 steps).
+    propagation_dilations: tuple[int, ...] = (1,)
     lidar_trust: bool = True  # residual head: learn how much to trust each LiDAR point (False: keep all)
     # Residual head: > 0 predicts each point's probability of being misaligned (loss.w_mis trains it) and
     # drops the points above this probability before the fill (ours; docs/model.md, "Misaligned LiDAR points").
@@ -95,6 +97,10 @@ class EventDCConfig:
             raise EventDCError(f"strides must be 1 or 2, got {self.strides}, stem_stride {self.stem_stride}")
         if self.head not in HEADS:
             raise EventDCError(f"unknown head {self.head!r} (choose from {', '.join(HEADS)})")
+        dilations = self.propagation_dilations
+        self.propagation_dilations = (int(dilations),) if isinstance(dilations, int) else tuple(int(d) for d in dilations)
+        if not self.propagation_dilations or min(self.propagation_dilations) < 1:
+            raise EventDCError(f"propagation_dilations must be positive integers, got {self.propagation_dilations}")
         if self.fill not in FILLS:
             raise EventDCError(f"unknown fill {self.fill!r} (choose from {', '.join(FILLS)})")
         if not 0.0 <= self.misalignment_gate < 1.0:
@@ -173,7 +179,7 @@ class EventDC(nn.Module):
             self.guide = GuideStem(guide_in, cfg.guide_channels)
             self.residual_head = ResidualHead(chans[0], cfg.guide_channels, cfg.propagation_steps, cfg.lidar_trust,
                                               cfg.misalignment_gate, cfg.point_fallback, cfg.motion_fill,
-                                              cfg.deskew_max_px, cfg.fill)
+                                              cfg.deskew_max_px, cfg.fill, cfg.propagation_dilations)
         else:
             n_up = _log2(strides[0]) if cfg.full_resolution_head else 0
             self.to_full = nn.ModuleList(_upsample(chans[0], chans[0], norm, 2) for _ in range(n_up))

@@ -122,8 +122,10 @@ class ResidualHead(nn.Module):
 
     def __init__(self, decoder_channels: int, guide_channels: int, propagation_steps: int = 0,
                  lidar_trust: bool = True, misalignment_gate: float = 0.0, point_fallback: int = 0,
-                 motion_fill: int | tuple[int, ...] = 0, deskew_max_px: float = 0.0, fill: str = "closest"):
+                 motion_fill: int | tuple[int, ...] = 0, deskew_max_px: float = 0.0, fill: str = "closest",
+                 propagation_dilations: tuple[int, ...] = (1,)):
         super().__init__()
+        self.propagation_dilations = tuple(int(d) for d in propagation_dilations)
         self.fill = fill  # depth_fill's kind, to refill after the misalignment gate
         self.deskew_max_px = float(deskew_max_px)
         g = guide_channels
@@ -202,7 +204,8 @@ class ResidualHead(nn.Module):
         result["initial"], result["lidar_trust"] = initial, trust
         depth = initial
         if self.propagation_steps:
-            depth = convex_propagate(initial, out[:, -9:], self.propagation_steps, sparse, trust)
+            depth = convex_propagate(initial, out[:, -9:], self.propagation_steps, sparse, trust,
+                                     self.propagation_dilations)
         if self.motion_fill:
             # Last, so that neither the correction nor the propagation spreads a moving object's
             # background returns back over it. A pixel without a point in its window keeps its depth.

@@ -119,7 +119,7 @@ _SHIFTS = [(dy, dx) for dy in range(3) for dx in range(3) if (dy, dx) != (1, 1)]
 
 
 def convex_propagate(initial: Tensor, logits: Tensor, iterations: int, anchor: Tensor | None = None,
-                     anchor_weight: Tensor | None = None) -> Tensor:
+                     anchor_weight: Tensor | None = None, dilations: tuple[int, ...] = (1,)) -> Tensor:
     """Spatial propagation whose every step is a convex combination (positive depths stay positive).
 
     ``logits`` (B×9×H×W): channel 0 is the weight of ``initial`` at the pixel, channels 1-8 those of
@@ -127,7 +127,11 @@ def convex_propagate(initial: Tensor, logits: Tensor, iterations: int, anchor: T
     towards the initial depth). After each step ``anchor`` (e.g. the LiDAR depth) is blended back in
     with ``anchor_weight`` in [0, 1] (0 where there is no anchor); all B×1×H×W. Where no gradient is
     needed on a CPU, a fused numba kernel computes the same (``eventdc.ops.propagation_numba``).
+    ``dilations``: step i reads the neighbours ``dilations[i % len(dilations)]`` pixels away (the same
+    weights at every spacing), so that a few steps reach far into a hole of the LiDAR.
     """
+    if not dilations or any(int(d) < 1 for d in dilations):
+        raise ValueError(f"dilations must be positive integers, got {dilations}")
     weights = channel_softmax(logits)
     # The anchor's blend folded into the step, h <- (1 - a)(w0 initial + sum_k wk nk) + a anchor as
     # base + sum_k w'k nk: two full-plane passes fewer per step.
@@ -136,19 +140,20 @@ def convex_propagate(initial: Tensor, logits: Tensor, iterations: int, anchor: T
         released = 1 - anchor_weight
         base = released * base + anchor_weight * anchor
         neighbour_weights = released * neighbour_weights
-    if iterations and not tracing() and initial.shape == base.shape:
+    if iterations and not tracing() and initial.shape == base.shape and set(dilations) == {1}:
         kernels = numba_module("propagation_numba")
         if kernels and kernels.supports(initial, base, neighbour_weights):
             return kernels.propagate(initial, base, neighbour_weights, iterations)
     H, W = initial.shape[-2:]
     planes = neighbour_weights.split(1, dim=1)  # sliced once, not once per step
     h = initial
-    for _ in range(iterations):
+    for step in range(iterations):
         # The neighbour order of neighbours_3x3, as shifted views of one copy padded with the border
         # pixel (so a convex combination of positive depths stays positive there): 8 slices, not an unfold.
-        padded = F.pad(h, (1, 1, 1, 1), mode="replicate")
+        d = int(dilations[step % len(dilations)])
+        padded = F.pad(h, (d, d, d, d), mode="replicate")
         h = base
         for wk, (dy, dx) in zip(planes, _SHIFTS):
-            h = h + wk * padded[..., dy:dy + H, dx:dx + W]
+            h = h + wk * padded[..., d * dy:d * dy + H, d * dx:d * dx + W]
     return h
 
