@@ -79,10 +79,12 @@ def test_eval_skips_runs_still_training(cpu_bench, monkeypatch):
 
 
 @pytest.mark.parametrize("design, method", [("eventdc-tiny-deskew-rays", "eventdc-tiny"),
-                                            ("eventdc-tiny-deskew-rays-no-events", "eventdc-tiny-no-events")])
+                                            ("eventdc-tiny-deskew-rays-no-events", "eventdc-tiny-no-events"),
+                                            ("eventdc-small-deskew-rays", "eventdc-small")])
 def test_the_frozen_design_runs_are_the_cpu_bench_runs(design, method):
-    """eventdc-tiny's cpu-bench rows are design round 5's runs, copied (docs/benchmark.md): their configs
-    resolve to the same training and the same model once the preset took the deskew and the rays."""
+    """eventdc-tiny's cpu-bench rows are design round 5's runs, and eventdc-small's the run that gave it
+    tiny's additions after round 6, copied (docs/benchmark.md): their configs resolve to the same training
+    and the same model once the presets took the deskew and the rays."""
     from eventdc.config import load_config
     from eventdc.models import build_model
 

@@ -46,6 +46,8 @@ def test_tiny_output_shape(size):
 def test_small_preset_is_tiny_widened():
     tiny, small = build_model("eventdc-tiny"), build_model("eventdc-small").eval()
     assert 4 * _params(tiny) < _params(small) < 8 * _params(tiny)
+    for option in ("head", "propagation_steps", "motion_fill", "deskew_max_px", "guide_rays", "fill"):
+        assert getattr(small.config, option) == getattr(tiny.config, option), option  # tiny's head, wider
     with torch.no_grad():
         out = small(_sample(64, 96))
     assert out["pred"].shape == (1, 1, 64, 96) and len(out["aligned_rgb"]) == 4

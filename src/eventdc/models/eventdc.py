@@ -317,12 +317,12 @@ PRESETS: dict[str, tuple[str, dict]] = {
                      {"channels": (16, 32, 48, 64), "strides": (2, 2, 2, 2), "stem_stride": 2, "blocks": 1,
                       "head_blocks": 0, "full_resolution_head": False, "head": "residual", "guide_channels": 24,
                       "propagation_steps": 12, "motion_fill": 5, "deskew_max_px": 16, "guide_rays": True}),
-    # eventdc-small has no motion fill yet: its weights and cpu-bench rows predate design round 3.
-    "eventdc-small": ("EventDC, mid-size CPU variant: eventdc-tiny's layout, wider, two blocks per stage "
-                      "(without the motion fill)",
+    # eventdc-small took eventdc-tiny's motion fill, deskew and rays after design round 6, from one
+    # validation run (BENCHMARKS.md, "eventdc-small"); like tiny it needs ``K`` and reads ``sparse_time``.
+    "eventdc-small": ("EventDC, mid-size CPU variant: eventdc-tiny's layout, wider, two blocks per stage",
                       {"channels": (24, 48, 96, 160), "strides": (2, 2, 2, 2), "stem_stride": 2, "blocks": 2,
                        "head_blocks": 0, "full_resolution_head": False, "head": "residual", "guide_channels": 32,
-                       "propagation_steps": 12}),
+                       "propagation_steps": 12, "motion_fill": 5, "deskew_max_px": 16, "guide_rays": True}),
 }
 # eventdc-tiny before cpu-bench v2 (the paper's head at 1/4 resolution, upsampled): the overrides that
 # rebuild it from today's preset, for checkpoints trained then. Checkpoints of cpu-bench v2's tiny,
