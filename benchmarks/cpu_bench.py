@@ -12,7 +12,8 @@
 A run is a method at a budget: ``--steps`` (default: the protocol's) and ``--seed`` (default 0) name
 its folder, ``runs/cpu-bench/METHOD[.stepsN][.seedS]``. Methods are scored with their final
 weights (``last.pt``), not the best validation step: validation only shows convergence.
-Every step resumes: finished runs and result files are skipped, killed runs continue from last.pt.
+Every step resumes: finished runs are skipped, and so are result files not older than their run's
+last.pt (a retrained or copied-in run is scored again); killed runs continue from last.pt.
 """
 
 from __future__ import annotations
@@ -172,7 +173,7 @@ def result_path(run: str, test_set: str, cap: str = "80m") -> Path:
 def _eval_group(item: tuple[tuple[str, ...], str]) -> str:
     """Score ``runs`` on one test set in a subprocess (one core), the set read once for all of them."""
     runs, test_set = item
-    todo = [r for r in runs if not all(result_path(r, test_set, cap).is_file() for cap in CAPS)]
+    todo = [r for r in runs if not scored(r, test_set)]
     if not todo:
         return f"{', '.join(runs)} [{test_set}]: done earlier"
     cmd = [sys.executable, str(Path(__file__).resolve()), "eval-worker", test_set, *todo]
@@ -181,6 +182,16 @@ def _eval_group(item: tuple[tuple[str, ...], str]) -> str:
     if run.returncode:
         raise SystemExit(f"{todo} [{test_set}]: evaluation failed:\n{run.stdout[-3000:]}")
     return run.stdout.strip()
+
+
+def scored(run: str, test_set: str) -> bool:
+    """Whether ``run`` has results on ``test_set`` at every cap that are not older than its final weights:
+    a run retrained, or another run's folder copied in, after its results were written is scored again."""
+    paths = [result_path(run, test_set, cap) for cap in CAPS]
+    if not all(p.is_file() for p in paths):
+        return False
+    weights = checkpoint_of(run)
+    return not weights.is_file() or min(p.stat().st_mtime for p in paths) >= weights.stat().st_mtime
 
 
 def cmd_eval_worker(args) -> None:

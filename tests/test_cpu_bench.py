@@ -68,6 +68,30 @@ def test_groups_balance_the_cost(cpu_bench):
     assert abs(cost(groups[0]) - cost(groups[1])) <= max(cpu_bench.TRAINED.values())
 
 
+def test_results_older_than_the_weights_are_scored_again(cpu_bench, tmp_path, monkeypatch):
+    import os
+
+    monkeypatch.setattr(cpu_bench, "RUNS", tmp_path / "runs")
+    for cap in cpu_bench.CAPS:
+        cpu_bench.result_path("eventdc-tiny", "blur", cap).write_text("{}")
+    assert cpu_bench.scored("eventdc-tiny", "blur")  # no weights here (a clone): the committed results stand
+    weights = cpu_bench.checkpoint_of("eventdc-tiny")
+    weights.parent.mkdir(parents=True)
+    weights.write_bytes(b"weights")
+    results = [cpu_bench.result_path("eventdc-tiny", "blur", cap) for cap in cpu_bench.CAPS]
+    for path in results:
+        os.utime(path, (1000.0, 1000.0))
+    os.utime(weights, (2000.0, 2000.0))  # retrained, or another run copied in, after the scoring
+    assert not cpu_bench.scored("eventdc-tiny", "blur")
+    os.utime(results[0], (3000.0, 3000.0))
+    assert not cpu_bench.scored("eventdc-tiny", "blur")  # every cap must be newer
+    for path in results:
+        os.utime(path, (3000.0, 3000.0))
+    assert cpu_bench.scored("eventdc-tiny", "blur")
+    results[1].unlink()
+    assert not cpu_bench.scored("eventdc-tiny", "blur")
+
+
 def test_eval_skips_runs_still_training(cpu_bench, monkeypatch):
     steps = cpu_bench.protocol_steps("eventdc-tiny")
     assert cpu_bench.run_steps("eventdc-tiny") == steps and cpu_bench.run_steps("cspn-cpu.steps8000.seed1") == 8000
