@@ -495,3 +495,20 @@ def test_mean_fill_is_the_residual_heads_start_and_exports_to_onnx(tmp_path):
     (exported,) = onnxruntime.InferenceSession(str(path), providers=["CPUExecutionProvider"]).run(
         None, {"sparse": x["sparse"].numpy()})
     torch.testing.assert_close(torch.from_numpy(exported), MeanFill()(x["sparse"]), rtol=1e-5, atol=1e-5)
+
+
+def test_fill_level_is_the_first_pyramid_level_with_a_point():
+    from eventdc.models.propagation import fill_level
+
+    sparse = torch.zeros(1, 1, 8, 8)
+    sparse[0, 0, 1, 1] = 5.0
+    level = fill_level(sparse, levels=3)
+    assert level[0, 0, 1, 1] == 0  # the point
+    assert level[0, 0, 0, 0] == 1 and level[0, 0, 1, 0] == 1  # its 2x2 cell
+    assert level[0, 0, 3, 3] == 2 and level[0, 0, 0, 2] == 2  # its 4x4 cell
+    assert level[0, 0, 7, 7] == 3 and level[0, 0, 4, 0] == 3  # the 8x8 top cell
+    assert (fill_level(torch.zeros(1, 1, 8, 8), levels=3) == 4).all()  # no point at all: levels + 1
+    model = build_model("eventdc-tiny", guide_fill_level=True).eval()
+    assert model.guide.conv[0].in_channels == build_model("eventdc-tiny").guide.conv[0].in_channels + 1
+    with torch.no_grad():
+        assert model(_sample(b=1, h=32, w=32))["pred"].shape == (1, 1, 32, 32)

@@ -19,7 +19,7 @@ from eventdc.errors import EventDCError
 from eventdc.models.encoders import BasicBlock, Encoder, effb0_encoder, make_norm, resnet_encoder
 from eventdc.models.fusion import EMA, LDF
 from eventdc.models.heads import GuideStem, ResidualHead, fill_inputs
-from eventdc.models.propagation import FILLS
+from eventdc.models.propagation import FILL_LEVELS, FILLS, fill_level
 from eventdc.models.registry import register_model
 
 BACKBONES = ("resnet", "effb0")
@@ -76,6 +76,9 @@ class EventDCConfig:
     # the input's K), so that a translation-invariant network can tell where the ego's flow points
     # (radially out of the principal point) in a crop (ours; for the deskew).
     guide_rays: bool = False
+    # Residual head: the guidance also sees how far the fill reached for each pixel (fill_level scaled to
+    # [0, 1]; 0 at a point), so that the head knows where it extrapolates into a LiDAR hole (ours; round 8).
+    guide_fill_level: bool = False
     # Ablation switches (the paper's variants i-ix) and the early-fusion control.
     use_events: bool = True
     event_fusion: str = "modulate"  # "early": events as extra RGB-encoder input channels, no EMA/LDF
@@ -98,7 +101,8 @@ class EventDCConfig:
         if self.head not in HEADS:
             raise EventDCError(f"unknown head {self.head!r} (choose from {', '.join(HEADS)})")
         dilations = self.propagation_dilations
-        self.propagation_dilations = (int(dilations),) if isinstance(dilations, int) else tuple(int(d) for d in dilations)
+        dilations = (dilations,) if isinstance(dilations, int) else dilations
+        self.propagation_dilations = tuple(int(d) for d in dilations)
         if not self.propagation_dilations or min(self.propagation_dilations) < 1:
             raise EventDCError(f"propagation_dilations must be positive integers, got {self.propagation_dilations}")
         if self.fill not in FILLS:
@@ -111,7 +115,7 @@ class EventDCConfig:
         for name, values in (("point_fallback", (self.point_fallback,)), ("motion_fill", windows)):
             if not values or any(k < 0 or (k and k % 2 == 0) for k in values) or (len(values) > 1 and 0 in values):
                 raise EventDCError(f"{name} must be 0 or odd window sizes, got {getattr(self, name)}")
-        residual_only = ("misalignment_gate", "point_fallback", "deskew_max_px", "guide_rays")
+        residual_only = ("misalignment_gate", "point_fallback", "deskew_max_px", "guide_rays", "guide_fill_level")
         if any(getattr(self, name) for name in residual_only) and self.head != "residual":
             raise EventDCError(f"{', '.join(residual_only)} need head='residual'")
         if self.fill != "closest" and self.head != "residual":
@@ -175,7 +179,8 @@ class EventDC(nn.Module):
             if strides[0] > 4:
                 raise EventDCError(f"the residual head needs the first stage at stride <= 4, got {strides[0]}")
             # + sparse, validity, fill [, the two ray coordinates]
-            guide_in = 3 + (cfg.event_channels if cfg.use_events else 0) + 3 + (2 if cfg.guide_rays else 0)
+            guide_in = (3 + (cfg.event_channels if cfg.use_events else 0) + 3 + (2 if cfg.guide_rays else 0)
+                        + int(cfg.guide_fill_level))
             self.guide = GuideStem(guide_in, cfg.guide_channels)
             self.residual_head = ResidualHead(chans[0], cfg.guide_channels, cfg.propagation_steps, cfg.lidar_trust,
                                               cfg.misalignment_gate, cfg.point_fallback, cfg.motion_fill,
@@ -253,6 +258,8 @@ class EventDC(nn.Module):
             guide_in = [rgb] + ([events] if cfg.use_events else []) + [s, validity, fill]
             if cfg.guide_rays:
                 guide_in.append(pixel_rays(sample["K"], *rgb.shape[-2:]).to(rgb.dtype))
+            if cfg.guide_fill_level:
+                guide_in.append(fill_level(s) / (FILL_LEVELS + 1))
             guide = self.guide(guide_in)
             times = sample.get("sparse_time")
             if cfg.deskew_max_px and times is None:

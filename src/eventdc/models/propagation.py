@@ -24,9 +24,10 @@ def _reciprocal_or_zero(x: Tensor) -> Tensor:
 
 # How an empty pixel takes its depth from the cells of the pyramid above it (depth_fill).
 FILLS = ("closest", "mean")
+FILL_LEVELS = 5  # pyramid levels of depth_fill: cells up to 32 px wide
 
 
-def depth_fill(sparse: Tensor, kind: str = "closest", levels: int = 5) -> tuple[Tensor, Tensor]:
+def depth_fill(sparse: Tensor, kind: str = "closest", levels: int = FILL_LEVELS) -> tuple[Tensor, Tensor]:
     """Dense depth from sparse depth (B×1×H×W, 0 = none), with no learned weights.
 
     A pyramid of 2x2 cells of the inverse depth, then coarse to fine each empty pixel takes its parent
@@ -62,7 +63,20 @@ def depth_fill(sparse: Tensor, kind: str = "closest", levels: int = 5) -> tuple[
     return _reciprocal_or_zero(filled), has_points
 
 
-def closest_depth_fill(sparse: Tensor, levels: int = 5) -> tuple[Tensor, Tensor]:
+def fill_level(sparse: Tensor, levels: int = FILL_LEVELS) -> Tensor:
+    """How far :func:`depth_fill` reaches for each pixel (B×1×H×W): 0 at a point, k where the pixel's
+    smallest cell with a point is 2^k wide, ``levels + 1`` where even the top cell has none."""
+    occupied = (sparse > 0).to(sparse.dtype)
+    level, H, W = torch.zeros_like(sparse), *sparse.shape[-2:]
+    for k in range(levels + 1):
+        if k:
+            occupied = F.max_pool2d(occupied, 2, ceil_mode=True)
+        empty = 1 - F.interpolate(occupied, scale_factor=float(2 ** k), mode="nearest")[..., :H, :W]
+        level = level + empty
+    return level
+
+
+def closest_depth_fill(sparse: Tensor, levels: int = FILL_LEVELS) -> tuple[Tensor, Tensor]:
     """:func:`depth_fill` with each cell's closest point."""
     return depth_fill(sparse, "closest", levels)
 
