@@ -684,7 +684,7 @@ def cmd_report(args) -> None:
     design = [run for run in design if run not in REFERENCES]
     runs = [*REFERENCES, *design]
     stamp = f"{platform.machine()} CPU ({os.cpu_count()} cores), {datetime.date.today().isoformat()}"
-    lines = [f"Design rounds 2 to 7 (cpu-bench v2's val split, GT to 80 m, final weights): `python benchmarks/design.py "
+    lines = [f"Design rounds 2 to 8 (cpu-bench v2's val split, GT to 80 m, final weights): `python benchmarks/design.py "
              f"report`, {stamp}. RMSE in mm; the first {len(REFERENCES)} rows are cpu-bench runs (eventdc-tiny-v2: "
              f"eventdc-tiny before round 3; eventdc-tiny-motion-last is round 3's preset, eventdc-tiny-deskew-rays "
              f"round 5's, today's). The `-ambiguous` runs (round 4's "
