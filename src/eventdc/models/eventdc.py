@@ -178,7 +178,7 @@ class EventDC(nn.Module):
         if cfg.head == "residual":
             if strides[0] > 4:
                 raise EventDCError(f"the residual head needs the first stage at stride <= 4, got {strides[0]}")
-            # + sparse, validity, fill [, the two ray coordinates]
+            # + sparse, validity, fill [, the two ray coordinates] [, the fill level]
             guide_in = (3 + (cfg.event_channels if cfg.use_events else 0) + 3 + (2 if cfg.guide_rays else 0)
                         + int(cfg.guide_fill_level))
             self.guide = GuideStem(guide_in, cfg.guide_channels)
@@ -325,7 +325,8 @@ PRESETS: dict[str, tuple[str, dict]] = {
                       "head_blocks": 0, "full_resolution_head": False, "head": "residual", "guide_channels": 24,
                       "propagation_steps": 12, "motion_fill": 5, "deskew_max_px": 16, "guide_rays": True}),
     # eventdc-small took eventdc-tiny's motion fill, deskew and rays after design round 6, from one
-    # validation run (BENCHMARKS.md, "Design rounds 6 to 8"); like tiny it needs ``K`` and reads ``sparse_time``.
+    # validation run (BENCHMARKS.md, "Design rounds 6 to 8"); like tiny it needs ``K`` and reads
+    # ``sparse_time``.
     "eventdc-small": ("EventDC, mid-size CPU variant: eventdc-tiny's layout, wider, two blocks per stage",
                       {"channels": (24, 48, 96, 160), "strides": (2, 2, 2, 2), "stem_stride": 2, "blocks": 2,
                        "head_blocks": 0, "full_resolution_head": False, "head": "residual", "guide_channels": 32,
