@@ -86,6 +86,16 @@ def test_failed_parity_writes_no_file(base, tmp_path, capsys, monkeypatch):
     assert "unknown format 'tflite'" in capsys.readouterr().err
 
 
+def _tiny_batch(seed: int) -> dict:
+    """A random 64x64 input for eventdc-tiny: RGB, 10 % LiDAR, events, the points' instants and K."""
+    g = torch.Generator().manual_seed(seed)
+    sparse = (torch.rand(1, 1, 64, 64, generator=g) * 40 + 2) * (torch.rand(1, 1, 64, 64, generator=g) < 0.1)
+    return {"rgb": torch.rand(1, 3, 64, 64, generator=g), "sparse": sparse,
+            "events": torch.randn(1, 5, 64, 64, generator=g),
+            "sparse_time": -0.025 * torch.rand(1, 1, 64, 64, generator=g) * (sparse > 0),
+            "K": torch.tensor([[[64.0, 0.0, 31.5], [0.0, 64.0, 31.5], [0.0, 0.0, 1.0]]])}
+
+
 def test_the_deskew_exports_with_the_points_instants_as_an_input(tmp_path):
     from eventdc.models import build_model
     from eventdc.runtime.onnx import model_to_onnx
@@ -96,12 +106,7 @@ def test_the_deskew_exports_with_the_points_instants_as_an_input(tmp_path):
     with torch.no_grad():  # a velocity that moves points by several pixels, as a trained one does
         head.out.bias[head._velocity_channel] = 2.0
         head.out.bias[head._velocity_channel + 1] = -1.0
-    g = torch.Generator().manual_seed(1)
-    sparse = (torch.rand(1, 1, 64, 64, generator=g) * 40 + 2) * (torch.rand(1, 1, 64, 64, generator=g) < 0.1)
-    batch = {"rgb": torch.rand(1, 3, 64, 64, generator=g), "sparse": sparse,
-             "events": torch.randn(1, 5, 64, 64, generator=g),
-             "sparse_time": -0.025 * torch.rand(1, 1, 64, 64, generator=g) * (sparse > 0),
-             "K": torch.tensor([[[64.0, 0.0, 31.5], [0.0, 64.0, 31.5], [0.0, 0.0, 1.0]]])}
+    batch = _tiny_batch(seed=1)
     model_to_onnx(model, batch, tmp_path / "deskew.onnx")
     session = ort_session(tmp_path / "deskew.onnx")
     assert {i.name for i in session.get_inputs()} == {"rgb", "sparse", "events", "sparse_time", "K"}
@@ -156,12 +161,7 @@ def test_mean_fill_and_dilated_propagation_export(tmp_path):
     model = build_model("eventdc-tiny", fill="mean", propagation_dilations=(1, 2, 4)).eval()
     with torch.no_grad():  # propagation weights that spread, as trained ones do
         model.residual_head.out.weight[-9:].normal_(0, 0.3)
-    g = torch.Generator().manual_seed(2)
-    sparse = (torch.rand(1, 1, 64, 64, generator=g) * 40 + 2) * (torch.rand(1, 1, 64, 64, generator=g) < 0.1)
-    batch = {"rgb": torch.rand(1, 3, 64, 64, generator=g), "sparse": sparse,
-             "events": torch.randn(1, 5, 64, 64, generator=g),
-             "sparse_time": -0.025 * torch.rand(1, 1, 64, 64, generator=g) * (sparse > 0),
-             "K": torch.tensor([[[64.0, 0.0, 31.5], [0.0, 64.0, 31.5], [0.0, 0.0, 1.0]]])}
+    batch = _tiny_batch(seed=2)
     model_to_onnx(model, batch, tmp_path / "options.onnx")
     session = ort_session(tmp_path / "options.onnx")
     with torch.no_grad():
