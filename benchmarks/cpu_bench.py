@@ -261,6 +261,15 @@ def _rmse(run: str, region: str = HEADLINE[0], test_set: str = HEADLINE[1], cap:
     return (_results(run, test_set, cap) or {}).get(region, {}).get("rmse_mm", float("inf"))
 
 
+def baseline_run(method: str, suffix: str, test_set: str) -> str:
+    """The run of baseline ``method`` that eventdc-tiny's run of ``suffix`` (budget and seed, e.g.
+    ``.steps4000.seed1``) is compared with: the baseline's own run of that seed where it has one scored
+    on ``test_set``, else its seed 0 at that budget."""
+    if _rmse(method + suffix, test_set=test_set) < float("inf"):
+        return method + suffix
+    return method + suffix.split(".seed")[0]
+
+
 def best_non_learned() -> str:
     return min(NON_LEARNED, key=_rmse)
 
@@ -429,17 +438,19 @@ def cmd_report(args) -> None:
             lines.append(f"| {suffix or 'common'} | " + " | ".join(_paired(tiny, twin, reg, t) for t in TEST_SETS
                                                                 for reg in ("lidar_fov_dynamic", "dynamic")) + " |")
         lines += ["", "### eventdc-tiny against the best RGB-D baseline of each region at the same budget "
-                  "(RMSE, mm; positive = eventdc-tiny is better; the baselines have seed 0 only, and at a longer "
-                  "budget only those trained at it)", "",
+                  "(RMSE, mm; positive = eventdc-tiny is better; each baseline's run of the same seed where it has "
+                  "one, else its seed 0, and at a longer budget only those trained at it)", "",
                   "| budget | test set | " + " | ".join(("lidar_fov", "lidar_fov_dynamic", "dynamic")) + " |", "|---|---|---|---|---|"]
         for suffix in pairs:
             budget = suffix.split(".seed")[0]
             for t in TEST_SETS:
                 cells = []
+                runs_of = {m: baseline_run(m, suffix, t) for m in BASELINES}
                 for reg in ("lidar_fov", "lidar_fov_dynamic", "dynamic"):
-                    best = min(BASELINES, key=lambda m: _rmse(m + budget, reg, t))
-                    cells.append(f"{best}: " + _paired("eventdc-tiny" + suffix, best + budget, reg, t)
-                                 if _rmse(best + budget, reg, t) < float("inf") else "-")
+                    best = min(BASELINES, key=lambda m: _rmse(runs_of[m], reg, t))
+                    label = runs_of[best] if runs_of[best] != best + budget else best
+                    cells.append(f"{label}: " + _paired("eventdc-tiny" + suffix, runs_of[best], reg, t)
+                                 if _rmse(runs_of[best], reg, t) < float("inf") else "-")
                 lines.append(f"| {suffix or 'common'} | {t} | " + " | ".join(cells) + " |")
         lines.append("")
     text = "\n".join(lines) + "\n"

@@ -611,6 +611,101 @@ def _fov_anatomy(name: str) -> dict:
     return result
 
 
+# Round 9: the static lidar_fov pixels farther than 3 px from any LiDAR point (FOV_BANDS' last band), by
+# rows below the top of lidar_fov, and the errors that carry their squared error.
+FAR_ROWS = 20
+FAR_ERRORS_M = (5.0, 10.0, 20.0)
+
+
+def _far_pixels(name: str) -> dict:
+    """Round 9: where a shipped model's error on the static lidar_fov pixels farther than 3 px from any
+    LiDAR point lies (val split): within FAR_ROWS rows of the top of lidar_fov or below, and how much of
+    it is in errors above FAR_ERRORS_M; cached as ``RESULTS/shipped-NAME.far-pixels.json`` with the
+    weights' sha256."""
+    import cv2
+    import torch
+
+    from eventdc.metrics import lidar_fov_mask, write_json
+    from eventdc.pretrained import pretrained_path, read_index
+    from eventdc.runtime.scoring import load_method, quantize_depth
+
+    cached = RESULTS / f"shipped-{name}.far-pixels.json"
+    if cached.is_file():
+        return json.loads(cached.read_text())
+    method = load_method(str(pretrained_path(name)))
+    errors, top_rows, model = [], [], method.model.eval()
+    with torch.no_grad():
+        for item in _decoded_val(str(DATA), json.dumps(method.data_config, sort_keys=True)):
+            pred = quantize_depth(model(_batch(item))["pred"][0, 0].numpy())
+            gt, sparse = item["gt"][0].numpy(), quantize_depth(item["sparse"][0].numpy())
+            fov = lidar_fov_mask(sparse)
+            if fov is None:
+                continue
+            static = fov & (gt > 0) & (gt <= MAX_DEPTH_M) & (item["motion"][0].numpy() == 0)
+            distance = cv2.distanceTransform((sparse == 0).astype(np.uint8), cv2.DIST_L2, cv2.DIST_MASK_PRECISE)
+            far = static & (distance > FOV_BANDS["farther than 3 px"][0])
+            rows = np.arange(gt.shape[0])[:, None] - int(np.argmax(fov.any(1)))
+            errors.append((pred - gt)[far])
+            top_rows.append(np.broadcast_to(rows < FAR_ROWS, gt.shape)[far])
+    error, top = np.concatenate(errors), np.concatenate(top_rows)
+    squared = error ** 2
+    result = {"sha256": read_index()[name]["sha256"], "rmse_mm": float(np.sqrt(squared.mean())) * 1000,
+              "bias_mm": float(error.mean()) * 1000, "top_pixel_share": float(top.mean()),
+              "top_sse_share": float(squared[top].sum() / squared.sum()),
+              "errors": {f"{t:g}": {"pixel_share": float((np.abs(error) > t).mean()),
+                                    "sse_share": float(squared[np.abs(error) > t].sum() / squared.sum())}
+                         for t in FAR_ERRORS_M}}
+    write_json(cached, result)
+    return result
+
+
+# Rounds 6 to 11: candidates against round 5's preset (its design runs, seeds 0 and 1), judged
+# by a rule written down before each round's runs (docs/benchmark.md, "How the design was chosen").
+PRESET_RUNS = ("eventdc-tiny-deskew-rays", "eventdc-tiny-deskew-rays.seed1")
+CANDIDATES = {"eventdc-tiny-deskew-rays-mean-fill": 6, "eventdc-tiny-deskew-rays-no-ldf": 6,
+              "eventdc-tiny-deskew-rays-w03": 6, "eventdc-tiny-deskew-rays-reach": 7,
+              "eventdc-tiny-deskew-rays-fill-level": 8, "eventdc-tiny-deskew-rays-body": 9,
+              "eventdc-tiny-deskew-rays-integrate": 10, "eventdc-tiny-deskew-rays-body-integrate": 11}
+JUDGED = ("lidar_fov", "lidar_fov_dynamic", "dynamic")
+
+
+def verdict(change: dict[str, float]) -> str:
+    """The rounds' rule on a candidate's mean change against the preset (fractions, + = worse): (a) better on
+    lidar_fov and at most 1 % worse on both moving regions, or (b) at least 3 % better on both moving
+    regions and at most 1 % worse on lidar_fov."""
+    moving = (change["lidar_fov_dynamic"], change["dynamic"])
+    if change["lidar_fov"] < 0 and max(moving) <= 0.01:
+        return "adopt (a)"
+    if max(moving) <= -0.03 and change["lidar_fov"] <= 0.01:
+        return "adopt (b)"
+    return "no"
+
+
+def _candidate_rows() -> list[str]:
+    """The candidates table: each seed's val RMSE and the mean's change against the preset, with the verdict."""
+    def last(run: str) -> dict | None:
+        history = _history(run)
+        return {r: history[-1][f"{r}/rmse_mm"] for r in REGIONS} if history else None
+
+    preset = [last(run) for run in PRESET_RUNS]
+    rows = []
+    for name, round_ in [(PRESET_RUNS[0], 5), *CANDIDATES.items()]:
+        seeds = [last(name), last(f"{name}.seed1")]
+        if seeds[0] is None:
+            continue
+        cells = [" / ".join(f"{s[r]:.0f}" for s in seeds if s) for r in REGIONS]
+        if name == PRESET_RUNS[0]:
+            judged, rule = "-", "-"
+        elif seeds[1] is None:
+            judged, rule = "seed 0 only", "no (seed 0 worse than both preset seeds)"
+        else:
+            change = {r: (seeds[0][r] + seeds[1][r]) / (preset[0][r] + preset[1][r]) - 1 for r in REGIONS}
+            judged = " / ".join(f"{change[r] * 100:+.1f} %" for r in JUDGED)
+            rule = verdict(change)
+        rows.append(f"| {round_} | {name} | " + " | ".join(cells) + f" | {judged} | {rule} |")
+    return rows
+
+
 def _fill_quality() -> dict:
     """Round 6: val RMSE by region of the residual head's weight-free fills themselves (no network), cached
     as ``RESULTS/fills.json``: how far each start is from the GT before any correction."""
@@ -684,7 +779,7 @@ def cmd_report(args) -> None:
     design = [run for run in design if run not in REFERENCES]
     runs = [*REFERENCES, *design]
     stamp = f"{platform.machine()} CPU ({os.cpu_count()} cores), {datetime.date.today().isoformat()}"
-    lines = [f"Design rounds 2 to 8 (cpu-bench v2's val split, GT to 80 m, final weights): `python benchmarks/design.py "
+    lines = [f"Design rounds 2 to 11 (cpu-bench v2's val split, GT to 80 m, final weights): `python benchmarks/design.py "
              f"report`, {stamp}. RMSE in mm; the first {len(REFERENCES)} rows are cpu-bench runs (eventdc-tiny-v2: "
              f"eventdc-tiny before round 3; eventdc-tiny-motion-last is round 3's preset, eventdc-tiny-deskew-rays "
              f"round 5's, today's). The `-ambiguous` runs (round 4's "
@@ -836,6 +931,25 @@ def cmd_report(args) -> None:
             cells = [f"{b['pixel_share'] * 100:.1f} % / {b['sse_share'] * 100:.1f} % / {b['rmse_mm']:.0f}"
                      for b in res["bands"].values()]
             lines.append(f"| {name} ({res['sha256'][:8]}) | {res['static_rmse_mm']:.0f} | " + " | ".join(cells) + " |")
+    lines += ["", "Rounds 6 to 11: candidates (one change each; round 11 is rounds 9 and 10 together) against round 5's preset, val RMSE in mm of seeds 0 / 1 (2000 "
+              "steps) and the change of their mean against the preset's; the rule: adopt if (a) better on lidar_fov "
+              "and at most 1 % worse on lidar_fov_dynamic and dynamic, or (b) at least 3 % better on both and at most "
+              "1 % worse on lidar_fov.", "",
+              "| round | run | " + " | ".join(REGIONS) + " | mean against the preset (" + " / ".join(JUDGED)
+              + ") | rule |", "|" + "---|" * (4 + len(REGIONS)), *_candidate_rows()]
+    if DATA.is_dir() or all((RESULTS / f"shipped-{n}.far-pixels.json").is_file() for n in FOV_DIAGNOSED):
+        far = {name: _far_pixels(name) for name in FOV_DIAGNOSED}
+        lines += ["", f"Round 9. The static lidar_fov pixels farther than 3 px from any LiDAR point (val split, shipped "
+                  f"weights): their RMSE and mean error (bias), the share of them (pixels / squared error) within "
+                  f"{FAR_ROWS} rows of the top of lidar_fov, and the share off by more than "
+                  + ", ".join(f"{t:g}" for t in FAR_ERRORS_M) + " m.", "",
+                  f"| model | RMSE (mm) | bias (mm) | top {FAR_ROWS} rows | "
+                  + " | ".join(f"error > {t:g} m" for t in FAR_ERRORS_M) + " |", "|" + "---|" * (4 + len(FAR_ERRORS_M))]
+        for name, res in far.items():
+            cells = [f"{e['pixel_share'] * 100:.1f} % / {e['sse_share'] * 100:.0f} %" for e in res["errors"].values()]
+            lines.append(f"| {name} ({res['sha256'][:8]}) | {res['rmse_mm']:.0f} | {res['bias_mm']:+.0f} | "
+                         f"{res['top_pixel_share'] * 100:.0f} % / {res['top_sse_share'] * 100:.0f} % | "
+                         + " | ".join(cells) + " |")
     text = "\n".join(lines) + "\n"
     write_text(RUNS / "report.md", text)
     print(text)

@@ -21,6 +21,7 @@ from eventdc.losses import build_loss
 from eventdc.metrics import MetricAccumulator
 from eventdc.models import build_model, list_models
 from eventdc.models.baselines import cspn, dyspn, interpolation, ipbasic, lpnet, nlspn, ognidc, rignet
+from eventdc.models.propagation import gradient_adjoint, image_gradient
 
 LEARNED = ["s2d", "cspn", "nlspn", "dyspn", "fusionnet", "rignet", "ognidc", "lpnet", "signet"]
 NON_LEARNED = ["nearest", "linear", "ipbasic", "ipbasic-extrapolate"]
@@ -323,9 +324,9 @@ def test_a_baseline_trains_and_evaluates_from_its_checkpoint(tmp_path_factory, t
 def test_ognidc_gradient_adjoint_is_exact():
     torch.manual_seed(6)
     d, gx, gy = torch.randn(2, 1, 7, 9), torch.randn(2, 1, 7, 9), torch.randn(2, 1, 7, 9)
-    dx, dy = ognidc.image_gradient(d)
+    dx, dy = image_gradient(d)
     lhs = (dx * gx).sum() + (dy * gy).sum()
-    assert float(lhs) == pytest.approx(float((d * ognidc.gradient_adjoint(gx, gy)).sum()), abs=1e-4)
+    assert float(lhs) == pytest.approx(float((d * gradient_adjoint(gx, gy)).sum()), abs=1e-4)
 
 
 def test_ognidc_integration_recovers_depth_from_its_exact_gradients():
@@ -333,7 +334,7 @@ def test_ognidc_integration_recovers_depth_from_its_exact_gradients():
     depth = (torch.randn(2, 1, 12, 14, dtype=torch.float64).cumsum(-1).cumsum(-2) * 0.1 + 10)
     sparse = depth * (torch.rand_like(depth) < 0.05)
     sparse[:, :, 3, 3] = depth[:, :, 3, 3]  # at least one anchor per image
-    gx, gy = ognidc.image_gradient(depth)
+    gx, gy = image_gradient(depth)
     got = ognidc.integrate_depth(gx, gy, sparse, torch.zeros_like(depth), steps=400)
     torch.testing.assert_close(got, depth, rtol=0, atol=1e-6)
     # Few steps from a warm start already close the gap, and the solve is differentiable.

@@ -92,6 +92,20 @@ def test_results_older_than_the_weights_are_scored_again(cpu_bench, tmp_path, mo
     assert not cpu_bench.scored("eventdc-tiny", "blur")
 
 
+def test_a_baseline_is_compared_in_its_own_seed_where_it_has_one(cpu_bench):
+    def score(run, test_set="blur"):
+        cpu_bench.result_path(run, test_set).write_text(json.dumps({"lidar_fov": {"rmse_mm": 1.0}}))
+
+    for run in ("ognidc-cpu", "ognidc-cpu.seed1", "ognidc-cpu.steps4000", "cspn-cpu"):
+        score(run)
+    score("cspn-cpu.seed1", "fresh")  # scored on another set only
+    assert cpu_bench.baseline_run("ognidc-cpu", "", "blur") == "ognidc-cpu"
+    assert cpu_bench.baseline_run("ognidc-cpu", ".seed1", "blur") == "ognidc-cpu.seed1"
+    assert cpu_bench.baseline_run("ognidc-cpu", ".steps4000.seed1", "blur") == "ognidc-cpu.steps4000"
+    assert cpu_bench.baseline_run("cspn-cpu", ".seed1", "blur") == "cspn-cpu"
+    assert cpu_bench.baseline_run("cspn-cpu", ".seed1", "fresh") == "cspn-cpu.seed1"
+
+
 def test_eval_skips_runs_still_training(cpu_bench, monkeypatch):
     steps = cpu_bench.protocol_steps("eventdc-tiny")
     assert cpu_bench.run_steps("eventdc-tiny") == steps and cpu_bench.run_steps("cspn-cpu.steps8000.seed1") == 8000

@@ -50,3 +50,20 @@ def test_design_configs_build_and_train_on_the_benchmark_data(design):
         assert cfg["out_dir"] == f"runs/design/{name}"
         build_model(cfg["model"]["name"], **cfg["model"].get("overrides", {}))
         build_loss(cfg["loss"])
+
+
+def test_the_rounds_rule_on_its_edges(design):
+    """Rounds 6 to 11's rule: (a) better on lidar_fov, moving regions at most 1 % worse; (b) both moving
+    regions at least 3 % better, lidar_fov at most 1 % worse; anything else is not adopted."""
+    def change(fov, lfd, dyn):
+        return {"lidar_fov": fov, "lidar_fov_dynamic": lfd, "dynamic": dyn}
+
+    assert design.verdict(change(-0.001, 0.01, 0.0)) == "adopt (a)"
+    assert design.verdict(change(-0.001, 0.0101, 0.0)) == "no"
+    assert design.verdict(change(0.0, 0.0, 0.0)) == "no"  # level on lidar_fov is not better
+    assert design.verdict(change(0.01, -0.03, -0.05)) == "adopt (b)"
+    assert design.verdict(change(0.0101, -0.05, -0.05)) == "no"
+    assert design.verdict(change(0.013, -0.042, -0.027)) == "no"  # round 10: dynamic short of 3 %
+    assert design.verdict(change(-0.006, 0.042, 0.055)) == "no"  # round 9: moving objects worse
+    assert all(round_ >= 6 for round_ in design.CANDIDATES.values())
+    assert set(design.CANDIDATES) <= set(design.variants())  # every candidate has its config

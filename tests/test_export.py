@@ -167,3 +167,21 @@ def test_mean_fill_and_dilated_propagation_export(tmp_path):
     with torch.no_grad():
         expected = model(batch)["pred"].numpy()
     np.testing.assert_allclose(session.run(None, ort_feeds(session, batch))[0], expected, rtol=1e-4, atol=1e-4)
+
+
+def test_depth_integration_and_deeper_head_export(tmp_path):
+    from eventdc.models import build_model
+    from eventdc.runtime.onnx import model_to_onnx
+
+    torch.manual_seed(0)
+    model = build_model("eventdc-tiny", integration_steps=4, residual_blocks=1).eval()
+    head = model.residual_head
+    with torch.no_grad():  # gradients and weights that move the depth, as trained ones do
+        k = head._integration_channel
+        head.out.weight[k:k + 3].normal_(0, 0.3)
+    batch = _tiny_batch(seed=3)
+    model_to_onnx(model, batch, tmp_path / "integrate.onnx")
+    session = ort_session(tmp_path / "integrate.onnx")
+    with torch.no_grad():
+        expected = model(batch)["pred"].numpy()
+    np.testing.assert_allclose(session.run(None, ort_feeds(session, batch))[0], expected, rtol=1e-4, atol=1e-4)

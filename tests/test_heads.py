@@ -5,6 +5,7 @@ from __future__ import annotations
 import pytest
 import torch
 
+from eventdc.errors import EventDCError
 from eventdc.models import build_model
 from eventdc.models.fusion import LDF
 from eventdc.models.propagation import closest_depth_fill, convex_propagate, depth_fill, neighbours_3x3
@@ -512,3 +513,79 @@ def test_fill_level_is_the_first_pyramid_level_with_a_point():
     assert model.guide.conv[0].in_channels == build_model("eventdc-tiny").guide.conv[0].in_channels + 1
     with torch.no_grad():
         assert model(_sample(b=1, h=32, w=32))["pred"].shape == (1, 1, 32, 32)
+
+
+def test_residual_blocks_deepen_the_head_and_start_as_without():
+    """``residual_blocks`` adds basic blocks at H/2; the head's output conv starts at zero, so at
+    initialisation the prediction is the one-conv head's: the fill with the LiDAR kept."""
+    torch.manual_seed(0)
+    deeper = build_model("eventdc-tiny", residual_blocks=2).eval()
+    plain = build_model("eventdc-tiny").eval()
+    blocks = [m for m in deeper.residual_head.body if m.__class__.__name__ == "BasicBlock"]
+    assert len(blocks) == 2 and len(plain.residual_head.body) == 2
+    # Everything the plain model has loads into the deeper one under the same names (old checkpoints).
+    missing, unexpected = deeper.load_state_dict(plain.state_dict(), strict=False)
+    assert not unexpected and missing and all(k.startswith("residual_head.body.") for k in missing)
+    sample = _sample(b=1, h=32, w=32)
+    with torch.no_grad():
+        torch.testing.assert_close(deeper(sample)["pred"], plain(sample)["pred"])
+        # Once the output conv has learned something, the blocks change what reaches it.
+        weight = torch.randn_like(plain.residual_head.out.weight) * 0.1
+        for model in (deeper, plain):
+            model.residual_head.out.weight.copy_(weight)
+        assert (deeper(sample)["pred"] - plain(sample)["pred"]).abs().max() > 1e-3
+    with pytest.raises(EventDCError, match="residual_blocks"):
+        build_model("eventdc-tiny", residual_blocks=-1)
+    with pytest.raises(EventDCError, match="residual_blocks"):
+        build_model("eventdc-quarter", residual_blocks=1)  # the paper's head has no such body
+
+
+def test_integration_with_pixel_weights_closed_form():
+    """With the exact gradients of a depth T, T is the minimiser for any anchor weights when the anchor
+    is T; with weight 0 only the gradients count (T up to the initial's offset); and each image's solve
+    is its own (a batch of two equals each alone)."""
+    from eventdc.models.propagation import image_gradient, integrate_gradients
+
+    torch.manual_seed(11)
+    target = torch.randn(2, 1, 10, 12, dtype=torch.float64).cumsum(-1).cumsum(-2) * 0.1 + 5
+    gx, gy = image_gradient(target)
+    weight = torch.rand_like(target) * (torch.rand_like(target) < 0.3)
+    got = integrate_gradients(gx, gy, target, weight, torch.zeros_like(target), steps=300)
+    torch.testing.assert_close(got, target, rtol=0, atol=1e-6)
+    # No anchor at all: the constant offset is the initial's (CG keeps the mean of an all-constant start's residual).
+    free = integrate_gradients(gx, gy, target, torch.zeros_like(target), target + 3.0, steps=300)
+    torch.testing.assert_close(free, target + 3.0, rtol=0, atol=1e-6)
+    one = integrate_gradients(gx[:1], gy[:1], target[:1], weight[:1], torch.zeros_like(target[:1]), steps=7)
+    both = integrate_gradients(gx, gy, target, weight, torch.zeros_like(target), steps=7)
+    torch.testing.assert_close(both[:1], one)
+
+
+def test_depth_integration_in_the_head_starts_as_a_mild_smoothing():
+    torch.manual_seed(0)
+    model = build_model("eventdc-tiny", integration_steps=10).eval()
+    plain = build_model("eventdc-tiny").eval()
+    head = model.residual_head
+    assert head.n_out == plain.residual_head.n_out + 3
+    k = head._integration_channel
+    assert head.out.bias[k] == 0 and head.out.bias[k + 1] == 0 and head.out.bias[k + 2] == 3.0
+    # The same weights where the two heads share channels: the only difference is the integration.
+    state = plain.state_dict()
+    for name in ("residual_head.out.weight", "residual_head.out.bias"):
+        mine = model.state_dict()[name].clone()
+        keep = [i for i in range(head.n_out) if not k <= i < k + 3]
+        if name.endswith("weight"):
+            mine[:, keep] = state[name]
+        else:
+            mine[keep] = state[name]
+        state = {**state, name: mine}
+    model.load_state_dict(state)
+    # LiDAR on a smooth surface (a ramp from 5 to 20 m), as real scenes mostly are.
+    sample = _sample(b=1, h=32, w=32)
+    ramp = torch.linspace(5.0, 20.0, 32).view(1, 1, 32, 1).expand(1, 1, 32, 32)
+    sample["sparse"] = ramp * (sample["sparse"] > 0)
+    with torch.no_grad():
+        smooth, sharp = model(sample)["pred"], plain(sample)["pred"]
+    change = ((smooth - sharp).abs().mean() / sharp.abs().mean()).item()
+    assert 0 < change < 0.02
+    with pytest.raises(EventDCError, match="integration_steps"):
+        build_model("eventdc-tiny", integration_steps=-1)

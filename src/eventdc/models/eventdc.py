@@ -50,7 +50,13 @@ class EventDCConfig:
     # (each cell's closest point) or "mean" (the mean inverse depth of its points).
     fill: str = "closest"
     guide_channels: int = 16  # residual head: width of its guidance (at H/2, from the full-resolution input)
+    # Residual head: basic blocks of its width at H/2 after its first conv, where the decoder's context
+    # meets the full-resolution guidance (ours; 0: one conv, as the CPU presets; docs/model.md).
+    residual_blocks: int = 0
     propagation_steps: int = 0  # residual head: convex propagation steps after the replacement
+    # Residual head: n > 0 integrates predicted depth gradients after the propagation (OGNI-DC's depth
+    # integration, n conjugate-gradient steps, anchored to the depth so far by a learned weight; ours here).
+    integration_steps: int = 0
     # Residual head: step i's neighbours lie propagation_dilations[i % len] px away (ours; (1,) = 3x3 steps).
     propagation_dilations: tuple[int, ...] = (1,)
     lidar_trust: bool = True  # residual head: learn how much to trust each LiDAR point (False: keep all)
@@ -115,16 +121,19 @@ class EventDCConfig:
         for name, values in (("point_fallback", (self.point_fallback,)), ("motion_fill", windows)):
             if not values or any(k < 0 or (k and k % 2 == 0) for k in values) or (len(values) > 1 and 0 in values):
                 raise EventDCError(f"{name} must be 0 or odd window sizes, got {getattr(self, name)}")
-        residual_only = ("misalignment_gate", "point_fallback", "deskew_max_px", "guide_rays", "guide_fill_level")
+        residual_only = ("misalignment_gate", "point_fallback", "deskew_max_px", "guide_rays", "guide_fill_level",
+                         "residual_blocks", "integration_steps")
         if any(getattr(self, name) for name in residual_only) and self.head != "residual":
             raise EventDCError(f"{', '.join(residual_only)} need head='residual'")
         if self.fill != "closest" and self.head != "residual":
             raise EventDCError(f"fill={self.fill!r} needs head='residual' (the paper's head has no fill)")
         if not (self.deskew_max_px >= 0 and self.deskew_max_px < float("inf")):
             raise EventDCError(f"deskew_max_px must be a finite number >= 0, got {self.deskew_max_px}")
-        if self.head == "residual" and (self.guide_channels < 1 or self.propagation_steps < 0):
-            raise EventDCError(f"residual head needs guide_channels >= 1 and propagation_steps >= 0, got "
-                               f"{self.guide_channels} and {self.propagation_steps}")
+        if self.head == "residual" and (self.guide_channels < 1 or min(self.propagation_steps, self.residual_blocks,
+                                                                       self.integration_steps) < 0):
+            raise EventDCError(f"residual head needs guide_channels >= 1 and propagation_steps, residual_blocks, "
+                               f"integration_steps >= 0, got {self.guide_channels}, {self.propagation_steps}, "
+                               f"{self.residual_blocks}, {self.integration_steps}")
         if self.event_fusion == "early" and (self.ema or self.ldf):
             raise EventDCError("event_fusion='early' is the control without EMA/LDF: set ema=False, ldf=False")
         return self
@@ -184,7 +193,8 @@ class EventDC(nn.Module):
             self.guide = GuideStem(guide_in, cfg.guide_channels)
             self.residual_head = ResidualHead(chans[0], cfg.guide_channels, cfg.propagation_steps, cfg.lidar_trust,
                                               cfg.misalignment_gate, cfg.point_fallback, cfg.motion_fill,
-                                              cfg.deskew_max_px, cfg.fill, cfg.propagation_dilations)
+                                              cfg.deskew_max_px, cfg.fill, cfg.propagation_dilations,
+                                              cfg.residual_blocks, norm, cfg.integration_steps)
         else:
             n_up = _log2(strides[0]) if cfg.full_resolution_head else 0
             self.to_full = nn.ModuleList(_upsample(chans[0], chans[0], norm, 2) for _ in range(n_up))
@@ -325,7 +335,7 @@ PRESETS: dict[str, tuple[str, dict]] = {
                       "head_blocks": 0, "full_resolution_head": False, "head": "residual", "guide_channels": 24,
                       "propagation_steps": 12, "motion_fill": 5, "deskew_max_px": 16, "guide_rays": True}),
     # eventdc-small took eventdc-tiny's motion fill, deskew and rays after design round 6, from one
-    # validation run (BENCHMARKS.md, "Design rounds 6 to 8"); like tiny it needs ``K`` and reads
+    # validation run (BENCHMARKS.md, "Design rounds 6 to 11"); like tiny it needs ``K`` and reads
     # ``sparse_time``.
     "eventdc-small": ("EventDC, mid-size CPU variant: eventdc-tiny's layout, wider, two blocks per stage",
                       {"channels": (24, 48, 96, 160), "strides": (2, 2, 2, 2), "stem_stride": 2, "blocks": 2,

@@ -15,8 +15,9 @@ import torch
 import torch.nn.functional as F
 from torch import Tensor, nn
 
+from eventdc.models.encoders import BasicBlock, make_norm
 from eventdc.models.propagation import (channel_softmax, closest_in_window, convex_propagate, depth_fill,
-                                        move_points)
+                                        integrate_gradients, move_points)
 from eventdc.ops.dispatch import tracing
 
 # Initial trust in a LiDAR point: sigmoid(3) = 0.95, so measured points start (almost) kept.
@@ -30,6 +31,9 @@ MISALIGNMENT_INIT = -4.0
 MOVING_INIT = -3.0
 # The deskew's image velocity is predicted in px per 10 ms (the sweep crosses the image in about 25 ms).
 DESKEW_VELOCITY_UNIT_S = 0.01
+# Initial pull of the depth integration towards the propagated depth (softplus logit: weight 3.05,
+# against the gradient term's 4 neighbour differences per pixel), so that it starts as a mild smoothing.
+INTEGRATION_WEIGHT_INIT = 3.0
 MAX_LOG_CORRECTION = 4.0  # |log(depth / fill)| at most this (a factor of e^4 = 55)
 MIN_DEPTH_UNITS = 1e-4  # floor of the output, in network units: strictly positive depth
 
@@ -114,6 +118,10 @@ class ResidualHead(nn.Module):
     rule: on cpu-bench v2 the lowest moving-object error and the highest elsewhere; docs/model.md).
     ``motion_fill=(k1, k2, ...)`` blends instead a per-pixel softmax mixture of the windows' closest
     points (one more logit per window), so that the window can grow with how far the object moved.
+    ``integration_steps=n > 0`` adds, after the propagation, OGNI-DC's depth integration: n conjugate-
+    gradient steps towards the depth whose gradients are the head's predicted (g_x, g_y), pulled towards
+    the depth so far by a learned per-pixel weight (ours in this head; docs/model.md).
+    ``blocks=n > 0`` deepens the head by n basic blocks at H/2 (``norm`` builds their normalisation).
     ``deskew_max_px=m > 0`` adds a per-pixel image velocity; each LiDAR point moves by it times the
     time from its capture to the image (``sparse_time``), at most ``m`` px (a smooth bound), to where
     its surface is at the image instant, before the replacement, the propagation anchors and the
@@ -123,26 +131,30 @@ class ResidualHead(nn.Module):
     def __init__(self, decoder_channels: int, guide_channels: int, propagation_steps: int = 0,
                  lidar_trust: bool = True, misalignment_gate: float = 0.0, point_fallback: int = 0,
                  motion_fill: int | tuple[int, ...] = 0, deskew_max_px: float = 0.0, fill: str = "closest",
-                 propagation_dilations: tuple[int, ...] = (1,)):
+                 propagation_dilations: tuple[int, ...] = (1,), blocks: int = 0, norm=None,
+                 integration_steps: int = 0):
         super().__init__()
         self.propagation_dilations = tuple(int(d) for d in propagation_dilations)
         self.fill = fill  # depth_fill's kind, to refill after the misalignment gate
         self.deskew_max_px = float(deskew_max_px)
         g = guide_channels
         self.propagation_steps = int(propagation_steps)
+        self.integration_steps = int(integration_steps)
         self.lidar_trust = bool(lidar_trust)
         self.misalignment_gate = float(misalignment_gate)
         self.point_fallback = int(point_fallback)
         windows = tuple(motion_fill) if isinstance(motion_fill, (list, tuple)) else (int(motion_fill),)
         self.motion_windows = tuple(int(k) for k in windows if k)
         # Channels: correction, [trust], [misalignment], [moving, window logits if several], [2 velocity],
-        # [9 propagation logits].
+        # [2 depth gradients, integration weight], [9 propagation logits].
         n_windows = len(self.motion_windows)
         self.n_out = (1 + int(self.lidar_trust) + int(self.misalignment_gate > 0) + int(n_windows > 0)
                       + (n_windows if n_windows > 1 else 0) + (2 if self.deskew_max_px > 0 else 0)
-                      + (9 if self.propagation_steps else 0))
+                      + (3 if self.integration_steps else 0) + (9 if self.propagation_steps else 0))
         self.lateral = nn.Conv2d(decoder_channels, g, 1)
-        self.body = nn.Sequential(nn.Conv2d(g, g, 3, padding=1), nn.ReLU(inplace=True))
+        norm = norm or make_norm("batch")
+        self.body = nn.Sequential(nn.Conv2d(g, g, 3, padding=1), nn.ReLU(inplace=True),
+                                  *(BasicBlock(g, g, 1, norm) for _ in range(int(blocks))))
         # Per full-resolution pixel from its 2x2 neighbourhood of H/2 cells (a 4x4 stride-2 transposed
         # conv: the depth-to-space of a 2x2 conv, in one op).
         self.out = nn.ConvTranspose2d(g, self.n_out, 4, 2, 1)
@@ -157,6 +169,8 @@ class ResidualHead(nn.Module):
                 self.out.bias[self._moving_channel] = MOVING_INIT
             if self.propagation_steps:
                 self.out.bias[-9] = CENTRE_LOGIT_INIT
+            if self.integration_steps:
+                self.out.bias[self._integration_channel + 2] = INTEGRATION_WEIGHT_INIT
 
     @property
     def motion_fill(self) -> bool:
@@ -170,6 +184,10 @@ class ResidualHead(nn.Module):
     def _velocity_channel(self) -> int:
         n_windows = len(self.motion_windows)
         return self._moving_channel + int(n_windows > 0) + (n_windows if n_windows > 1 else 0)
+
+    @property
+    def _integration_channel(self) -> int:
+        return self._velocity_channel + (2 if self.deskew_max_px > 0 else 0)
 
     def forward(self, decoded: Tensor, guide: Tensor, sparse: Tensor, fill: Tensor,
                 has_points: Tensor, sparse_time: Tensor | None = None) -> dict[str, Tensor]:
@@ -206,6 +224,13 @@ class ResidualHead(nn.Module):
         if self.propagation_steps:
             depth = convex_propagate(initial, out[:, -9:], self.propagation_steps, sparse, trust,
                                      self.propagation_dilations)
+        if self.integration_steps:
+            # OGNI-DC's integration of predicted depth gradients, anchored to the depth so far by a learned
+            # per-pixel weight: between LiDAR rows a surface's depth follows its gradients, not a fill's cells.
+            k = self._integration_channel
+            weight = F.softplus(out[:, k + 2:k + 3])
+            depth = integrate_gradients(out[:, k:k + 1], out[:, k + 1:k + 2], depth, weight, depth,
+                                        self.integration_steps)
         if self.motion_fill:
             # Last, so that neither the correction nor the propagation spreads a moving object's
             # background returns back over it. A pixel without a point in its window keeps its depth.

@@ -1,5 +1,6 @@
 """Depth operations without weights that models share: the 3x3 neighbourhood, a closest-depth fill,
-and convex spatial propagation. All of them trace to ONNX (pooling, nearest upsampling, unfold)."""
+convex spatial propagation and OGNI-DC's depth integration. All of them trace to ONNX (pooling,
+nearest upsampling, unfold, slices)."""
 
 from __future__ import annotations
 
@@ -171,3 +172,50 @@ def convex_propagate(initial: Tensor, logits: Tensor, iterations: int, anchor: T
             h = h + wk * padded[..., d * dy:d * dy + H, d * dx:d * dx + W]
     return h
 
+
+
+def image_gradient(d: Tensor) -> tuple[Tensor, Tensor]:
+    """Forward differences of B×1×H×W ``d``; the last column of g_x and last row of g_y are 0."""
+    gx = F.pad(d[..., :, 1:] - d[..., :, :-1], (0, 1))
+    gy = F.pad(d[..., 1:, :] - d[..., :-1, :], (0, 0, 0, 1))
+    return gx, gy
+
+
+def gradient_adjoint(gx: Tensor, gy: Tensor) -> Tensor:
+    """∇ᵀ of :func:`image_gradient` (its exact adjoint): the negative divergence of (g_x, g_y)."""
+    gx = gx[..., :, :-1]
+    gy = gy[..., :-1, :]
+    return F.pad(gx, (1, 0)) - F.pad(gx, (0, 1)) + F.pad(gy, (0, 0, 1, 0)) - F.pad(gy, (0, 0, 0, 1))
+
+
+def integrate_gradients(gx: Tensor, gy: Tensor, anchor: Tensor, weight: Tensor, initial: Tensor,
+                        steps: int) -> Tensor:
+    """Depth from a field of depth gradients (OGNI-DC's depth integration): ``steps`` conjugate-gradient
+    steps, from ``initial``, on
+
+        min_D  Σ (∂_x D − g_x)² + (∂_y D − g_y)²  +  Σ weight · (D − anchor)²
+
+    (forward differences, :func:`image_gradient`; normal equations ``(∇ᵀ∇ + diag(weight)) D = ∇ᵀG +
+    weight · anchor``). All B×1×H×W, ``weight`` >= 0 (0: no pull towards the anchor there). Unrolled,
+    so autograd differentiates it, and it traces to ONNX. Where ``weight`` is 0 in a whole image only
+    the gradients are fitted, and the constant offset stays that of ``initial``.
+    """
+    def apply_a(d: Tensor) -> Tensor:
+        return gradient_adjoint(*image_gradient(d)) + weight * d
+
+    def dot(a: Tensor, b: Tensor) -> Tensor:
+        return (a * b).sum((1, 2, 3), keepdim=True)
+
+    d = initial
+    r = gradient_adjoint(gx, gy) + weight * anchor - apply_a(d)
+    p, rr = r, dot(r, r)
+    for _ in range(steps):
+        ap = apply_a(p)
+        # A zero residual (converged) gives 0/0: keep the step at 0 there.
+        alpha = rr / dot(p, ap).clamp_min(1e-20)
+        d = d + alpha * p
+        r = r - alpha * ap
+        rr_new = dot(r, r)
+        p = r + (rr_new / rr.clamp_min(1e-20)) * p
+        rr = rr_new
+    return d

@@ -24,20 +24,7 @@ from torch import Tensor, nn
 from eventdc.errors import EventDCError
 from eventdc.models.baselines.common import RGBDUNet, check_rgbd, register_sizes, scaled, sparse_mask
 from eventdc.models.encoders import conv_norm_act, make_norm
-
-
-def image_gradient(d: Tensor) -> tuple[Tensor, Tensor]:
-    """Forward differences of B×1×H×W ``d``; the last column of g_x and last row of g_y are 0."""
-    gx = F.pad(d[..., :, 1:] - d[..., :, :-1], (0, 1))
-    gy = F.pad(d[..., 1:, :] - d[..., :-1, :], (0, 0, 0, 1))
-    return gx, gy
-
-
-def gradient_adjoint(gx: Tensor, gy: Tensor) -> Tensor:
-    """∇ᵀ of :func:`image_gradient` (its exact adjoint): the negative divergence of (g_x, g_y)."""
-    gx = gx[..., :, :-1]
-    gy = gy[..., :-1, :]
-    return F.pad(gx, (1, 0)) - F.pad(gx, (0, 1)) + F.pad(gy, (0, 0, 1, 0)) - F.pad(gy, (0, 0, 0, 1))
+from eventdc.models.propagation import image_gradient, integrate_gradients
 
 
 def integrate_depth(gx: Tensor, gy: Tensor, sparse: Tensor, initial: Tensor, steps: int,
@@ -47,27 +34,7 @@ def integrate_depth(gx: Tensor, gy: Tensor, sparse: Tensor, initial: Tensor, ste
     ``sparse`` (B×1×H×W, 0 = no point) anchors the solution; without any point only the gradient term
     is fitted (the constant offset then stays that of ``initial``).
     """
-    lam = sparse_weight * sparse_mask(sparse)
-
-    def apply_a(d: Tensor) -> Tensor:
-        return gradient_adjoint(*image_gradient(d)) + lam * d
-
-    def dot(a: Tensor, b: Tensor) -> Tensor:
-        return (a * b).sum((1, 2, 3), keepdim=True)
-
-    d = initial
-    r = gradient_adjoint(gx, gy) + lam * sparse - apply_a(d)
-    p, rr = r, dot(r, r)
-    for _ in range(steps):
-        ap = apply_a(p)
-        # A zero residual (converged) gives 0/0: keep the step at 0 there.
-        alpha = rr / dot(p, ap).clamp_min(1e-20)
-        d = d + alpha * p
-        r = r - alpha * ap
-        rr_new = dot(r, r)
-        p = r + (rr_new / rr.clamp_min(1e-20)) * p
-        rr = rr_new
-    return d
+    return integrate_gradients(gx, gy, sparse, sparse_weight * sparse_mask(sparse), initial, steps)
 
 
 class ConvGRU(nn.Module):
