@@ -573,22 +573,18 @@ FOV_DIAGNOSED = ("eventdc-tiny", "ognidc-cpu")
 FOV_BANDS = {"at a point": (0.0, 0.0), "up to 1 px": (0.0, 1.0), "1-3 px": (1.0, 3.0), "farther than 3 px": (3.0, np.inf)}
 
 
-def _fov_anatomy(name: str) -> dict:
-    """Round 6: where a shipped model's squared error on the static pixels of ``lidar_fov`` lies, by
-    the pixel's distance to its nearest LiDAR point (val split), cached as
-    ``RESULTS/shipped-NAME.fov-anatomy.json`` with the weights' sha256."""
+def _static_fov_pixels(name: str):
+    """For each val sample with LiDAR points, a shipped model's stored prediction and the GT (H×W, m), the
+    lidar_fov mask, its static pixels to MAX_DEPTH_M, and each pixel's distance to the nearest point (px)."""
     import cv2
     import torch
 
-    from eventdc.metrics import lidar_fov_mask, write_json
-    from eventdc.pretrained import pretrained_path, read_index
+    from eventdc.metrics import lidar_fov_mask
+    from eventdc.pretrained import pretrained_path
     from eventdc.runtime.scoring import load_method, quantize_depth
 
-    cached = RESULTS / f"shipped-{name}.fov-anatomy.json"
-    if cached.is_file():
-        return json.loads(cached.read_text())
     method = load_method(str(pretrained_path(name)))
-    sse, count, model = {b: 0.0 for b in FOV_BANDS}, {b: 0 for b in FOV_BANDS}, method.model.eval()
+    model = method.model.eval()
     with torch.no_grad():
         for item in _decoded_val(str(DATA), json.dumps(method.data_config, sort_keys=True)):
             pred = quantize_depth(model(_batch(item))["pred"][0, 0].numpy())
@@ -598,11 +594,26 @@ def _fov_anatomy(name: str) -> dict:
                 continue
             static = fov & (gt > 0) & (gt <= MAX_DEPTH_M) & (item["motion"][0].numpy() == 0)
             distance = cv2.distanceTransform((sparse == 0).astype(np.uint8), cv2.DIST_L2, cv2.DIST_MASK_PRECISE)
-            squared = ((pred - gt) * 1000.0) ** 2
-            for band, (low, high) in FOV_BANDS.items():
-                inside = static & ((distance == 0) if high == 0 else (distance > low) & (distance <= high))
-                sse[band] += float(squared[inside].sum())
-                count[band] += int(inside.sum())
+            yield pred, gt, fov, static, distance
+
+
+def _fov_anatomy(name: str) -> dict:
+    """Round 6: where a shipped model's squared error on the static pixels of ``lidar_fov`` lies, by
+    the pixel's distance to its nearest LiDAR point (val split), cached as
+    ``RESULTS/shipped-NAME.fov-anatomy.json`` with the weights' sha256."""
+    from eventdc.metrics import write_json
+    from eventdc.pretrained import read_index
+
+    cached = RESULTS / f"shipped-{name}.fov-anatomy.json"
+    if cached.is_file():
+        return json.loads(cached.read_text())
+    sse, count = {b: 0.0 for b in FOV_BANDS}, {b: 0 for b in FOV_BANDS}
+    for pred, gt, _, static, distance in _static_fov_pixels(name):
+        squared = ((pred - gt) * 1000.0) ** 2
+        for band, (low, high) in FOV_BANDS.items():
+            inside = static & ((distance == 0) if high == 0 else (distance > low) & (distance <= high))
+            sse[band] += float(squared[inside].sum())
+            count[band] += int(inside.sum())
     total_sse, total = sum(sse.values()), sum(count.values())
     result = {"sha256": read_index()[name]["sha256"], "static_rmse_mm": (total_sse / total) ** 0.5,
               "bands": {b: {"pixel_share": count[b] / total, "sse_share": sse[b] / total_sse,
@@ -622,31 +633,18 @@ def _far_pixels(name: str) -> dict:
     LiDAR point lies (val split): within FAR_ROWS rows of the top of lidar_fov or below, and how much of
     it is in errors above FAR_ERRORS_M; cached as ``RESULTS/shipped-NAME.far-pixels.json`` with the
     weights' sha256."""
-    import cv2
-    import torch
-
-    from eventdc.metrics import lidar_fov_mask, write_json
-    from eventdc.pretrained import pretrained_path, read_index
-    from eventdc.runtime.scoring import load_method, quantize_depth
+    from eventdc.metrics import write_json
+    from eventdc.pretrained import read_index
 
     cached = RESULTS / f"shipped-{name}.far-pixels.json"
     if cached.is_file():
         return json.loads(cached.read_text())
-    method = load_method(str(pretrained_path(name)))
-    errors, top_rows, model = [], [], method.model.eval()
-    with torch.no_grad():
-        for item in _decoded_val(str(DATA), json.dumps(method.data_config, sort_keys=True)):
-            pred = quantize_depth(model(_batch(item))["pred"][0, 0].numpy())
-            gt, sparse = item["gt"][0].numpy(), quantize_depth(item["sparse"][0].numpy())
-            fov = lidar_fov_mask(sparse)
-            if fov is None:
-                continue
-            static = fov & (gt > 0) & (gt <= MAX_DEPTH_M) & (item["motion"][0].numpy() == 0)
-            distance = cv2.distanceTransform((sparse == 0).astype(np.uint8), cv2.DIST_L2, cv2.DIST_MASK_PRECISE)
-            far = static & (distance > FOV_BANDS["farther than 3 px"][0])
-            rows = np.arange(gt.shape[0])[:, None] - int(np.argmax(fov.any(1)))
-            errors.append((pred - gt)[far])
-            top_rows.append(np.broadcast_to(rows < FAR_ROWS, gt.shape)[far])
+    errors, top_rows = [], []
+    for pred, gt, fov, static, distance in _static_fov_pixels(name):
+        far = static & (distance > FOV_BANDS["farther than 3 px"][0])
+        rows = np.arange(gt.shape[0])[:, None] - int(np.argmax(fov.any(1)))
+        errors.append((pred - gt)[far])
+        top_rows.append(np.broadcast_to(rows < FAR_ROWS, gt.shape)[far])
     error, top = np.concatenate(errors), np.concatenate(top_rows)
     squared = error ** 2
     result = {"sha256": read_index()[name]["sha256"], "rmse_mm": float(np.sqrt(squared.mean())) * 1000,

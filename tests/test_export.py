@@ -153,25 +153,29 @@ def test_inline_constant_ifs_keeps_what_the_graph_computes():
     assert kinds.count("If") == 1 and "cond" not in {o for n in model.graph.node for o in n.output}
 
 
-def test_mean_fill_and_dilated_propagation_export(tmp_path):
-    from eventdc.models import build_model
+def _assert_onnx_parity(model, batch: dict, path) -> None:
+    """``model`` exported on ``batch`` gives its PyTorch prediction in ONNX Runtime, to 1e-4."""
     from eventdc.runtime.onnx import model_to_onnx
 
-    torch.manual_seed(0)
-    model = build_model("eventdc-tiny", fill="mean", propagation_dilations=(1, 2, 4)).eval()
-    with torch.no_grad():  # propagation weights that spread, as trained ones do
-        model.residual_head.out.weight[-9:].normal_(0, 0.3)
-    batch = _tiny_batch(seed=2)
-    model_to_onnx(model, batch, tmp_path / "options.onnx")
-    session = ort_session(tmp_path / "options.onnx")
+    model_to_onnx(model, batch, path)
+    session = ort_session(path)
     with torch.no_grad():
         expected = model(batch)["pred"].numpy()
     np.testing.assert_allclose(session.run(None, ort_feeds(session, batch))[0], expected, rtol=1e-4, atol=1e-4)
 
 
+def test_mean_fill_and_dilated_propagation_export(tmp_path):
+    from eventdc.models import build_model
+
+    torch.manual_seed(0)
+    model = build_model("eventdc-tiny", fill="mean", propagation_dilations=(1, 2, 4)).eval()
+    with torch.no_grad():  # propagation weights that spread, as trained ones do
+        model.residual_head.out.weight[-9:].normal_(0, 0.3)
+    _assert_onnx_parity(model, _tiny_batch(seed=2), tmp_path / "options.onnx")
+
+
 def test_depth_integration_and_deeper_head_export(tmp_path):
     from eventdc.models import build_model
-    from eventdc.runtime.onnx import model_to_onnx
 
     torch.manual_seed(0)
     model = build_model("eventdc-tiny", integration_steps=4, residual_blocks=1).eval()
@@ -179,9 +183,4 @@ def test_depth_integration_and_deeper_head_export(tmp_path):
     with torch.no_grad():  # gradients and weights that move the depth, as trained ones do
         k = head._integration_channel
         head.out.weight[k:k + 3].normal_(0, 0.3)
-    batch = _tiny_batch(seed=3)
-    model_to_onnx(model, batch, tmp_path / "integrate.onnx")
-    session = ort_session(tmp_path / "integrate.onnx")
-    with torch.no_grad():
-        expected = model(batch)["pred"].numpy()
-    np.testing.assert_allclose(session.run(None, ort_feeds(session, batch))[0], expected, rtol=1e-4, atol=1e-4)
+    _assert_onnx_parity(model, _tiny_batch(seed=3), tmp_path / "integrate.onnx")
