@@ -173,7 +173,6 @@ def convex_propagate(initial: Tensor, logits: Tensor, iterations: int, anchor: T
     return h
 
 
-
 def image_gradient(d: Tensor) -> tuple[Tensor, Tensor]:
     """Forward differences of B×1×H×W ``d``; the last column of g_x and last row of g_y are 0."""
     gx = F.pad(d[..., :, 1:] - d[..., :, :-1], (0, 1))
