@@ -679,6 +679,12 @@ def verdict(change: dict[str, float]) -> str:
     return "no"
 
 
+def early_stop(seed0: dict[str, float], preset: list[dict[str, float]]) -> bool:
+    """The rounds' early stop: a candidate whose seed 0 is worse than both preset seeds on lidar_fov and on
+    lidar_fov_dynamic gets no seed 1."""
+    return all(seed0[r] > max(p[r] for p in preset) for r in ("lidar_fov", "lidar_fov_dynamic"))
+
+
 def _candidate_rows() -> list[str]:
     """The candidates table: each seed's val RMSE and the mean's change against the preset, with the verdict."""
     def last(run: str) -> dict | None:
@@ -695,7 +701,8 @@ def _candidate_rows() -> list[str]:
         if name == PRESET_RUNS[0]:
             judged, rule = "-", "-"
         elif seeds[1] is None:
-            judged, rule = "seed 0 only", "no (seed 0 worse than both preset seeds)"
+            judged, rule = "seed 0 only", ("no (seed 0 worse than both preset seeds)" if early_stop(seeds[0], preset)
+                                           else "pending (no seed 1)")
         else:
             change = {r: (seeds[0][r] + seeds[1][r]) / (preset[0][r] + preset[1][r]) - 1 for r in REGIONS}
             judged = " / ".join(f"{change[r] * 100:+.1f} %" for r in JUDGED)

@@ -65,5 +65,9 @@ def test_the_rounds_rule_on_its_edges(design):
     assert design.verdict(change(0.0101, -0.05, -0.05)) == "no"
     assert design.verdict(change(0.013, -0.042, -0.027)) == "no"  # round 10: dynamic short of 3 %
     assert design.verdict(change(-0.006, 0.042, 0.055)) == "no"  # round 9: moving objects worse
+    preset = [{"lidar_fov": 2458, "lidar_fov_dynamic": 2977}, {"lidar_fov": 2436, "lidar_fov_dynamic": 3033}]
+    assert design.early_stop({"lidar_fov": 2664, "lidar_fov_dynamic": 3072}, preset)  # round 7's seed 0
+    assert not design.early_stop({"lidar_fov": 2664, "lidar_fov_dynamic": 3000}, preset)  # within the presets
+    assert not design.early_stop({"lidar_fov": 2440, "lidar_fov_dynamic": 3100}, preset)
     assert all(round_ >= 6 for round_ in design.CANDIDATES.values())
     assert set(design.CANDIDATES) <= set(design.variants())  # every candidate has its config

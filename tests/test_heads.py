@@ -133,8 +133,6 @@ def test_dilated_propagation_reads_neighbours_d_pixels_away(monkeypatch):
     assert calls
     with pytest.raises(ValueError, match="dilations"):
         convex_propagate(initial, logits, 3, dilations=(0,))
-    from eventdc.errors import EventDCError
-
     model = build_model("eventdc-tiny", propagation_dilations=[1, 2, 4])
     assert model.residual_head.propagation_dilations == (1, 2, 4)
     with pytest.raises(EventDCError, match="propagation_dilations"):
@@ -299,8 +297,6 @@ def test_misalignment_gate_drops_the_points_it_finds_misaligned():
 
 
 def test_misalignment_gate_is_checked():
-    from eventdc.errors import EventDCError
-
     for bad in ({"misalignment_gate": 1.0}, {"misalignment_gate": -0.1}, {"misalignment_gate": 0.3, "head": "paper"},
                 {"point_fallback": 4}, {"point_fallback": -1}, {"point_fallback": 5, "head": "paper"},
                 {"motion_fill": 2}, {"motion_fill": -1}):
@@ -384,8 +380,6 @@ def test_motion_fill_over_several_windows_blends_their_closest_points_by_its_sof
             out = model(x)
             assert float(out["pred"][0, 0, 10, 10]) == pytest.approx(expected, rel=1e-4)
             torch.testing.assert_close(out["motion_window_weights"].sum(1), torch.ones(1, 32, 32))
-    from eventdc.errors import EventDCError
-
     for bad in ((3, 4), (0, 3), ()):
         with pytest.raises(EventDCError, match="motion_fill"):
             build_model("eventdc-tiny", motion_fill=bad)
@@ -433,8 +427,6 @@ def test_deskew_starts_as_the_identity_and_moves_points_by_velocity_times_their_
 
 
 def test_deskew_without_the_points_instants_leaves_them_where_measured():
-    from eventdc.errors import EventDCError
-
     model = build_model("eventdc-tiny", deskew_max_px=8).eval()
     x = _sample(b=1, h=32, w=32)
     with torch.no_grad():
@@ -452,7 +444,6 @@ def test_deskew_without_the_points_instants_leaves_them_where_measured():
 
 
 def test_guide_rays_are_the_viewing_rays_of_K_and_need_it():
-    from eventdc.errors import EventDCError
     from eventdc.models.eventdc import pixel_rays
 
     K = torch.tensor([[[100.0, 0, 10.0], [0, 50.0, 4.0], [0, 0, 1]]])
@@ -469,8 +460,6 @@ def test_guide_rays_are_the_viewing_rays_of_K_and_need_it():
 
 
 def test_mean_fill_is_the_residual_heads_start_and_exports_to_onnx(tmp_path):
-    from eventdc.errors import EventDCError
-
     model = build_model("eventdc-tiny", fill="mean").eval()
     x = _sample(b=1, h=32, w=32)
     with torch.no_grad():
@@ -552,8 +541,11 @@ def test_integration_with_pixel_weights_closed_form():
     weight = torch.rand_like(target) * (torch.rand_like(target) < 0.3)
     got = integrate_gradients(gx, gy, target, weight, torch.zeros_like(target), steps=300)
     torch.testing.assert_close(got, target, rtol=0, atol=1e-6)
-    # No anchor at all: the constant offset is the initial's (CG keeps the mean of an all-constant start's residual).
-    free = integrate_gradients(gx, gy, target, torch.zeros_like(target), target + 3.0, steps=300)
+    # No anchor at all: the gradients fix D up to a constant, which stays the initial's mean offset (CG on
+    # the Laplacian never changes the mean). The start is off by 3 m plus a zero-mean disturbance.
+    disturbance = torch.randn_like(target)
+    disturbance -= disturbance.mean((2, 3), keepdim=True)
+    free = integrate_gradients(gx, gy, target, torch.zeros_like(target), target + 3.0 + disturbance, steps=300)
     torch.testing.assert_close(free, target + 3.0, rtol=0, atol=1e-6)
     one = integrate_gradients(gx[:1], gy[:1], target[:1], weight[:1], torch.zeros_like(target[:1]), steps=7)
     both = integrate_gradients(gx, gy, target, weight, torch.zeros_like(target), steps=7)
