@@ -87,6 +87,12 @@ ROAD_USERS = {"walking pedestrians": ("walking pedestrian", "crossing pedestrian
               "parked vehicles": ("parked vehicle",), "stopped vehicles": ("stopped vehicle",)}
 VAL_SYNTH = ["--seed", "0", "--first-sequence", "240", "--sequences", "20", "--val-sequences", "20",
              "--test-sequences", "0", "--frames-per-seq", "10"]
+# The larger design split (session 16): 80 sequences of a seed no design, training or test set used (3), all
+# val, since the 20 val sequences of seed 0 rank OGNI-DC's two seeds the other way round from every test set
+# and put eventdc-tiny 0.6 % behind OGNI-DC where the test sets put it 1.4-5.5 % behind.
+VAL3_DATA = ROOT / "data" / "cpu-bench" / "fullsyn-cpu-val3"
+VAL3_SYNTH = ["--seed", "3", "--sequences", "80", "--val-sequences", "80", "--test-sequences", "0",
+              "--frames-per-seq", "10"]
 # Window sizes of the window oracle (round 4).
 ORACLE_WINDOWS = (3, 5, 7, 9, 13, 17, 25)
 # cpu-bench v2's eventdc-tiny before round 3 (no motion fill) and its twin, as trained then (their val
@@ -123,7 +129,7 @@ def cmd_data(args) -> None:
     synth = [sys.executable, "-m", "eventdc", "synth", "--preset", "fullsyn-cpu", "--workers", str(args.workers)]
     variants = ((VAL_DATA, []), *VAL_VARIANTS.values(), STANDING_DATA)
     for out, extra in ((SWEEP_DATA, SWEEP_SYNTH), *((root, VAL_SYNTH + o) for root, o in variants),
-                       (AMBIGUOUS_DATA, AMBIGUOUS_SYNTH), (NIGHT_DATA, NIGHT_SYNTH)):
+                       (AMBIGUOUS_DATA, AMBIGUOUS_SYNTH), (NIGHT_DATA, NIGHT_SYNTH), (VAL3_DATA, VAL3_SYNTH)):
         cmd = [*synth, "--out", str(out), *extra]
         log(" ".join(cmd[2:]))
         subprocess.run(cmd, check=True, cwd=ROOT)
@@ -663,7 +669,8 @@ PRESET_RUNS = ("eventdc-tiny-deskew-rays", "eventdc-tiny-deskew-rays.seed1")
 CANDIDATES = {"eventdc-tiny-deskew-rays-mean-fill": 6, "eventdc-tiny-deskew-rays-no-ldf": 6,
               "eventdc-tiny-deskew-rays-w03": 6, "eventdc-tiny-deskew-rays-reach": 7,
               "eventdc-tiny-deskew-rays-fill-level": 8, "eventdc-tiny-deskew-rays-body": 9,
-              "eventdc-tiny-deskew-rays-integrate": 10, "eventdc-tiny-deskew-rays-body-integrate": 11}
+              "eventdc-tiny-deskew-rays-integrate": 10, "eventdc-tiny-deskew-rays-body-integrate": 11,
+              "eventdc-tiny-deskew-rays-integrate-residual": 12}
 JUDGED = ("lidar_fov", "lidar_fov_dynamic", "dynamic")
 
 
@@ -708,6 +715,73 @@ def _candidate_rows() -> list[str]:
             judged = " / ".join(f"{change[r] * 100:+.1f} %" for r in JUDGED)
             rule = verdict(change)
         rows.append(f"| {round_} | {name} | " + " | ".join(cells) + f" | {judged} | {rule} |")
+    return rows
+
+
+# The larger design split's runs besides the candidates and the preset: OGNI-DC's two seeds at the common
+# budget (seed 0: the shipped weights, its final ones) and the shipped eventdc-tiny and its twin (4000 steps).
+VAL3_REFERENCES = {"ognidc-cpu": "ognidc-cpu", "ognidc-cpu.seed1": None,
+                   "shipped eventdc-tiny": "eventdc-tiny", "shipped eventdc-tiny-no-events": "eventdc-tiny-no-events"}
+
+
+@functools.lru_cache(maxsize=1)  # 800 samples of 256x128 are ~1.5 GB: one data config at a time
+def _decoded_val3(data_config: str) -> list[dict]:
+    from eventdc.runtime.data import build_eval_dataset
+
+    dataset = build_eval_dataset(str(VAL3_DATA), "val", json.loads(data_config))
+    return [dataset[i] for i in range(len(dataset))]
+
+
+def _val3_score(run: str, pretrained: str | None = None) -> dict | None:
+    """A finished run's (or a shipped model's) RMSE by region on the larger design split, GT to 80 m, cached
+    as ``RESULTS/RUN.val3.json``; None while it trains or without the data."""
+    from eventdc.metrics import write_json
+    from eventdc.pretrained import pretrained_path, sha256_file
+    from eventdc.runtime.scoring import evaluate, load_method
+
+    cached = RESULTS / f"{run.replace(' ', '-')}.val3.json"
+    if cached.is_file():
+        return json.loads(cached.read_text())
+    ckpt = pretrained_path(pretrained) if pretrained else _checkpoint(run)
+    if ckpt is None or not VAL3_DATA.is_dir():
+        return None
+    method = load_method(str(ckpt))
+    items = _decoded_val3(json.dumps(method.data_config, sort_keys=True))
+    results = evaluate(method.model, items, batch_size=4, max_depth=MAX_DEPTH_M, event_channels=method.event_channels,
+                       progress=False)
+    score = {"sha256": sha256_file(ckpt), "samples": len(items), **{r: results[r]["rmse_mm"] for r in REGIONS}}
+    write_json(cached, score)
+    return score
+
+
+def _val3_rows() -> list[str]:
+    """Rounds 6 to 11 again on the larger design split: each seed's RMSE, the mean's change against the preset
+    and the same rule's verdict; then OGNI-DC's seeds and the shipped models."""
+    preset = [_val3_score(run) for run in PRESET_RUNS]
+    if None in preset:
+        return []
+    rows = []
+    for name, round_ in [(PRESET_RUNS[0], 5), *CANDIDATES.items()]:
+        seeds = [s for s in (_val3_score(name), _val3_score(f"{name}.seed1")) if s]
+        if not seeds:
+            continue
+        cells = [" / ".join(f"{s[r]:.0f}" for s in seeds) for r in REGIONS]
+        judged = rule = "-"
+        if name != PRESET_RUNS[0]:
+            if len(seeds) == 1:
+                judged, rule = "seed 0 only", "-"
+            else:
+                change = {r: (seeds[0][r] + seeds[1][r]) / (preset[0][r] + preset[1][r]) - 1 for r in REGIONS}
+                judged = " / ".join(f"{change[r] * 100:+.1f} %" for r in JUDGED)
+                rule = verdict(change)
+        rows.append(f"| {round_} | {name} | " + " | ".join(cells) + f" | {judged} | {rule} |")
+    mean_preset = {r: (preset[0][r] + preset[1][r]) / 2 for r in REGIONS}
+    for name, pretrained in VAL3_REFERENCES.items():
+        s = _val3_score(name, pretrained)
+        if s:
+            change = " / ".join(f"{(s[r] / mean_preset[r] - 1) * 100:+.1f} %" for r in JUDGED)
+            rows.append(f"| - | {name} ({s['sha256'][:8]}) | " + " | ".join(f"{s[r]:.0f}" for r in REGIONS)
+                        + f" | {change} | - |")
     return rows
 
 
@@ -942,6 +1016,14 @@ def cmd_report(args) -> None:
               "1 % worse on lidar_fov.", "",
               "| round | run | " + " | ".join(REGIONS) + " | mean against the preset (" + " / ".join(JUDGED)
               + ") | rule |", "|" + "---|" * (4 + len(REGIONS)), *_candidate_rows()]
+    val3 = _val3_rows()
+    if val3:
+        lines += ["", f"Rounds 6 to 11 on the larger design split ({VAL3_DATA.name}: `python benchmarks/design.py data`, "
+                  f"80 sequences x 10 frames of seed 3, all val; GT to 80 m, final weights): RMSE in mm of each "
+                  f"seed, the mean's change against the preset's (for a single run: its change against the "
+                  f"preset's mean) and the same rule.", "",
+                  "| round | run | " + " | ".join(REGIONS) + " | against the preset (" + " / ".join(JUDGED)
+                  + ") | rule |", "|" + "---|" * (4 + len(REGIONS)), *val3]
     if DATA.is_dir() or all((RESULTS / f"shipped-{n}.far-pixels.json").is_file() for n in FOV_DIAGNOSED):
         far = {name: _far_pixels(name) for name in FOV_DIAGNOSED}
         lines += ["", f"Round 9. The static lidar_fov pixels farther than 3 px from any LiDAR point (val split, shipped "

@@ -174,11 +174,12 @@ def test_mean_fill_and_dilated_propagation_export(tmp_path):
     _assert_onnx_parity(model, _tiny_batch(seed=2), tmp_path / "options.onnx")
 
 
-def test_depth_integration_and_deeper_head_export(tmp_path):
+@pytest.mark.parametrize("residual", [False, True])
+def test_depth_integration_and_deeper_head_export(tmp_path, residual):
     from eventdc.models import build_model
 
     torch.manual_seed(0)
-    model = build_model("eventdc-tiny", integration_steps=4, residual_blocks=1).eval()
+    model = build_model("eventdc-tiny", integration_steps=4, integration_residual=residual, residual_blocks=1).eval()
     head = model.residual_head
     with torch.no_grad():  # gradients and weights that move the depth, as trained ones do
         k = head._integration_channel

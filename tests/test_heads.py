@@ -581,3 +581,35 @@ def test_depth_integration_in_the_head_starts_as_a_mild_smoothing():
     assert 0 < change < 0.02
     with pytest.raises(EventDCError, match="integration_steps"):
         build_model("eventdc-tiny", integration_steps=-1)
+
+
+def test_residual_depth_integration_starts_as_the_identity():
+    """With the gradients predicted as a correction of the propagated depth's own, the integration at
+    initialisation returns the propagated depth exactly, depth edges included (round 10's absolute
+    gradients start at 0 and smooth them); trained gradients then move it."""
+    torch.manual_seed(0)
+    model = build_model("eventdc-tiny", integration_steps=10, integration_residual=True).eval()
+    plain = build_model("eventdc-tiny").eval()
+    head = model.residual_head
+    k = head._integration_channel
+    state = plain.state_dict()
+    for name in ("residual_head.out.weight", "residual_head.out.bias"):
+        mine = model.state_dict()[name].clone()
+        keep = [i for i in range(head.n_out) if not k <= i < k + 3]
+        if name.endswith("weight"):
+            mine[:, keep] = state[name]
+        else:
+            mine[keep] = state[name]
+        state = {**state, name: mine}
+    model.load_state_dict(state)
+    sample = _sample(b=2, h=32, w=32)
+    # A depth edge: a pole at 8 m in front of a wall at 60 m.
+    edge = torch.full((2, 1, 32, 32), 60.0)
+    edge[..., 10:14] = 8.0
+    sample["sparse"] = edge * (sample["sparse"] > 0)
+    with torch.no_grad():
+        torch.testing.assert_close(model(sample)["pred"], plain(sample)["pred"], rtol=1e-5, atol=1e-4)
+        head.out.weight[k:k + 2].normal_(0, 0.3)
+        assert (model(sample)["pred"] - plain(sample)["pred"]).abs().max() > 1e-2
+    with pytest.raises(EventDCError, match="integration_residual"):
+        build_model("eventdc-tiny", integration_residual=True)

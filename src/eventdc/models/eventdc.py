@@ -57,6 +57,9 @@ class EventDCConfig:
     # Residual head: n > 0 integrates predicted depth gradients after the propagation (OGNI-DC's depth
     # integration, n conjugate-gradient steps, anchored to the depth so far by a learned weight; ours here).
     integration_steps: int = 0
+    # Residual head with integration_steps: predict the gradients as a correction of the propagated depth's
+    # own, so that the integration starts as the identity (design round 12; False: round 10's absolute ones).
+    integration_residual: bool = False
     # Residual head: step i's neighbours lie propagation_dilations[i % len] px away (ours; (1,) = 3x3 steps).
     propagation_dilations: tuple[int, ...] = (1,)
     lidar_trust: bool = True  # residual head: learn how much to trust each LiDAR point (False: keep all)
@@ -122,7 +125,7 @@ class EventDCConfig:
             if not values or any(k < 0 or (k and k % 2 == 0) for k in values) or (len(values) > 1 and 0 in values):
                 raise EventDCError(f"{name} must be 0 or odd window sizes, got {getattr(self, name)}")
         residual_only = ("misalignment_gate", "point_fallback", "deskew_max_px", "guide_rays", "guide_fill_level",
-                         "residual_blocks", "integration_steps")
+                         "residual_blocks", "integration_steps", "integration_residual")
         if any(getattr(self, name) for name in residual_only) and self.head != "residual":
             raise EventDCError(f"{', '.join(residual_only)} need head='residual'")
         if self.fill != "closest" and self.head != "residual":
@@ -134,6 +137,8 @@ class EventDCConfig:
             raise EventDCError(f"residual head needs guide_channels >= 1 and propagation_steps, residual_blocks, "
                                f"integration_steps >= 0, got {self.guide_channels}, {self.propagation_steps}, "
                                f"{self.residual_blocks}, {self.integration_steps}")
+        if self.integration_residual and not self.integration_steps:
+            raise EventDCError("integration_residual=True corrects the integrated gradients: it needs integration_steps > 0")
         if self.event_fusion == "early" and (self.ema or self.ldf):
             raise EventDCError("event_fusion='early' is the control without EMA/LDF: set ema=False, ldf=False")
         return self
@@ -194,7 +199,8 @@ class EventDC(nn.Module):
             self.residual_head = ResidualHead(chans[0], cfg.guide_channels, cfg.propagation_steps, cfg.lidar_trust,
                                               cfg.misalignment_gate, cfg.point_fallback, cfg.motion_fill,
                                               cfg.deskew_max_px, cfg.fill, cfg.propagation_dilations,
-                                              cfg.residual_blocks, norm, cfg.integration_steps)
+                                              cfg.residual_blocks, norm, cfg.integration_steps,
+                                              cfg.integration_residual)
         else:
             n_up = _log2(strides[0]) if cfg.full_resolution_head else 0
             self.to_full = nn.ModuleList(_upsample(chans[0], chans[0], norm, 2) for _ in range(n_up))

@@ -17,7 +17,7 @@ from torch import Tensor, nn
 
 from eventdc.models.encoders import BasicBlock, make_norm
 from eventdc.models.propagation import (channel_softmax, closest_in_window, convex_propagate, depth_fill,
-                                        integrate_gradients, move_points)
+                                        image_gradient, integrate_gradients, move_points)
 from eventdc.ops.dispatch import tracing
 
 # Initial trust in a LiDAR point: sigmoid(3) = 0.95, so measured points start (almost) kept.
@@ -121,6 +121,8 @@ class ResidualHead(nn.Module):
     ``integration_steps=n > 0`` adds, after the propagation, OGNI-DC's depth integration: n conjugate-
     gradient steps towards the depth whose gradients are the head's predicted (g_x, g_y), pulled towards
     the depth so far by a learned per-pixel weight (ours in this head; docs/model.md).
+    ``integration_residual=True`` predicts (g_x, g_y) as a correction of the propagated depth's own
+    gradients, so that the integration starts as the identity instead of smoothing every depth edge.
     ``blocks=n > 0`` deepens the head by n basic blocks at H/2 (``norm`` builds their normalisation).
     ``deskew_max_px=m > 0`` adds a per-pixel image velocity; each LiDAR point moves by it times the
     time from its capture to the image (``sparse_time``), at most ``m`` px (a smooth bound), to where
@@ -132,7 +134,7 @@ class ResidualHead(nn.Module):
                  lidar_trust: bool = True, misalignment_gate: float = 0.0, point_fallback: int = 0,
                  motion_fill: int | tuple[int, ...] = 0, deskew_max_px: float = 0.0, fill: str = "closest",
                  propagation_dilations: tuple[int, ...] = (1,), blocks: int = 0, norm=None,
-                 integration_steps: int = 0):
+                 integration_steps: int = 0, integration_residual: bool = False):
         super().__init__()
         self.propagation_dilations = tuple(int(d) for d in propagation_dilations)
         self.fill = fill  # depth_fill's kind, to refill after the misalignment gate
@@ -140,6 +142,7 @@ class ResidualHead(nn.Module):
         g = guide_channels
         self.propagation_steps = int(propagation_steps)
         self.integration_steps = int(integration_steps)
+        self.integration_residual = bool(integration_residual)
         self.lidar_trust = bool(lidar_trust)
         self.misalignment_gate = float(misalignment_gate)
         self.point_fallback = int(point_fallback)
@@ -229,8 +232,12 @@ class ResidualHead(nn.Module):
             # per-pixel weight: between LiDAR rows a surface's depth follows its gradients, not a fill's cells.
             k = self._integration_channel
             weight = F.softplus(out[:, k + 2:k + 3])
-            depth = integrate_gradients(out[:, k:k + 1], out[:, k + 1:k + 2], depth, weight, depth,
-                                        self.integration_steps)
+            gx, gy = out[:, k:k + 1], out[:, k + 1:k + 2]
+            if self.integration_residual:
+                # Zero predicted gradients then reproduce the depth's own, so the solve starts at the depth.
+                own_x, own_y = image_gradient(depth)
+                gx, gy = own_x + gx, own_y + gy
+            depth = integrate_gradients(gx, gy, depth, weight, depth, self.integration_steps)
         if self.motion_fill:
             # Last, so that neither the correction nor the propagation spreads a moving object's
             # background returns back over it. A pixel without a point in its window keeps its depth.
