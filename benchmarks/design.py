@@ -5,7 +5,8 @@ design.
     python benchmarks/design.py data        # fullsyn-cpu's train + val scenes again, event_window=sweep; its val
                                             # scenes as recorded, with an aligned LiDAR, without blur, with
                                             # standing pedestrians; round 4's pilot data (sequences 120-259,
-                                            # ambiguous); round 5's (the same sequences at night)
+                                            # ambiguous); round 5's (the same sequences at night);
+                                            # the larger design split (80 val sequences of seed 3)
     python benchmarks/design.py train --only eventdc-tiny-gate eventdc-tiny-sweep [--seed 0] [--jobs 2]
     python benchmarks/design.py report      # -> runs/design/report.md
 
@@ -20,8 +21,9 @@ the motion-fill models find the moving objects; round 4: that probability's AUC 
 and without blur, by class of road user on scenes where some stand still, and the window oracle
 (what choosing the motion fill's window per pixel or per object would be worth); round 5: round 3's shipped
 eventdc-tiny and its twin by lighting and with the LiDAR deskewed by the engine's ground truth (the
-deskew oracle), a night-only pilot, and the learned deskew (``deskew_max_px``). Scores are cached in
-benchmarks/results/design/, so the report rebuilds on a clone.
+deskew oracle), a night-only pilot, and the learned deskew (``deskew_max_px``); rounds 6 to 13: the candidates
+against round 5's preset, by a rule fixed before each round, on the val split and on the larger design split.
+Scores are cached in benchmarks/results/design/, so the report rebuilds on a clone.
 """
 
 from __future__ import annotations
@@ -87,7 +89,7 @@ ROAD_USERS = {"walking pedestrians": ("walking pedestrian", "crossing pedestrian
               "parked vehicles": ("parked vehicle",), "stopped vehicles": ("stopped vehicle",)}
 VAL_SYNTH = ["--seed", "0", "--first-sequence", "240", "--sequences", "20", "--val-sequences", "20",
              "--test-sequences", "0", "--frames-per-seq", "10"]
-# The larger design split (session 16): 80 sequences of a seed no design, training or test set used (3), all
+# The larger design split (2026-12-23): 80 sequences of a seed no design, training or test set used (3), all
 # val, since the 20 val sequences of seed 0 rank OGNI-DC's two seeds the other way round from every test set
 # and put eventdc-tiny 0.6 % behind OGNI-DC where the test sets put it 1.4-5.5 % behind.
 VAL3_DATA = ROOT / "data" / "cpu-bench" / "fullsyn-cpu-val3"
@@ -663,14 +665,17 @@ def _far_pixels(name: str) -> dict:
     return result
 
 
-# Rounds 6 to 11: candidates against round 5's preset (its design runs, seeds 0 and 1), judged
+# Rounds 6 to 13: candidates against round 5's preset (its design runs, seeds 0 and 1), judged
 # by a rule written down before each round's runs (docs/benchmark.md, "How the design was chosen").
 PRESET_RUNS = ("eventdc-tiny-deskew-rays", "eventdc-tiny-deskew-rays.seed1")
+# The same preset and seeds trained again on the candidates' code (2026-12-23): the runs above are of the
+# 2026-12-17 code, and a change of float rounding alone moved their val lidar_fov by 0.9-1.8 %.
+RERUN_RUNS = ("eventdc-tiny-deskew-rays-rerun", "eventdc-tiny-deskew-rays-rerun.seed1")
 CANDIDATES = {"eventdc-tiny-deskew-rays-mean-fill": 6, "eventdc-tiny-deskew-rays-no-ldf": 6,
               "eventdc-tiny-deskew-rays-w03": 6, "eventdc-tiny-deskew-rays-reach": 7,
               "eventdc-tiny-deskew-rays-fill-level": 8, "eventdc-tiny-deskew-rays-body": 9,
               "eventdc-tiny-deskew-rays-integrate": 10, "eventdc-tiny-deskew-rays-body-integrate": 11,
-              "eventdc-tiny-deskew-rays-integrate-residual": 12}
+              "eventdc-tiny-deskew-rays-integrate-residual": 12, "eventdc-tiny-deskew-rays-integrate4": 13}
 JUDGED = ("lidar_fov", "lidar_fov_dynamic", "dynamic")
 
 
@@ -692,36 +697,44 @@ def early_stop(seed0: dict[str, float], preset: list[dict[str, float]]) -> bool:
     return all(seed0[r] > max(p[r] for p in preset) for r in ("lidar_fov", "lidar_fov_dynamic"))
 
 
-def _candidate_rows() -> list[str]:
-    """The candidates table: each seed's val RMSE and the mean's change against the preset, with the verdict."""
-    def last(run: str) -> dict | None:
-        history = _history(run)
-        return {r: history[-1][f"{r}/rmse_mm"] for r in REGIONS} if history else None
-
-    preset = [last(run) for run in PRESET_RUNS]
+def _rounds_rows(score, references: dict[str, tuple[str, str]]) -> list[str]:
+    """The candidates table: each seed's RMSE (``score(run)``, by region) and, against each reference (a label
+    and the preset's two runs), the change of the two-seed mean and the rule's verdict; a seed 0 alone gets
+    the early stop's verdict. No table without a reference's scores."""
+    presets = {label: [score(run) for run in runs] for label, runs in references.items()}
+    presets = {label: runs for label, runs in presets.items() if None not in runs}
+    if not presets:
+        return []
+    own = {runs[0] for runs in references.values()}
     rows = []
-    for name, round_ in [(PRESET_RUNS[0], 5), *CANDIDATES.items()]:
-        seeds = [last(name), last(f"{name}.seed1")]
-        if seeds[0] is None:
+    for name, round_ in [*((runs[0], 5) for runs in references.values()), *CANDIDATES.items()]:
+        seeds = [s for s in (score(name), score(f"{name}.seed1")) if s]
+        if not seeds:
             continue
-        cells = [" / ".join(f"{s[r]:.0f}" for s in seeds if s) for r in REGIONS]
-        if name == PRESET_RUNS[0]:
-            judged, rule = "-", "-"
-        elif seeds[1] is None:
-            judged, rule = "seed 0 only", ("no (seed 0 worse than both preset seeds)" if early_stop(seeds[0], preset)
-                                           else "pending (no seed 1)")
-        else:
-            change = {r: (seeds[0][r] + seeds[1][r]) / (preset[0][r] + preset[1][r]) - 1 for r in REGIONS}
-            judged = " / ".join(f"{change[r] * 100:+.1f} %" for r in JUDGED)
-            rule = verdict(change)
-        rows.append(f"| {round_} | {name} | " + " | ".join(cells) + f" | {judged} | {rule} |")
+        cells = [" / ".join(f"{s[r]:.0f}" for s in seeds) for r in REGIONS]
+        for preset in presets.values():
+            if name in own:
+                cells += ["-", "-"]
+            elif len(seeds) == 1:
+                cells += ["seed 0 only", "no (seed 0 worse than both preset seeds)" if early_stop(seeds[0], preset)
+                          else "pending (no seed 1)"]
+            else:
+                change = {r: (seeds[0][r] + seeds[1][r]) / (preset[0][r] + preset[1][r]) - 1 for r in REGIONS}
+                cells += [" / ".join(f"{change[r] * 100:+.1f} %" for r in JUDGED), verdict(change)]
+        rows.append(f"| {round_} | {name} | " + " | ".join(cells) + " |")
     return rows
+
+
+def _val_score(run: str) -> dict | None:
+    """A run's last val RMSE by region (its history)."""
+    history = _history(run)
+    return {r: history[-1][f"{r}/rmse_mm"] for r in REGIONS} if history else None
 
 
 # The larger design split's runs besides the candidates and the preset: OGNI-DC's two seeds at the common
 # budget (seed 0: the shipped weights, its final ones) and the shipped eventdc-tiny and its twin (4000 steps).
-VAL3_REFERENCES = {"ognidc-cpu": "ognidc-cpu", "ognidc-cpu.seed1": None,
-                   "shipped eventdc-tiny": "eventdc-tiny", "shipped eventdc-tiny-no-events": "eventdc-tiny-no-events"}
+VAL3_REFERENCES = {"shipped eventdc-tiny": "eventdc-tiny", "shipped eventdc-tiny-no-events": "eventdc-tiny-no-events",
+                   "ognidc-cpu": "ognidc-cpu", "ognidc-cpu.seed1": None}
 
 
 @functools.lru_cache(maxsize=1)  # 800 samples of 256x128 are ~1.5 GB: one data config at a time
@@ -755,26 +768,12 @@ def _val3_score(run: str, pretrained: str | None = None) -> dict | None:
 
 
 def _val3_rows() -> list[str]:
-    """Rounds 6 to 11 again on the larger design split: each seed's RMSE, the mean's change against the preset
-    and the same rule's verdict; then OGNI-DC's seeds and the shipped models."""
-    preset = [_val3_score(run) for run in PRESET_RUNS]
-    if None in preset:
+    """Rounds 6 to 13 on the larger design split against the rerun preset, then OGNI-DC's seeds and the
+    shipped models against its two-seed mean."""
+    rows = _rounds_rows(_val3_score, {"the rerun": RERUN_RUNS})
+    if not rows:
         return []
-    rows = []
-    for name, round_ in [(PRESET_RUNS[0], 5), *CANDIDATES.items()]:
-        seeds = [s for s in (_val3_score(name), _val3_score(f"{name}.seed1")) if s]
-        if not seeds:
-            continue
-        cells = [" / ".join(f"{s[r]:.0f}" for s in seeds) for r in REGIONS]
-        judged = rule = "-"
-        if name != PRESET_RUNS[0]:
-            if len(seeds) == 1:
-                judged, rule = "seed 0 only", "-"
-            else:
-                change = {r: (seeds[0][r] + seeds[1][r]) / (preset[0][r] + preset[1][r]) - 1 for r in REGIONS}
-                judged = " / ".join(f"{change[r] * 100:+.1f} %" for r in JUDGED)
-                rule = verdict(change)
-        rows.append(f"| {round_} | {name} | " + " | ".join(cells) + f" | {judged} | {rule} |")
+    preset = [_val3_score(run) for run in RERUN_RUNS]
     mean_preset = {r: (preset[0][r] + preset[1][r]) / 2 for r in REGIONS}
     for name, pretrained in VAL3_REFERENCES.items():
         s = _val3_score(name, pretrained)
@@ -858,7 +857,7 @@ def cmd_report(args) -> None:
     design = [run for run in design if run not in REFERENCES]
     runs = [*REFERENCES, *design]
     stamp = f"{platform.machine()} CPU ({os.cpu_count()} cores), {datetime.date.today().isoformat()}"
-    lines = [f"Design rounds 2 to 11 (cpu-bench v2's val split, GT to 80 m, final weights): `python benchmarks/design.py "
+    lines = [f"Design rounds 2 to 13 (cpu-bench v2's val split, GT to 80 m, final weights): `python benchmarks/design.py "
              f"report`, {stamp}. RMSE in mm; the first {len(REFERENCES)} rows are cpu-bench runs (eventdc-tiny-v2: "
              f"eventdc-tiny before round 3; eventdc-tiny-motion-last is round 3's preset, eventdc-tiny-deskew-rays "
              f"round 5's, today's). The `-ambiguous` runs (round 4's "
@@ -1010,20 +1009,24 @@ def cmd_report(args) -> None:
             cells = [f"{b['pixel_share'] * 100:.1f} % / {b['sse_share'] * 100:.1f} % / {b['rmse_mm']:.0f}"
                      for b in res["bands"].values()]
             lines.append(f"| {name} ({res['sha256'][:8]}) | {res['static_rmse_mm']:.0f} | " + " | ".join(cells) + " |")
-    lines += ["", "Rounds 6 to 11: candidates (one change each; round 11 is rounds 9 and 10 together) against round 5's preset, val RMSE in mm of seeds 0 / 1 (2000 "
-              "steps) and the change of their mean against the preset's; the rule: adopt if (a) better on lidar_fov "
-              "and at most 1 % worse on lidar_fov_dynamic and dynamic, or (b) at least 3 % better on both and at most "
-              "1 % worse on lidar_fov.", "",
-              "| round | run | " + " | ".join(REGIONS) + " | mean against the preset (" + " / ".join(JUDGED)
-              + ") | rule |", "|" + "---|" * (4 + len(REGIONS)), *_candidate_rows()]
+    against = lambda label: f" against {label} (" + " / ".join(JUDGED) + ") | rule"
+    references = {"the 2026-12-17 runs": PRESET_RUNS, "the rerun": RERUN_RUNS}
+    lines += ["", "Rounds 6 to 13: candidates (one change each; round 11 is rounds 9 and 10 together) against round 5's "
+              "preset, val RMSE in mm of seeds 0 / 1 (2000 steps) and the change of their mean against the preset's "
+              "two runs: those of 2026-12-17 (the rule's reference when rounds 6 to 11 were judged) and the rerun of "
+              "the same config and seeds on the candidates' code (2026-12-23). The rule: adopt if (a) better on "
+              "lidar_fov and at most 1 % worse on lidar_fov_dynamic and dynamic, or (b) at least 3 % better on both "
+              "and at most 1 % worse on lidar_fov.", "",
+              "| round | run | " + " | ".join(REGIONS) + " |" + " |".join(map(against, references)) + " |",
+              "|" + "---|" * (2 + len(REGIONS) + 2 * len(references)), *_rounds_rows(_val_score, references)]
     val3 = _val3_rows()
     if val3:
-        lines += ["", f"Rounds 6 to 11 on the larger design split ({VAL3_DATA.name}: `python benchmarks/design.py data`, "
+        lines += ["", f"Rounds 6 to 13 on the larger design split ({VAL3_DATA.name}: `python benchmarks/design.py data`, "
                   f"80 sequences x 10 frames of seed 3, all val; GT to 80 m, final weights): RMSE in mm of each "
-                  f"seed, the mean's change against the preset's (for a single run: its change against the "
-                  f"preset's mean) and the same rule.", "",
-                  "| round | run | " + " | ".join(REGIONS) + " | against the preset (" + " / ".join(JUDGED)
-                  + ") | rule |", "|" + "---|" * (4 + len(REGIONS)), *val3]
+                  f"seed, the mean's change against the rerun preset's and the same rule; the last rows, each a single "
+                  f"run, against the rerun preset's two-seed mean.", "",
+                  "| round | run | " + " | ".join(REGIONS) + " |" + against("the rerun") + " |",
+                  "|" + "---|" * (4 + len(REGIONS)), *val3]
     if DATA.is_dir() or all((RESULTS / f"shipped-{n}.far-pixels.json").is_file() for n in FOV_DIAGNOSED):
         far = {name: _far_pixels(name) for name in FOV_DIAGNOSED}
         lines += ["", f"Round 9. The static lidar_fov pixels farther than 3 px from any LiDAR point (val split, shipped "

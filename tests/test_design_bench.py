@@ -86,16 +86,16 @@ def test_the_larger_design_split_judges_each_candidate_by_the_same_rule(design, 
         (tmp_path / f"{run.replace(' ', '-')}.val3.json").write_text(json.dumps(scores))
 
     assert design._val3_rows() == []  # no preset scores: no table
-    write(design.PRESET_RUNS[0], 2400, 3000, 3100)
-    write(design.PRESET_RUNS[1], 2500, 3100, 3300)
+    write(design.RERUN_RUNS[0], 2400, 3000, 3100)
+    write(design.RERUN_RUNS[1], 2500, 3100, 3300)
     body = "eventdc-tiny-deskew-rays-body"
     write(body, 2350, 3000, 3100)  # seed 0: better on lidar_fov, level on moving objects
     write(f"{body}.seed1", 2500, 3130, 3300)  # mean: lidar_fov -1.0 %, lfd +0.5 %, dynamic 0.0 %
-    write("eventdc-tiny-deskew-rays-integrate", 2600, 2900, 3000)  # a seed 0 alone is not judged
+    write("eventdc-tiny-deskew-rays-integrate", 2600, 2900, 3000)  # a seed 0 alone is not judged yet
     write("ognidc-cpu", 2425, 3500, 3600)
     rows = {row.split(" | ")[1]: row for row in design._val3_rows()}
     assert rows[body].endswith("| -1.0 % / +0.5 % / +0.0 % | adopt (a) |")
     assert "| 2350 / 2500 | 3000 / 3130 |" in rows[body]
-    assert rows["eventdc-tiny-deskew-rays-integrate"].endswith("| seed 0 only | - |")
+    assert rows["eventdc-tiny-deskew-rays-integrate"].endswith("| seed 0 only | pending (no seed 1) |")
     assert rows["ognidc-cpu (abababab)"].endswith("| -1.0 % / +14.8 % / +12.5 % | - |")  # against the preset's mean
     assert "eventdc-tiny-deskew-rays-w03" not in rows  # never scored there
