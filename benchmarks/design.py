@@ -731,9 +731,11 @@ def _val_score(run: str) -> dict | None:
     return {r: history[-1][f"{r}/rmse_mm"] for r in REGIONS} if history else None
 
 
-# The larger design split's runs besides the candidates and the preset: OGNI-DC's two seeds at the common
-# budget (seed 0: the shipped weights, its final ones) and the shipped eventdc-tiny and its twin (4000 steps).
+# The larger design split's runs besides the candidates and the preset: the shipped eventdc-tiny and its twin
+# (round 5's preset at 4000 steps), round 13's confirmation at 4000 steps, and OGNI-DC's two seeds at the
+# common budget (seed 0: the shipped weights, its final ones).
 VAL3_REFERENCES = {"shipped eventdc-tiny": "eventdc-tiny", "shipped eventdc-tiny-no-events": "eventdc-tiny-no-events",
+                   "eventdc-tiny-deskew-rays-integrate4-4k": None, "eventdc-tiny-deskew-rays-integrate4-no-events-4k": None,
                    "ognidc-cpu": "ognidc-cpu", "ognidc-cpu.seed1": None}
 
 
