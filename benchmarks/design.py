@@ -9,6 +9,7 @@ design.
                                             # the larger design split (80 val sequences of seed 3)
     python benchmarks/design.py train --only eventdc-tiny-gate eventdc-tiny-sweep [--seed 0] [--jobs 2]
     python benchmarks/design.py report      # -> runs/design/report.md
+    python benchmarks/design.py report --rounds-only   # rounds 6 to 13's tables alone -> runs/design/rounds.md
 
 Runs are configs/design/NAME.yaml at a seed: ``runs/design/NAME`` (seed 0) or ``NAME.seedS``. The
 report's tables: the val RMSE of every design run beside cpu-bench's eventdc-tiny before round 3, its
@@ -847,14 +848,45 @@ def _anatomy(method, items) -> dict:
             "misaligned_moving_behind": behind, "misaligned_moving_in_front": in_front}
 
 
+def _rounds_lines() -> list[str]:
+    """The rounds 6 to 13 tables: the candidates against both references on the val split, then on val3."""
+    against = lambda label: f" against {label} (" + " / ".join(JUDGED) + ") | rule"
+    references = {"the 2026-12-17 runs": PRESET_RUNS, "the rerun": RERUN_RUNS}
+    lines = ["", "Rounds 6 to 13: candidates (one change each; round 11 is rounds 9 and 10 together) against round 5's "
+             "preset, val RMSE in mm of seeds 0 / 1 (2000 steps) and the change of their mean against the preset's "
+             "two runs: those of 2026-12-17 (the rule's reference when rounds 6 to 11 were judged) and the rerun of "
+             "the same config and seeds on the candidates' code (2026-12-23). The rule: adopt if (a) better on "
+             "lidar_fov and at most 1 % worse on lidar_fov_dynamic and dynamic, or (b) at least 3 % better on both "
+             "and at most 1 % worse on lidar_fov.", "",
+             "| round | run | " + " | ".join(REGIONS) + " |" + " |".join(map(against, references)) + " |",
+             "|" + "---|" * (2 + len(REGIONS) + 2 * len(references)), *_rounds_rows(_val_score, references)]
+    val3 = _val3_rows()
+    if val3:
+        lines += ["", f"Rounds 6 to 13 on the larger design split ({VAL3_DATA.name}: `python benchmarks/design.py data`, "
+                  f"80 sequences x 10 frames of seed 3, all val; GT to 80 m, final weights): RMSE in mm of each "
+                  f"seed, the mean's change against the rerun preset's and the same rule; the last rows, each a single "
+                  f"run, against the rerun preset's two-seed mean.", "",
+                  "| round | run | " + " | ".join(REGIONS) + " |" + against("the rerun") + " |",
+                  "|" + "---|" * (4 + len(REGIONS)), *val3]
+    return lines
+
+
 def cmd_report(args) -> None:
     import torch
 
     from eventdc.io import write_text
 
     torch.set_num_threads(1)
-    for own in RUNS.glob("*/val_history.json"):  # kept, so that the report rebuilds on a clone
-        write_text(RESULTS / f"{own.parent.name}.val_history.json", own.read_text())
+    if getattr(args, "rounds_only", False):  # the rounds' tables alone, without the diagnoses of new runs
+        stamp = f"{platform.machine()} CPU ({os.cpu_count()} cores), {datetime.date.today().isoformat()}"
+        text = "\n".join([f"Design rounds 6 to 13: `python benchmarks/design.py report --rounds-only`, {stamp}.",
+                          *_rounds_lines()]) + "\n"
+        write_text(RUNS / "rounds.md", text)
+        print(text)
+        return
+    for own in RUNS.glob("*/val_history.json"):  # kept, so that the report rebuilds on a clone; not while training
+        if _checkpoint(own.parent.name) is not None:
+            write_text(RESULTS / f"{own.parent.name}.val_history.json", own.read_text())
     design = sorted(p.name[:-len(".val_history.json")] for p in RESULTS.glob("*.val_history.json"))
     design = [run for run in design if run not in REFERENCES]
     runs = [*REFERENCES, *design]
@@ -1011,24 +1043,7 @@ def cmd_report(args) -> None:
             cells = [f"{b['pixel_share'] * 100:.1f} % / {b['sse_share'] * 100:.1f} % / {b['rmse_mm']:.0f}"
                      for b in res["bands"].values()]
             lines.append(f"| {name} ({res['sha256'][:8]}) | {res['static_rmse_mm']:.0f} | " + " | ".join(cells) + " |")
-    against = lambda label: f" against {label} (" + " / ".join(JUDGED) + ") | rule"
-    references = {"the 2026-12-17 runs": PRESET_RUNS, "the rerun": RERUN_RUNS}
-    lines += ["", "Rounds 6 to 13: candidates (one change each; round 11 is rounds 9 and 10 together) against round 5's "
-              "preset, val RMSE in mm of seeds 0 / 1 (2000 steps) and the change of their mean against the preset's "
-              "two runs: those of 2026-12-17 (the rule's reference when rounds 6 to 11 were judged) and the rerun of "
-              "the same config and seeds on the candidates' code (2026-12-23). The rule: adopt if (a) better on "
-              "lidar_fov and at most 1 % worse on lidar_fov_dynamic and dynamic, or (b) at least 3 % better on both "
-              "and at most 1 % worse on lidar_fov.", "",
-              "| round | run | " + " | ".join(REGIONS) + " |" + " |".join(map(against, references)) + " |",
-              "|" + "---|" * (2 + len(REGIONS) + 2 * len(references)), *_rounds_rows(_val_score, references)]
-    val3 = _val3_rows()
-    if val3:
-        lines += ["", f"Rounds 6 to 13 on the larger design split ({VAL3_DATA.name}: `python benchmarks/design.py data`, "
-                  f"80 sequences x 10 frames of seed 3, all val; GT to 80 m, final weights): RMSE in mm of each "
-                  f"seed, the mean's change against the rerun preset's and the same rule; the last rows, each a single "
-                  f"run, against the rerun preset's two-seed mean.", "",
-                  "| round | run | " + " | ".join(REGIONS) + " |" + against("the rerun") + " |",
-                  "|" + "---|" * (4 + len(REGIONS)), *val3]
+    lines += _rounds_lines()
     if DATA.is_dir() or all((RESULTS / f"shipped-{n}.far-pixels.json").is_file() for n in FOV_DIAGNOSED):
         far = {name: _far_pixels(name) for name in FOV_DIAGNOSED}
         lines += ["", f"Round 9. The static lidar_fov pixels farther than 3 px from any LiDAR point (val split, shipped "
@@ -1050,7 +1065,7 @@ def cmd_report(args) -> None:
 def main(argv: list[str] | None = None) -> None:
     from pilot import suite_main
 
-    suite_main(argv, __doc__, CONFIGS, {"data": cmd_data, "train": cmd_train, "report": cmd_report})
+    suite_main(argv, __doc__, CONFIGS, {"data": cmd_data, "train": cmd_train, "report": cmd_report}, rounds_only=True)
 
 
 if __name__ == "__main__":

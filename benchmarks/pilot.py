@@ -162,7 +162,7 @@ def cmd_report(args) -> None:
     print(text)
 
 
-def suite_main(argv: list[str] | None, doc: str, configs: Path, handlers: dict) -> None:
+def suite_main(argv: list[str] | None, doc: str, configs: Path, handlers: dict, rounds_only: bool = False) -> None:
     """The ``data`` / ``train`` / ``report`` command line of a design suite (this pilot, design.py)."""
     p = argparse.ArgumentParser(description=doc, formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = p.add_subparsers(dest="command", required=True)
@@ -171,7 +171,10 @@ def suite_main(argv: list[str] | None, doc: str, configs: Path, handlers: dict) 
     t.add_argument("--only", nargs="+", help=f"these variants (configs/{configs.name}/NAME.yaml)")
     t.add_argument("--seed", type=int, default=0)
     t.add_argument("--jobs", type=int, default=2)
-    sub.add_parser("report")
+    r = sub.add_parser("report")
+    if rounds_only:  # design.py: its report can print the rounds' tables alone
+        r.add_argument("--rounds-only", action="store_true",
+                       help="only the design rounds' tables (no diagnoses of new runs) -> runs/design/rounds.md")
     args = p.parse_args(argv)
     handlers[args.command](args)
 

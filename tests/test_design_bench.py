@@ -99,3 +99,25 @@ def test_the_larger_design_split_judges_each_candidate_by_the_same_rule(design, 
     assert rows["eventdc-tiny-deskew-rays-integrate"].endswith("| seed 0 only | pending (no seed 1) |")
     assert rows["ognidc-cpu (abababab)"].endswith("| -1.0 % / +14.8 % / +12.5 % | - |")  # against the preset's mean
     assert "eventdc-tiny-deskew-rays-w03" not in rows  # never scored there
+
+
+def test_the_rounds_only_report_writes_both_tables(design, tmp_path, monkeypatch, capsys):
+    """``report --rounds-only`` writes the rounds' tables from the cached scores and nothing else."""
+    import json
+    import types
+
+    results, runs = tmp_path / "results", tmp_path / "runs"
+    results.mkdir()
+    monkeypatch.setattr(design, "RESULTS", results)
+    monkeypatch.setattr(design, "RUNS", runs)
+    monkeypatch.setattr(design, "VAL3_DATA", tmp_path / "absent")
+    regions = {"lidar_fov": 2400.0, "lidar_fov_dynamic": 3000.0, "dynamic": 3100.0, "static": 3500.0}
+    for run in (*design.PRESET_RUNS, *design.RERUN_RUNS):
+        history = [{"step": 2000, **{f"{r}/rmse_mm": v for r, v in regions.items()}}]
+        (results / f"{run}.val_history.json").write_text(json.dumps(history))
+        (results / f"{run}.val3.json").write_text(json.dumps({"sha256": "0" * 64, "samples": 800, **regions}))
+    design.cmd_report(types.SimpleNamespace(rounds_only=True))
+    text = (runs / "rounds.md").read_text()
+    assert text.count("| round | run |") == 2 and "larger design split" in text
+    assert "| 5 | eventdc-tiny-deskew-rays-rerun | 2400 / 2400 |" in text
+    assert "Round 9." not in text  # no diagnosis tables
