@@ -877,8 +877,8 @@ def cmd_report(args) -> None:
     from eventdc.io import write_text
 
     torch.set_num_threads(1)
-    if getattr(args, "rounds_only", False):  # the rounds' tables alone, without the diagnoses of new runs
-        stamp = f"{platform.machine()} CPU ({os.cpu_count()} cores), {datetime.date.today().isoformat()}"
+    stamp = f"{platform.machine()} CPU ({os.cpu_count()} cores), {datetime.date.today().isoformat()}"
+    if args.rounds_only:  # the rounds' tables alone, without the diagnoses of new runs
         text = "\n".join([f"Design rounds 6 to 13: `python benchmarks/design.py report --rounds-only`, {stamp}.",
                           *_rounds_lines()]) + "\n"
         write_text(RUNS / "rounds.md", text)
@@ -890,7 +890,6 @@ def cmd_report(args) -> None:
     design = sorted(p.name[:-len(".val_history.json")] for p in RESULTS.glob("*.val_history.json"))
     design = [run for run in design if run not in REFERENCES]
     runs = [*REFERENCES, *design]
-    stamp = f"{platform.machine()} CPU ({os.cpu_count()} cores), {datetime.date.today().isoformat()}"
     lines = [f"Design rounds 2 to 13 (cpu-bench v2's val split, GT to 80 m, final weights): `python benchmarks/design.py "
              f"report`, {stamp}. RMSE in mm; the first {len(REFERENCES)} rows are cpu-bench runs (eventdc-tiny-v2: "
              f"eventdc-tiny before round 3; eventdc-tiny-motion-last is round 3's preset, eventdc-tiny-deskew-rays "

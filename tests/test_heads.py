@@ -552,15 +552,11 @@ def test_integration_with_pixel_weights_closed_form():
     torch.testing.assert_close(both[:1], one)
 
 
-def test_depth_integration_in_the_head_starts_as_a_mild_smoothing():
-    torch.manual_seed(0)
-    model = build_model("eventdc-tiny", integration_steps=10).eval()
-    plain = build_model("eventdc-tiny").eval()
+def _share_plain_weights(model, plain) -> None:
+    """Give ``model`` (eventdc-tiny with the depth integration) ``plain``'s weights wherever the two share
+    them: the head's output conv differs only by the integration's three channels, which keep theirs."""
     head = model.residual_head
-    assert head.n_out == plain.residual_head.n_out + 3
     k = head._integration_channel
-    assert head.out.bias[k] == 0 and head.out.bias[k + 1] == 0 and head.out.bias[k + 2] == 3.0
-    # The same weights where the two heads share channels: the only difference is the integration.
     state = plain.state_dict()
     for name in ("residual_head.out.weight", "residual_head.out.bias"):
         mine = model.state_dict()[name].clone()
@@ -571,6 +567,17 @@ def test_depth_integration_in_the_head_starts_as_a_mild_smoothing():
             mine[keep] = state[name]
         state = {**state, name: mine}
     model.load_state_dict(state)
+
+
+def test_depth_integration_in_the_head_starts_as_a_mild_smoothing():
+    torch.manual_seed(0)
+    model = build_model("eventdc-tiny", integration_steps=10).eval()
+    plain = build_model("eventdc-tiny").eval()
+    head = model.residual_head
+    assert head.n_out == plain.residual_head.n_out + 3
+    k = head._integration_channel
+    assert head.out.bias[k] == 0 and head.out.bias[k + 1] == 0 and head.out.bias[k + 2] == 3.0
+    _share_plain_weights(model, plain)  # the only difference is the integration
     # LiDAR on a smooth surface (a ramp from 5 to 20 m), as real scenes mostly are.
     sample = _sample(b=1, h=32, w=32)
     ramp = torch.linspace(5.0, 20.0, 32).view(1, 1, 32, 1).expand(1, 1, 32, 32)
@@ -592,16 +599,7 @@ def test_residual_depth_integration_starts_as_the_identity():
     plain = build_model("eventdc-tiny").eval()
     head = model.residual_head
     k = head._integration_channel
-    state = plain.state_dict()
-    for name in ("residual_head.out.weight", "residual_head.out.bias"):
-        mine = model.state_dict()[name].clone()
-        keep = [i for i in range(head.n_out) if not k <= i < k + 3]
-        if name.endswith("weight"):
-            mine[:, keep] = state[name]
-        else:
-            mine[keep] = state[name]
-        state = {**state, name: mine}
-    model.load_state_dict(state)
+    _share_plain_weights(model, plain)
     sample = _sample(b=2, h=32, w=32)
     # A depth edge: a pole at 8 m in front of a wall at 60 m.
     edge = torch.full((2, 1, 32, 32), 60.0)

@@ -341,7 +341,7 @@ PRESETS: dict[str, tuple[str, dict]] = {
                       "head_blocks": 0, "full_resolution_head": False, "head": "residual", "guide_channels": 24,
                       "propagation_steps": 12, "motion_fill": 5, "deskew_max_px": 16, "guide_rays": True}),
     # eventdc-small took eventdc-tiny's motion fill, deskew and rays after design round 6, from one
-    # validation run (BENCHMARKS.md, "Design rounds 6 to 11"); like tiny it needs ``K`` and reads
+    # validation run (BENCHMARKS.md, "Design rounds 6 to 13"); like tiny it needs ``K`` and reads
     # ``sparse_time``.
     "eventdc-small": ("EventDC, mid-size CPU variant: eventdc-tiny's layout, wider, two blocks per stage",
                       {"channels": (24, 48, 96, 160), "strides": (2, 2, 2, 2), "stem_stride": 2, "blocks": 2,
