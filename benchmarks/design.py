@@ -9,7 +9,7 @@ design.
                                             # the larger design split (80 val sequences of seed 3)
     python benchmarks/design.py train --only eventdc-tiny-gate eventdc-tiny-sweep [--seed 0] [--jobs 2]
     python benchmarks/design.py report      # -> runs/design/report.md
-    python benchmarks/design.py report --rounds-only   # rounds 6 to 13's tables alone -> runs/design/rounds.md
+    python benchmarks/design.py report --rounds-only   # rounds 6 to 15's tables alone -> runs/design/rounds.md
 
 Runs are configs/design/NAME.yaml at a seed: ``runs/design/NAME`` (seed 0) or ``NAME.seedS``. The
 report's tables: the val RMSE of every design run beside cpu-bench's eventdc-tiny before round 3, its
@@ -22,9 +22,10 @@ the motion-fill models find the moving objects; round 4: that probability's AUC 
 and without blur, by class of road user on scenes where some stand still, and the window oracle
 (what choosing the motion fill's window per pixel or per object would be worth); round 5: round 3's shipped
 eventdc-tiny and its twin by lighting and with the LiDAR deskewed by the engine's ground truth (the
-deskew oracle), a night-only pilot, and the learned deskew (``deskew_max_px``); rounds 6 to 13: the candidates
-against round 5's preset, by a rule fixed before each round, on the val split and on the larger design split.
-Scores are cached in benchmarks/results/design/, so the report rebuilds on a clone.
+deskew oracle), a night-only pilot, and the learned deskew (``deskew_max_px``); rounds 6 to 15: the candidates
+against round 5's preset, by a rule fixed before each round, on the val split and on the larger design split;
+round 14's probe there: each deskew model with its points moved by zero, its learned and the engine's exact
+displacement, and each model's events' share against its twin. Scores are cached in benchmarks/results/design/, so the report rebuilds on a clone.
 """
 
 from __future__ import annotations
@@ -666,7 +667,7 @@ def _far_pixels(name: str) -> dict:
     return result
 
 
-# Rounds 6 to 13: candidates against round 5's preset (its design runs, seeds 0 and 1), judged
+# Rounds 6 to 15: candidates against round 5's preset (its design runs, seeds 0 and 1), judged
 # by a rule written down before each round's runs (docs/benchmark.md, "How the design was chosen").
 PRESET_RUNS = ("eventdc-tiny-deskew-rays", "eventdc-tiny-deskew-rays.seed1")
 # The same preset and seeds trained again on the candidates' code (2026-12-23): the runs above are of the
@@ -676,7 +677,8 @@ CANDIDATES = {"eventdc-tiny-deskew-rays-mean-fill": 6, "eventdc-tiny-deskew-rays
               "eventdc-tiny-deskew-rays-w03": 6, "eventdc-tiny-deskew-rays-reach": 7,
               "eventdc-tiny-deskew-rays-fill-level": 8, "eventdc-tiny-deskew-rays-body": 9,
               "eventdc-tiny-deskew-rays-integrate": 10, "eventdc-tiny-deskew-rays-body-integrate": 11,
-              "eventdc-tiny-deskew-rays-integrate-residual": 12, "eventdc-tiny-deskew-rays-integrate4": 13}
+              "eventdc-tiny-deskew-rays-integrate-residual": 12, "eventdc-tiny-deskew-rays-integrate4": 13,
+              "eventdc-tiny-deskew-rays-w3": 14, "eventdc-tiny-deskew-rays-w3-branch": 15}
 JUDGED = ("lidar_fov", "lidar_fov_dynamic", "dynamic")
 
 
@@ -770,8 +772,137 @@ def _val3_score(run: str, pretrained: str | None = None) -> dict | None:
     return score
 
 
+# Rounds 14 and 15: the deskew probe and the events' share on val3: each (model, no-events twin) pair trained alike.
+VAL3_TWINS = (("eventdc-tiny-deskew-rays-integrate4-4k", "eventdc-tiny-deskew-rays-integrate4-no-events-4k"),
+              ("eventdc-tiny-deskew-rays-integrate4-4k.seed1", "eventdc-tiny-deskew-rays-integrate4-no-events-4k.seed1"),
+              ("eventdc-tiny-deskew-rays-w3", "eventdc-tiny-deskew-rays-w3-no-events"),
+              ("eventdc-tiny-deskew-rays-w3.seed1", "eventdc-tiny-deskew-rays-w3-no-events.seed1"),
+              ("eventdc-tiny-deskew-rays-w3-branch", "eventdc-tiny-deskew-rays-w3-branch-no-events"),
+              ("eventdc-tiny-deskew-rays-w3-branch.seed1", "eventdc-tiny-deskew-rays-w3-branch-no-events.seed1"))
+DISPLACEMENTS = ("zero", "learned", "engine's")
+
+
+@functools.lru_cache(maxsize=1)
+def _decoded_val3_with_motion(data_config: str) -> list[dict]:
+    """val3 as ``_decoded_val3``, with each point's ``lidar_motion`` (evaluation otherwise drops it)."""
+    from eventdc.config import DEFAULTS
+    from eventdc.runtime.data import make_dataset
+
+    data = {**DEFAULTS["data"], **json.loads(data_config), "root": str(VAL3_DATA)}
+    dataset = make_dataset({**data, "options": {**(data.get("options") or {}), "lidar_motion": True}}, "val")
+    return [dataset[i] for i in range(len(dataset))]
+
+
+def _displaced(model, mode: str):
+    """``model`` (a deskew EventDC) as a module whose residual head moves the points by zero, by its learned
+    displacement or by the engine's (``sample["lidar_motion"]``): the probe replaces ``move_points``'s
+    displacement argument, nothing else."""
+    import torch
+
+    import eventdc.models.heads as heads
+
+    class Displaced(torch.nn.Module):
+        size_multiple = getattr(model, "size_multiple", 32)
+
+        def __init__(self):
+            super().__init__()
+            self.model = model
+
+        def forward(self, sample: dict) -> dict:
+            move, target = heads.move_points, sample.get("lidar_motion")
+
+            def moved(sparse, displacement):
+                if mode == "zero":
+                    displacement = torch.zeros_like(displacement)
+                elif mode == "engine's":
+                    displacement = target * (sparse > 0)
+                return move(sparse, displacement)
+
+            heads.move_points = moved
+            try:
+                return self.model({k: v for k, v in sample.items() if k != "lidar_motion"})
+            finally:
+                heads.move_points = move
+
+    return Displaced()
+
+
+def _deskew_probe(run: str) -> dict | None:
+    """A finished deskew run on val3 with its points moved by zero, its learned displacement and the engine's
+    (RMSE in mm by region), and how its displacement misses the engine's on the points of moving objects and
+    the rest: end-point error, the zero predictor's, and the least-squares slope of the learned displacement
+    on the engine's (1 = unbiased). Cached as ``RESULTS/RUN.deskew-probe-val3.json``."""
+    import torch
+
+    from eventdc.metrics import write_json
+    from eventdc.runtime.scoring import evaluate, load_method
+
+    cached = RESULTS / f"{run}.deskew-probe-val3.json"
+    if cached.is_file():
+        return json.loads(cached.read_text())
+    ckpt = _checkpoint(run)
+    if ckpt is None or not VAL3_DATA.is_dir():
+        return None
+    method = load_method(str(ckpt))
+    if not getattr(method.model.config, "deskew_max_px", 0):
+        return None
+    items = _decoded_val3_with_motion(json.dumps(method.data_config, sort_keys=True))
+    result = {mode: {r: m["rmse_mm"] for r, m in evaluate(_displaced(method.model, mode), items, batch_size=4,
+                                                            max_depth=MAX_DEPTH_M, event_channels=method.event_channels,
+                                                            progress=False).items() if r in REGIONS}
+              for mode in DISPLACEMENTS}
+    sums = {region: np.zeros(5) for region in ("moving", "other")}  # error, zero's, <p, t>, <t, t>, points
+    with torch.no_grad():
+        for item in items:
+            predicted = method.model(_batch(item))["lidar_displacement"][0]
+            target, points, moving = item["lidar_motion"], item["sparse"][0] > 0, item["motion"][0] > 0
+            for region, mask in (("moving", points & moving), ("other", points & ~moving)):
+                p, t = predicted[:, mask], target[:, mask]
+                sums[region] += [float(torch.linalg.vector_norm(p - t, dim=0).sum()),
+                                 float(torch.linalg.vector_norm(t, dim=0).sum()), float((p * t).sum()),
+                                 float((t * t).sum()), int(mask.sum())]
+    result["displacement"] = {region: {"epe_px": e / n, "zero_predictor_px": z / n, "slope": pt / tt, "points": int(n)}
+                              for region, (e, z, pt, tt, n) in sums.items()}
+    write_json(cached, result)
+    return result
+
+
+def _probe_lines() -> list[str]:
+    """Round 14's tables on val3: the deskew probe of each twin pair's runs, then the events' share per pair."""
+    runs = [run for pair in VAL3_TWINS for run in pair]
+    probes = {run: _deskew_probe(run) for run in runs}
+    probes = {run: p for run, p in probes.items() if p}
+    if not probes:
+        return []
+    lines = ["", f"Round 14's probe on the larger design split ({VAL3_DATA.name}; final weights, GT to 80 m): each "
+             f"deskew run with its LiDAR points moved by zero (no deskew), by its learned displacement, and by the "
+             f"engine's exact one (lidar_motion; nothing else changed, not retrained), RMSE in mm; and how its "
+             f"displacement misses the engine's on the points of moving objects / the others: end-point error (px), "
+             f"the zero predictor's, and the least-squares slope of the learned displacement on the engine's "
+             f"(1 = unbiased, 0 = no deskew).", "",
+             "| run | displacement | " + " | ".join(REGIONS) + " | EPE / zero (moving) | slope (moving) | "
+             "EPE / zero (others) | slope (others) |", "|" + "---|" * (6 + len(REGIONS))]
+    for run, probe in probes.items():
+        d = probe["displacement"]
+        for mode in DISPLACEMENTS:
+            cells = " | ".join(f"{probe[mode][r]:.0f}" for r in REGIONS)
+            extra = " | ".join(f"{d[r]['epe_px']:.2f} / {d[r]['zero_predictor_px']:.2f} | {d[r]['slope']:.2f}"
+                               for r in ("moving", "other")) if mode == "learned" else "| | |"
+            lines.append(f"| {run} | {mode} | {cells} | {extra} |")
+    lines += ["", "The events' share on val3: each model against its no-events twin trained alike (same code, budget "
+              "and seed), RMSE in mm and the events' gain, 1 - model / twin.", "",
+              "| model | twin | " + " | ".join(f"{r}: model / twin / gain" for r in REGIONS) + " |",
+              "|" + "---|" * (2 + len(REGIONS))]
+    for model, twin in VAL3_TWINS:
+        a, b = _val3_score(model), _val3_score(twin)
+        if a and b:
+            lines.append(f"| {model} | {twin} | " + " | ".join(
+                f"{a[r]:.0f} / {b[r]:.0f} / {100 * (1 - a[r] / b[r]):+.1f} %" for r in REGIONS) + " |")
+    return lines
+
+
 def _val3_rows() -> list[str]:
-    """Rounds 6 to 13 on the larger design split against the rerun preset, then OGNI-DC's seeds and the
+    """Rounds 6 to 15 on the larger design split against the rerun preset, then OGNI-DC's seeds and the
     shipped models against its two-seed mean."""
     rows = _rounds_rows(_val3_score, {"the rerun": RERUN_RUNS})
     if not rows:
@@ -849,10 +980,10 @@ def _anatomy(method, items) -> dict:
 
 
 def _rounds_lines() -> list[str]:
-    """The rounds 6 to 13 tables: the candidates against both references on the val split, then on val3."""
+    """The rounds 6 to 15 tables: the candidates against both references on the val split, then on val3."""
     against = lambda label: f" against {label} (" + " / ".join(JUDGED) + ") | rule"
     references = {"the 2026-12-17 runs": PRESET_RUNS, "the rerun": RERUN_RUNS}
-    lines = ["", "Rounds 6 to 13: candidates (one change each; round 11 is rounds 9 and 10 together) against round 5's "
+    lines = ["", "Rounds 6 to 15: candidates (one change each; round 11 is rounds 9 and 10 together, round 15 is round 14 with one more) against round 5's "
              "preset, val RMSE in mm of seeds 0 / 1 (2000 steps) and the change of their mean against the preset's "
              "two runs: those of 2026-12-17 (the rule's reference when rounds 6 to 11 were judged) and the rerun of "
              "the same config and seeds on the candidates' code (2026-12-23). The rule: adopt if (a) better on "
@@ -862,13 +993,13 @@ def _rounds_lines() -> list[str]:
              "|" + "---|" * (2 + len(REGIONS) + 2 * len(references)), *_rounds_rows(_val_score, references)]
     val3 = _val3_rows()
     if val3:
-        lines += ["", f"Rounds 6 to 13 on the larger design split ({VAL3_DATA.name}: `python benchmarks/design.py data`, "
+        lines += ["", f"Rounds 6 to 15 on the larger design split ({VAL3_DATA.name}: `python benchmarks/design.py data`, "
                   f"80 sequences x 10 frames of seed 3, all val; GT to 80 m, final weights): RMSE in mm of each "
                   f"seed, the mean's change against the rerun preset's and the same rule; the last rows, each a single "
                   f"run, against the rerun preset's two-seed mean.", "",
                   "| round | run | " + " | ".join(REGIONS) + " |" + against("the rerun") + " |",
                   "|" + "---|" * (4 + len(REGIONS)), *val3]
-    return lines
+    return lines + _probe_lines()
 
 
 def cmd_report(args) -> None:
@@ -879,7 +1010,7 @@ def cmd_report(args) -> None:
     torch.set_num_threads(1)
     stamp = f"{platform.machine()} CPU ({os.cpu_count()} cores), {datetime.date.today().isoformat()}"
     if args.rounds_only:  # the rounds' tables alone, without the diagnoses of new runs
-        text = "\n".join([f"Design rounds 6 to 13: `python benchmarks/design.py report --rounds-only`, {stamp}.",
+        text = "\n".join([f"Design rounds 6 to 15: `python benchmarks/design.py report --rounds-only`, {stamp}.",
                           *_rounds_lines()]) + "\n"
         write_text(RUNS / "rounds.md", text)
         print(text)
@@ -890,7 +1021,7 @@ def cmd_report(args) -> None:
     design = sorted(p.name[:-len(".val_history.json")] for p in RESULTS.glob("*.val_history.json"))
     design = [run for run in design if run not in REFERENCES]
     runs = [*REFERENCES, *design]
-    lines = [f"Design rounds 2 to 13 (cpu-bench v2's val split, GT to 80 m, final weights): `python benchmarks/design.py "
+    lines = [f"Design rounds 2 to 15 (cpu-bench v2's val split, GT to 80 m, final weights): `python benchmarks/design.py "
              f"report`, {stamp}. RMSE in mm; the first {len(REFERENCES)} rows are cpu-bench runs (eventdc-tiny-v2: "
              f"eventdc-tiny before round 3; eventdc-tiny-motion-last is round 3's preset, eventdc-tiny-deskew-rays "
              f"round 5's, today's). The `-ambiguous` runs (round 4's "

@@ -121,3 +121,55 @@ def test_the_rounds_only_report_writes_both_tables(design, tmp_path, monkeypatch
     assert text.count("| round | run |") == 2 and "larger design split" in text
     assert "| 5 | eventdc-tiny-deskew-rays-rerun | 2400 / 2400 |" in text
     assert "Round 9." not in text  # no diagnosis tables
+
+
+def test_the_deskew_probe_moves_the_points_by_zero_the_learned_or_the_engines_displacement(design):
+    """Round 14's probe: 'learned' is the model itself, 'zero' the model whose points are all taken at the image
+    instant, and the engine's displacement moves each point by exactly its lidar_motion."""
+    import torch
+
+    from eventdc.models import build_model
+
+    torch.manual_seed(0)
+    model = build_model("eventdc-tiny", deskew_max_px=8, propagation_steps=0, motion_fill=0, lidar_trust=False).eval()
+    head = model.residual_head
+    with torch.no_grad():  # a learned velocity of 1.5 px per 10 ms to the right
+        head.out.bias[head._velocity_channel] = 1.5
+    x = {"rgb": torch.rand(1, 3, 32, 32), "events": torch.randn(1, 5, 32, 32), "sparse": torch.zeros(1, 1, 32, 32),
+         "sparse_time": torch.zeros(1, 1, 32, 32), "K": torch.tensor([[[32.0, 0, 15.5], [0, 32.0, 15.5], [0, 0, 1]]])}
+    x["sparse"][0, 0, 10, 10], x["sparse_time"][0, 0, 10, 10] = 20.0, -0.02
+    motion = torch.zeros(1, 2, 32, 32)
+    motion[0, 1, 10, 10] = 5.0  # the engine's: 5 px down
+    with torch.no_grad():
+        learned = design._displaced(model, "learned")(dict(x, lidar_motion=motion))
+        zero = design._displaced(model, "zero")(dict(x, lidar_motion=motion))
+        engine = design._displaced(model, "engine's")(dict(x, lidar_motion=motion))
+        torch.testing.assert_close(learned["pred"], model(x)["pred"])
+        torch.testing.assert_close(zero["pred"], model(dict(x, sparse_time=torch.zeros_like(x["sparse_time"])))["pred"])
+    at = lambda out, v, u: float(out["initial"][0, 0, v, u])
+    assert at(learned, 10, 13) == pytest.approx(20.0, rel=1e-4)  # 8 tanh(3/8) px right, rounded: 3
+    assert at(zero, 10, 10) == pytest.approx(20.0, rel=1e-4)
+    assert at(engine, 15, 10) == pytest.approx(20.0, rel=1e-4)
+    import eventdc.models.heads as heads
+    assert heads.move_points.__name__ == "move_points"  # put back
+
+
+def test_the_events_share_table_pairs_each_model_with_its_twin(design, tmp_path, monkeypatch):
+    import json
+
+    monkeypatch.setattr(design, "RESULTS", tmp_path)
+    monkeypatch.setattr(design, "VAL3_DATA", tmp_path / "absent")
+    assert design._probe_lines() == []
+    model, twin = design.VAL3_TWINS[2]
+    for run, lfd in ((model, 2850.0), (twin, 3000.0)):
+        scores = {"sha256": "0" * 64, "samples": 800, "lidar_fov": 2500.0, "lidar_fov_dynamic": lfd, "dynamic": 3000.0,
+                  "static": 4000.0}
+        (tmp_path / f"{run}.val3.json").write_text(json.dumps(scores))
+        probe = {mode: {k: v for k, v in scores.items() if k in design.REGIONS} for mode in design.DISPLACEMENTS}
+        probe["displacement"] = {r: {"epe_px": 1.0, "zero_predictor_px": 1.6, "slope": 0.4, "points": 10}
+                                 for r in ("moving", "other")}
+        (tmp_path / f"{run}.deskew-probe-val3.json").write_text(json.dumps(probe))
+    lines = design._probe_lines()
+    assert f"| {model} | learned | 2500 | {2850:.0f} | 3000 | 4000 | 1.00 / 1.60 | 0.40 | 1.00 / 1.60 | 0.40 |" in lines
+    row = next(line for line in lines if line.startswith(f"| {model} | {twin} |"))
+    assert "| 2850 / 3000 / +5.0 % |" in row and "| 2500 / 2500 / +0.0 % |" in row

@@ -96,16 +96,17 @@ def _tiny_batch(seed: int) -> dict:
             "K": torch.tensor([[[64.0, 0.0, 31.5], [0.0, 64.0, 31.5], [0.0, 0.0, 1.0]]])}
 
 
-def test_the_deskew_exports_with_the_points_instants_as_an_input(tmp_path):
+@pytest.mark.parametrize("branch", [False, True])
+def test_the_deskew_exports_with_the_points_instants_as_an_input(tmp_path, branch):
     from eventdc.models import build_model
     from eventdc.runtime.onnx import model_to_onnx
 
     torch.manual_seed(0)
-    model = build_model("eventdc-tiny", deskew_max_px=8).eval()
+    model = build_model("eventdc-tiny", deskew_max_px=8, velocity_branch=branch).eval()
     head = model.residual_head
     with torch.no_grad():  # a velocity that moves points by several pixels, as a trained one does
-        head.out.bias[head._velocity_channel] = 2.0
-        head.out.bias[head._velocity_channel + 1] = -1.0
+        bias, k = (head.velocity_out.bias, 0) if branch else (head.out.bias, head._velocity_channel)
+        bias[k], bias[k + 1] = 2.0, -1.0
     batch = _tiny_batch(seed=1)
     model_to_onnx(model, batch, tmp_path / "deskew.onnx")
     session = ort_session(tmp_path / "deskew.onnx")

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import pytest
 import torch
 
@@ -424,6 +426,29 @@ def test_deskew_starts_as_the_identity_and_moves_points_by_velocity_times_their_
         assert float(out["lidar_displacement"][0, 0, 10, 10]) == pytest.approx(float(moved), rel=1e-5)
         assert float(out["lidar_displacement"][0, 0, 0, 0]) == 0.0  # only where there is a point
         assert float(out["pred"][0, 0, 10, 13]) == pytest.approx(20.0, rel=1e-4)  # the point kept, moved
+
+
+def test_velocity_branch_predicts_the_deskew_apart_from_the_shared_output():
+    x = _sample(b=1, h=32, w=32, density=0.0)
+    x["sparse"][0, 0, 10, 10] = 20.0
+    x["sparse_time"] = torch.zeros(1, 1, 32, 32)
+    x["sparse_time"][0, 0, 10, 10] = -0.02
+    options = dict(deskew_max_px=8, propagation_steps=0, motion_fill=0, lidar_trust=False)
+    shared = build_model("eventdc-tiny", **options).eval()
+    model = build_model("eventdc-tiny", velocity_branch=True, **options).eval()
+    head = model.residual_head
+    assert head.n_out == shared.residual_head.n_out - 2  # the velocity's two channels left the shared layer
+    with torch.no_grad():
+        assert float(model(x)["lidar_displacement"].abs().max()) == 0.0  # the identity at initialisation
+        head.out.bias.fill_(1.5)  # the shared layer no longer moves the points...
+        assert float(model(x)["lidar_displacement"].abs().max()) == 0.0
+        head.out.bias.zero_()
+        head.velocity_out.bias[0] = 1.5  # ...the branch does: 1.5 px per 10 ms right for 20 ms, bounded by 8 tanh
+        out = model(x)
+    assert float(out["lidar_displacement"][0, 0, 10, 10]) == pytest.approx(8 * math.tanh(3 / 8), rel=1e-5)
+    assert float(out["pred"][0, 0, 10, 13]) == pytest.approx(20.0, rel=1e-4)
+    with pytest.raises(EventDCError, match="velocity_branch"):
+        build_model("eventdc-tiny", deskew_max_px=0, velocity_branch=True)
 
 
 def test_deskew_without_the_points_instants_leaves_them_where_measured():

@@ -81,6 +81,10 @@ class EventDCConfig:
     # (loss.w_deskew trains it against the engine's lidar_motion; ours; docs/model.md, "Deskew"). It reads
     # ``sparse_time`` (data.options.point_times: true); without it, every instant is 0 (no deskew; a warning).
     deskew_max_px: float = 0.0
+    # Residual head with deskew_max_px: predict the velocity with layers of its own instead of two channels of
+    # the output shared with the depth (design round 15: L_deskew weighted 3 in the shared layers bought the
+    # moving objects at the expense of the rest).
+    velocity_branch: bool = False
     # Residual head: the guidance also sees each pixel's viewing ray ((u - cx) / fx, (v - cy) / fy, from
     # the input's K), so that a translation-invariant network can tell where the ego's flow points
     # (radially out of the principal point) in a crop (ours; for the deskew).
@@ -137,6 +141,8 @@ class EventDCConfig:
             raise EventDCError(f"residual head needs guide_channels >= 1 and propagation_steps, residual_blocks, "
                                f"integration_steps >= 0, got {self.guide_channels}, {self.propagation_steps}, "
                                f"{self.residual_blocks}, {self.integration_steps}")
+        if self.velocity_branch and not self.deskew_max_px:
+            raise EventDCError("velocity_branch=True predicts the deskew's velocity: it needs deskew_max_px > 0")
         if self.integration_residual and not self.integration_steps:
             raise EventDCError("integration_residual=True corrects the integrated gradients: it needs integration_steps > 0")
         if self.event_fusion == "early" and (self.ema or self.ldf):
@@ -200,7 +206,7 @@ class EventDC(nn.Module):
                                               cfg.misalignment_gate, cfg.point_fallback, cfg.motion_fill,
                                               cfg.deskew_max_px, cfg.fill, cfg.propagation_dilations,
                                               cfg.residual_blocks, norm, cfg.integration_steps,
-                                              cfg.integration_residual)
+                                              cfg.integration_residual, cfg.velocity_branch)
         else:
             n_up = _log2(strides[0]) if cfg.full_resolution_head else 0
             self.to_full = nn.ModuleList(_upsample(chans[0], chans[0], norm, 2) for _ in range(n_up))

@@ -128,17 +128,20 @@ class ResidualHead(nn.Module):
     time from its capture to the image (``sparse_time``), at most ``m`` px (a smooth bound), to where
     its surface is at the image instant, before the replacement, the propagation anchors and the
     motion fill (trained by the loss's ``L_deskew`` against the data engine's ``lidar_motion``).
+    ``velocity_branch=True`` predicts that velocity with layers of its own (a 3x3 conv at H/2 and its own
+    output layer, on the same decoder feature and guidance) instead of two channels of the shared output.
     """
 
     def __init__(self, decoder_channels: int, guide_channels: int, propagation_steps: int = 0,
                  lidar_trust: bool = True, misalignment_gate: float = 0.0, point_fallback: int = 0,
                  motion_fill: int | tuple[int, ...] = 0, deskew_max_px: float = 0.0, fill: str = "closest",
                  propagation_dilations: tuple[int, ...] = (1,), blocks: int = 0, norm=None,
-                 integration_steps: int = 0, integration_residual: bool = False):
+                 integration_steps: int = 0, integration_residual: bool = False, velocity_branch: bool = False):
         super().__init__()
         self.propagation_dilations = tuple(int(d) for d in propagation_dilations)
         self.fill = fill  # depth_fill's kind, to refill after the misalignment gate
         self.deskew_max_px = float(deskew_max_px)
+        self.velocity_branch = bool(velocity_branch) and self.deskew_max_px > 0
         g = guide_channels
         self.propagation_steps = int(propagation_steps)
         self.integration_steps = int(integration_steps)
@@ -152,7 +155,7 @@ class ResidualHead(nn.Module):
         # [2 depth gradients, integration weight], [9 propagation logits].
         n_windows = len(self.motion_windows)
         self.n_out = (1 + int(self.lidar_trust) + int(self.misalignment_gate > 0) + int(n_windows > 0)
-                      + (n_windows if n_windows > 1 else 0) + (2 if self.deskew_max_px > 0 else 0)
+                      + (n_windows if n_windows > 1 else 0) + (2 if self._shared_velocity else 0)
                       + (3 if self.integration_steps else 0) + (9 if self.propagation_steps else 0))
         self.lateral = nn.Conv2d(decoder_channels, g, 1)
         norm = norm or make_norm("batch")
@@ -162,6 +165,11 @@ class ResidualHead(nn.Module):
         # conv: the depth-to-space of a 2x2 conv, in one op).
         self.out = nn.ConvTranspose2d(g, self.n_out, 4, 2, 1)
         nn.init.zeros_(self.out.weight)  # at initialisation: the fill, the LiDAR kept, little propagation
+        if self.velocity_branch:
+            self.velocity_body = nn.Sequential(nn.Conv2d(g, g, 3, padding=1), nn.ReLU(inplace=True))
+            self.velocity_out = nn.ConvTranspose2d(g, 2, 4, 2, 1)
+            nn.init.zeros_(self.velocity_out.weight)  # the deskew starts as the identity
+            nn.init.zeros_(self.velocity_out.bias)
         with torch.no_grad():
             self.out.bias.zero_()
             if self.lidar_trust:
@@ -189,14 +197,20 @@ class ResidualHead(nn.Module):
         return self._moving_channel + int(n_windows > 0) + (n_windows if n_windows > 1 else 0)
 
     @property
+    def _shared_velocity(self) -> bool:
+        """The velocity as two channels of the shared output layer (not its own branch)."""
+        return self.deskew_max_px > 0 and not self.velocity_branch
+
+    @property
     def _integration_channel(self) -> int:
-        return self._velocity_channel + (2 if self.deskew_max_px > 0 else 0)
+        return self._velocity_channel + (2 if self._shared_velocity else 0)
 
     def forward(self, decoded: Tensor, guide: Tensor, sparse: Tensor, fill: Tensor,
                 has_points: Tensor, sparse_time: Tensor | None = None) -> dict[str, Tensor]:
         if decoded.shape[-2:] != guide.shape[-2:]:
             decoded = F.interpolate(decoded, size=guide.shape[-2:], mode="bilinear", align_corners=False)
-        x = self.body(self.lateral(decoded) + guide)  # B×g×H/2×W/2
+        features = self.lateral(decoded) + guide  # B×g×H/2×W/2
+        x = self.body(features)
         out = transposed_conv4x4_s2(x, self.out)  # B×n_out×H×W: self.out(x)
         # A smooth bound: a hard clamp has no gradient once saturated and traps the pixel there.
         correction = MAX_LOG_CORRECTION * torch.tanh(out[:, :1] / MAX_LOG_CORRECTION)
@@ -204,7 +218,9 @@ class ResidualHead(nn.Module):
         result = {}
         if self.deskew_max_px > 0:
             k, bound = self._velocity_channel, self.deskew_max_px
-            displacement = out[:, k:k + 2] * (-sparse_time / DESKEW_VELOCITY_UNIT_S)  # B×2×H×W px
+            velocity = (transposed_conv4x4_s2(self.velocity_body(features), self.velocity_out)
+                        if self.velocity_branch else out[:, k:k + 2])  # B×2×H×W, px per 10 ms
+            displacement = velocity * (-sparse_time / DESKEW_VELOCITY_UNIT_S)  # B×2×H×W px
             displacement = bound * torch.tanh(displacement / bound) * measured
             result["lidar_displacement"] = displacement
             sparse = move_points(sparse, displacement.detach())
