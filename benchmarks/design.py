@@ -779,6 +779,9 @@ VAL3_TWINS = (("eventdc-tiny-deskew-rays-integrate4-4k", "eventdc-tiny-deskew-ra
               ("eventdc-tiny-deskew-rays-w3.seed1", "eventdc-tiny-deskew-rays-w3-no-events.seed1"),
               ("eventdc-tiny-deskew-rays-w3-branch", "eventdc-tiny-deskew-rays-w3-branch-no-events"),
               ("eventdc-tiny-deskew-rays-w3-branch.seed1", "eventdc-tiny-deskew-rays-w3-branch-no-events.seed1"))
+# The probe's runs (seed 0; ~5 min each alone): round 13's confirmation pair, rounds 14 and 15.
+PROBE_RUNS = ("eventdc-tiny-deskew-rays-integrate4-4k", "eventdc-tiny-deskew-rays-integrate4-no-events-4k",
+              "eventdc-tiny-deskew-rays-w3", "eventdc-tiny-deskew-rays-w3-branch")
 DISPLACEMENTS = ("zero", "learned", "engine's")
 
 
@@ -868,13 +871,12 @@ def _deskew_probe(run: str) -> dict | None:
 
 
 def _probe_lines() -> list[str]:
-    """Round 14's tables on val3: the deskew probe of each twin pair's runs, then the events' share per pair."""
-    runs = [run for pair in VAL3_TWINS for run in pair]
-    probes = {run: _deskew_probe(run) for run in runs}
+    """Rounds 14 and 15's tables on val3: the deskew probe of ``PROBE_RUNS``, then the events' share per pair."""
+    probes = {run: _deskew_probe(run) for run in PROBE_RUNS}
     probes = {run: p for run, p in probes.items() if p}
     if not probes:
         return []
-    lines = ["", f"Round 14's probe on the larger design split ({VAL3_DATA.name}; final weights, GT to 80 m): each "
+    lines = ["", f"Rounds 14 and 15: the deskew probe on the larger design split ({VAL3_DATA.name}; final weights, GT to 80 m): each "
              f"deskew run with its LiDAR points moved by zero (no deskew), by its learned displacement, and by the "
              f"engine's exact one (lidar_motion; nothing else changed, not retrained), RMSE in mm; and how its "
              f"displacement misses the engine's on the points of moving objects / the others: end-point error (px), "
