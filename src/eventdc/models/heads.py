@@ -151,8 +151,8 @@ class ResidualHead(nn.Module):
         self.point_fallback = int(point_fallback)
         windows = tuple(motion_fill) if isinstance(motion_fill, (list, tuple)) else (int(motion_fill),)
         self.motion_windows = tuple(int(k) for k in windows if k)
-        # Channels: correction, [trust], [misalignment], [moving, window logits if several], [2 velocity],
-        # [2 depth gradients, integration weight], [9 propagation logits].
+        # Channels: correction, [trust], [misalignment], [moving, window logits if several], [2 velocity, unless
+        # velocity_branch], [2 depth gradients, integration weight], [9 propagation logits].
         n_windows = len(self.motion_windows)
         self.n_out = (1 + int(self.lidar_trust) + int(self.misalignment_gate > 0) + int(n_windows > 0)
                       + (n_windows if n_windows > 1 else 0) + (2 if self._shared_velocity else 0)
