@@ -772,8 +772,11 @@ def _val3_score(run: str, pretrained: str | None = None) -> dict | None:
     return score
 
 
-# Rounds 14 and 15: the deskew probe and the events' share on val3: each (model, no-events twin) pair trained alike.
-VAL3_TWINS = (("eventdc-tiny-deskew-rays-integrate4-4k", "eventdc-tiny-deskew-rays-integrate4-no-events-4k"),
+# Rounds 14 and 15: the deskew probe and the events' share on val3: each (model, no-events twin) pair trained alike
+# (round 5's preset and its twin both retrained on the same code, 2026-12-23 and 2026-12-24).
+VAL3_TWINS = (("eventdc-tiny-deskew-rays-rerun", "eventdc-tiny-deskew-rays-no-events-rerun"),
+              ("eventdc-tiny-deskew-rays-rerun.seed1", "eventdc-tiny-deskew-rays-no-events-rerun.seed1"),
+              ("eventdc-tiny-deskew-rays-integrate4-4k", "eventdc-tiny-deskew-rays-integrate4-no-events-4k"),
               ("eventdc-tiny-deskew-rays-integrate4-4k.seed1", "eventdc-tiny-deskew-rays-integrate4-no-events-4k.seed1"),
               ("eventdc-tiny-deskew-rays-w3", "eventdc-tiny-deskew-rays-w3-no-events"),
               ("eventdc-tiny-deskew-rays-w3.seed1", "eventdc-tiny-deskew-rays-w3-no-events.seed1"),

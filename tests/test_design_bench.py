@@ -160,7 +160,7 @@ def test_the_events_share_table_pairs_each_model_with_its_twin(design, tmp_path,
     monkeypatch.setattr(design, "RESULTS", tmp_path)
     monkeypatch.setattr(design, "VAL3_DATA", tmp_path / "absent")
     assert design._probe_lines() == []
-    model, twin = design.VAL3_TWINS[2]
+    model, twin = design.VAL3_TWINS[4]
     for run, lfd in ((model, 2850.0), (twin, 3000.0)):
         scores = {"sha256": "0" * 64, "samples": 800, "lidar_fov": 2500.0, "lidar_fov_dynamic": lfd, "dynamic": 3000.0,
                   "static": 4000.0}
