@@ -782,8 +782,10 @@ VAL3_TWINS = (("eventdc-tiny-deskew-rays-rerun", "eventdc-tiny-deskew-rays-no-ev
               ("eventdc-tiny-deskew-rays-w3.seed1", "eventdc-tiny-deskew-rays-w3-no-events.seed1"),
               ("eventdc-tiny-deskew-rays-w3-branch", "eventdc-tiny-deskew-rays-w3-branch-no-events"),
               ("eventdc-tiny-deskew-rays-w3-branch.seed1", "eventdc-tiny-deskew-rays-w3-branch-no-events.seed1"))
-# The probe's runs (seed 0; ~5 min each alone): round 13's confirmation pair, rounds 14 and 15.
-PROBE_RUNS = ("eventdc-tiny-deskew-rays-integrate4-4k", "eventdc-tiny-deskew-rays-integrate4-no-events-4k",
+# The probe's runs (seed 0; ~2 min each alone): round 5's preset and its twin (both retrained on today's code),
+# round 13's confirmation pair, rounds 14 and 15.
+PROBE_RUNS = ("eventdc-tiny-deskew-rays-rerun", "eventdc-tiny-deskew-rays-no-events-rerun",
+              "eventdc-tiny-deskew-rays-integrate4-4k", "eventdc-tiny-deskew-rays-integrate4-no-events-4k",
               "eventdc-tiny-deskew-rays-w3", "eventdc-tiny-deskew-rays-w3-branch")
 DISPLACEMENTS = ("zero", "learned", "engine's")
 
