@@ -24,8 +24,9 @@ and without blur, by class of road user on scenes where some stand still, and th
 eventdc-tiny and its twin by lighting and with the LiDAR deskewed by the engine's ground truth (the
 deskew oracle), a night-only pilot, and the learned deskew (``deskew_max_px``); rounds 6 to 15: the candidates
 against round 5's preset, by a rule fixed before each round, on the val split and on the larger design split;
-round 14's probe there: each deskew model with its points moved by zero, its learned and the engine's exact
-displacement, and each model's events' share against its twin. Scores are cached in benchmarks/results/design/, so the report rebuilds on a clone.
+rounds 14 and 15's probe there: each deskew model with its points moved by zero, its learned and the engine's
+exact displacement, and each model's events' share against its twin. Scores are cached in
+benchmarks/results/design/, so the report rebuilds on a clone.
 """
 
 from __future__ import annotations
@@ -773,7 +774,7 @@ def _val3_score(run: str, pretrained: str | None = None) -> dict | None:
 
 
 # Rounds 14 and 15: the deskew probe and the events' share on val3: each (model, no-events twin) pair trained alike
-# (round 5's preset and its twin both retrained on the same code, 2026-12-23 and 2026-12-24).
+# (round 5's preset and its twin retrained on the code of 2026-12-23 and -24: nothing the preset computes changed).
 VAL3_TWINS = (("eventdc-tiny-deskew-rays-rerun", "eventdc-tiny-deskew-rays-no-events-rerun"),
               ("eventdc-tiny-deskew-rays-rerun.seed1", "eventdc-tiny-deskew-rays-no-events-rerun.seed1"),
               ("eventdc-tiny-deskew-rays-integrate4-4k", "eventdc-tiny-deskew-rays-integrate4-no-events-4k"),
@@ -881,8 +882,8 @@ def _probe_lines() -> list[str]:
     probes = {run: p for run, p in probes.items() if p}
     if not probes:
         return []
-    lines = ["", f"Rounds 14 and 15: the deskew probe on the larger design split ({VAL3_DATA.name}; final weights, GT to 80 m): each "
-             f"deskew run with its LiDAR points moved by zero (no deskew), by its learned displacement, and by the "
+    lines = ["", f"Rounds 14 and 15: the deskew probe on the larger design split ({VAL3_DATA.name}; final weights, "
+             f"GT to 80 m): each deskew run with its LiDAR points moved by zero (no deskew), by its learned displacement, and by the "
              f"engine's exact one (lidar_motion; nothing else changed, not retrained), RMSE in mm; and how its "
              f"displacement misses the engine's on the points of moving objects / the others: end-point error (px), "
              f"the zero predictor's, and the least-squares slope of the learned displacement on the engine's "
@@ -990,8 +991,8 @@ def _rounds_lines() -> list[str]:
     """The rounds 6 to 15 tables: the candidates against both references on the val split, then on val3."""
     against = lambda label: f" against {label} (" + " / ".join(JUDGED) + ") | rule"
     references = {"the 2026-12-17 runs": PRESET_RUNS, "the rerun": RERUN_RUNS}
-    lines = ["", "Rounds 6 to 15: candidates (one change each; round 11 is rounds 9 and 10 together, round 15 is round 14 with one more) against round 5's "
-             "preset, val RMSE in mm of seeds 0 / 1 (2000 steps) and the change of their mean against the preset's "
+    lines = ["", "Rounds 6 to 15: candidates (one change each; round 11 is rounds 9 and 10 together, round 15 is "
+             "round 14 with one more) against round 5's preset, val RMSE in mm of seeds 0 / 1 (2000 steps) and the change of their mean against the preset's "
              "two runs: those of 2026-12-17 (the rule's reference when rounds 6 to 11 were judged) and the rerun of "
              "the same config and seeds on the candidates' code (2026-12-23). The rule: adopt if (a) better on "
              "lidar_fov and at most 1 % worse on lidar_fov_dynamic and dynamic, or (b) at least 3 % better on both "
