@@ -789,6 +789,10 @@ PROBE_RUNS = ("eventdc-tiny-deskew-rays-rerun", "eventdc-tiny-deskew-rays-no-eve
               "eventdc-tiny-deskew-rays-integrate4-4k", "eventdc-tiny-deskew-rays-integrate4-no-events-4k",
               "eventdc-tiny-deskew-rays-w3", "eventdc-tiny-deskew-rays-w3-branch")
 DISPLACEMENTS = ("zero", "learned", "engine's")
+# Where the exact displacement pays: on the points inside the moving objects' image-instant masks, or on the
+# rest (among them a moving object's trailing returns, which the sweep left outside its mask). Round 5's pair.
+SPLIT_DISPLACEMENTS = ("engine's on moving points", "engine's on the others")
+SPLIT_RUNS = ("eventdc-tiny-deskew-rays-rerun", "eventdc-tiny-deskew-rays-no-events-rerun")
 
 
 @functools.lru_cache(maxsize=1)
@@ -804,8 +808,9 @@ def _decoded_val3_with_motion(data_config: str) -> list[dict]:
 
 def _displaced(model, mode: str):
     """``model`` (a deskew EventDC) as a module whose residual head moves the points by zero, by its learned
-    displacement or by the engine's (``sample["lidar_motion"]``): the probe replaces ``move_points``'s
-    displacement argument, nothing else."""
+    displacement or by the engine's (``sample["lidar_motion"]``), or by the engine's on the points of moving
+    objects only (``SPLIT_DISPLACEMENTS``: inside the image-instant motion mask) or on the others only, the
+    learned one elsewhere: the probe replaces ``move_points``'s displacement argument, nothing else."""
     import torch
 
     import eventdc.models.heads as heads
@@ -818,13 +823,16 @@ def _displaced(model, mode: str):
             self.model = model
 
         def forward(self, sample: dict) -> dict:
-            move, target = heads.move_points, sample.get("lidar_motion")
+            move, target, moving = heads.move_points, sample.get("lidar_motion"), sample.get("motion")
 
             def moved(sparse, displacement):
                 if mode == "zero":
                     displacement = torch.zeros_like(displacement)
                 elif mode == "engine's":
                     displacement = target * (sparse > 0)
+                elif mode in SPLIT_DISPLACEMENTS:
+                    inside = (moving > 0) if mode == SPLIT_DISPLACEMENTS[0] else (moving <= 0)
+                    displacement = torch.where(inside & (sparse > 0), target, displacement)
                 return move(sparse, displacement)
 
             heads.move_points = moved
@@ -876,6 +884,28 @@ def _deskew_probe(run: str) -> dict | None:
     return result
 
 
+def _deskew_split_probe(run: str) -> dict | None:
+    """``_deskew_probe``'s exact displacement on one set of points at a time (``SPLIT_DISPLACEMENTS``), RMSE in
+    mm by region on val3, cached as ``RESULTS/RUN.deskew-split-val3.json``."""
+    from eventdc.metrics import write_json
+    from eventdc.runtime.scoring import evaluate, load_method
+
+    cached = RESULTS / f"{run}.deskew-split-val3.json"
+    if cached.is_file():
+        return json.loads(cached.read_text())
+    ckpt = _checkpoint(run)
+    if ckpt is None or not VAL3_DATA.is_dir():
+        return None
+    method = load_method(str(ckpt))
+    items = _decoded_val3_with_motion(json.dumps(method.data_config, sort_keys=True))
+    result = {mode: {r: m["rmse_mm"] for r, m in evaluate(_displaced(method.model, mode), items, batch_size=4,
+                                                            max_depth=MAX_DEPTH_M, event_channels=method.event_channels,
+                                                            progress=False).items() if r in REGIONS}
+              for mode in SPLIT_DISPLACEMENTS}
+    write_json(cached, result)
+    return result
+
+
 def _probe_lines() -> list[str]:
     """Rounds 14 and 15's tables on val3: the deskew probe of ``PROBE_RUNS``, then the events' share per pair."""
     probes = {run: _deskew_probe(run) for run in PROBE_RUNS}
@@ -887,7 +917,9 @@ def _probe_lines() -> list[str]:
              f"engine's exact one (lidar_motion; nothing else changed, not retrained), RMSE in mm; and how its "
              f"displacement misses the engine's on the points of moving objects / the others: end-point error (px), "
              f"the zero predictor's, and the least-squares slope of the learned displacement on the engine's "
-             f"(1 = unbiased, 0 = no deskew).", "",
+             f"(1 = unbiased, 0 = no deskew). For round 5's pair also the exact displacement on the points inside "
+             f"the moving objects' masks at the image instant only, or on the others only (among them a moving "
+             f"object's trailing returns), the learned one elsewhere.", "",
              "| run | displacement | " + " | ".join(REGIONS) + " | EPE / zero (moving) | slope (moving) | "
              "EPE / zero (others) | slope (others) |", "|" + "---|" * (6 + len(REGIONS))]
     for run, probe in probes.items():
@@ -897,6 +929,9 @@ def _probe_lines() -> list[str]:
             extra = " | ".join(f"{d[r]['epe_px']:.2f} / {d[r]['zero_predictor_px']:.2f} | {d[r]['slope']:.2f}"
                                for r in ("moving", "other")) if mode == "learned" else "| | |"
             lines.append(f"| {run} | {mode} | {cells} | {extra} |")
+        split = _deskew_split_probe(run) if run in SPLIT_RUNS else None
+        for mode in SPLIT_DISPLACEMENTS if split else ():
+            lines.append(f"| {run} | {mode} | " + " | ".join(f"{split[mode][r]:.0f}" for r in REGIONS) + " | | | | |")
     lines += ["", "The events' share on val3: each model against its no-events twin trained alike (same code, budget "
               "and seed), RMSE in mm and the events' gain, 1 - model / twin.", "",
               "| model | twin | " + " | ".join(f"{r}: model / twin / gain" for r in REGIONS) + " |",

@@ -150,6 +150,13 @@ def test_the_deskew_probe_moves_the_points_by_zero_the_learned_or_the_engines_di
     assert at(learned, 10, 13) == pytest.approx(20.0, rel=1e-4)  # 8 tanh(3/8) px right, rounded: 3
     assert at(zero, 10, 10) == pytest.approx(20.0, rel=1e-4)
     assert at(engine, 15, 10) == pytest.approx(20.0, rel=1e-4)
+    inside = torch.zeros(1, 1, 32, 32)
+    inside[0, 0, 8:12, 8:12] = 1  # the point lies on a moving object at the image instant
+    with torch.no_grad():
+        on_moving, on_others = (design._displaced(model, mode)(dict(x, lidar_motion=motion, motion=inside))
+                                for mode in design.SPLIT_DISPLACEMENTS)
+    assert at(on_moving, 15, 10) == pytest.approx(20.0, rel=1e-4)  # the engine's, there
+    assert at(on_others, 10, 13) == pytest.approx(20.0, rel=1e-4)  # the learned one, there
     import eventdc.models.heads as heads
     assert heads.move_points.__name__ == "move_points"  # put back
 
