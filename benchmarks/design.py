@@ -844,17 +844,14 @@ def _displaced(model, mode: str):
     return Displaced()
 
 
-def _deskew_probe(run: str) -> dict | None:
-    """A finished deskew run on val3 with its points moved by zero, its learned displacement and the engine's
-    (RMSE in mm by region), and how its displacement misses the engine's on the points of moving objects and
-    the rest: end-point error, the zero predictor's, and the least-squares slope of the learned displacement
-    on the engine's (1 = unbiased). Cached as ``RESULTS/RUN.deskew-probe-val3.json``."""
-    import torch
-
+def _val3_diagnosis(run: str, kind: str, compute) -> dict | None:
+    """``compute(method, items)`` of a finished run on val3 decoded with ``lidar_motion``, cached as
+    ``RESULTS/RUN.KIND.json`` (``_diagnosis`` on the larger design split); None while it trains, without the
+    data, or where ``compute`` does not apply."""
     from eventdc.metrics import write_json
-    from eventdc.runtime.scoring import evaluate, load_method
+    from eventdc.runtime.scoring import load_method
 
-    cached = RESULTS / f"{run}.deskew-probe-val3.json"
+    cached = RESULTS / f"{run}.{kind}.json"
     if cached.is_file():
         return json.loads(cached.read_text())
     ckpt = _checkpoint(run)
@@ -863,11 +860,29 @@ def _deskew_probe(run: str) -> dict | None:
     method = load_method(str(ckpt))
     if not getattr(method.model.config, "deskew_max_px", 0):
         return None
-    items = _decoded_val3_with_motion(json.dumps(method.data_config, sort_keys=True))
-    result = {mode: {r: m["rmse_mm"] for r, m in evaluate(_displaced(method.model, mode), items, batch_size=4,
-                                                            max_depth=MAX_DEPTH_M, event_channels=method.event_channels,
-                                                            progress=False).items() if r in REGIONS}
-              for mode in DISPLACEMENTS}
+    result = compute(method, _decoded_val3_with_motion(json.dumps(method.data_config, sort_keys=True)))
+    write_json(cached, result)
+    return result
+
+
+def _displaced_scores(method, items: list[dict], modes) -> dict:
+    """RMSE in mm by region of ``method``'s model with each of ``_displaced``'s ``modes``."""
+    from eventdc.runtime.scoring import evaluate
+
+    return {mode: {r: m["rmse_mm"] for r, m in evaluate(_displaced(method.model, mode), items, batch_size=4,
+                                                          max_depth=MAX_DEPTH_M, event_channels=method.event_channels,
+                                                          progress=False).items() if r in REGIONS}
+            for mode in modes}
+
+
+def _deskew_probe(method, items: list[dict]) -> dict:
+    """A deskew model on val3 with its points moved by zero, its learned displacement and the engine's (RMSE
+    in mm by region), and how its displacement misses the engine's on the points of moving objects and the
+    rest: end-point error, the zero predictor's, and the least-squares slope of the learned displacement on
+    the engine's (1 = unbiased)."""
+    import torch
+
+    result = _displaced_scores(method, items, DISPLACEMENTS)
     sums = {region: np.zeros(5) for region in ("moving", "other")}  # error, zero's, <p, t>, <t, t>, points
     with torch.no_grad():
         for item in items:
@@ -880,35 +895,12 @@ def _deskew_probe(run: str) -> dict | None:
                                  float((t * t).sum()), int(mask.sum())]
     result["displacement"] = {region: {"epe_px": e / n, "zero_predictor_px": z / n, "slope": pt / tt, "points": int(n)}
                               for region, (e, z, pt, tt, n) in sums.items()}
-    write_json(cached, result)
-    return result
-
-
-def _deskew_split_probe(run: str) -> dict | None:
-    """``_deskew_probe``'s exact displacement on one set of points at a time (``SPLIT_DISPLACEMENTS``), RMSE in
-    mm by region on val3, cached as ``RESULTS/RUN.deskew-split-val3.json``."""
-    from eventdc.metrics import write_json
-    from eventdc.runtime.scoring import evaluate, load_method
-
-    cached = RESULTS / f"{run}.deskew-split-val3.json"
-    if cached.is_file():
-        return json.loads(cached.read_text())
-    ckpt = _checkpoint(run)
-    if ckpt is None or not VAL3_DATA.is_dir():
-        return None
-    method = load_method(str(ckpt))
-    items = _decoded_val3_with_motion(json.dumps(method.data_config, sort_keys=True))
-    result = {mode: {r: m["rmse_mm"] for r, m in evaluate(_displaced(method.model, mode), items, batch_size=4,
-                                                            max_depth=MAX_DEPTH_M, event_channels=method.event_channels,
-                                                            progress=False).items() if r in REGIONS}
-              for mode in SPLIT_DISPLACEMENTS}
-    write_json(cached, result)
     return result
 
 
 def _probe_lines() -> list[str]:
     """Rounds 14 and 15's tables on val3: the deskew probe of ``PROBE_RUNS``, then the events' share per pair."""
-    probes = {run: _deskew_probe(run) for run in PROBE_RUNS}
+    probes = {run: _val3_diagnosis(run, "deskew-probe-val3", _deskew_probe) for run in PROBE_RUNS}
     probes = {run: p for run, p in probes.items() if p}
     if not probes:
         return []
@@ -929,7 +921,8 @@ def _probe_lines() -> list[str]:
             extra = " | ".join(f"{d[r]['epe_px']:.2f} / {d[r]['zero_predictor_px']:.2f} | {d[r]['slope']:.2f}"
                                for r in ("moving", "other")) if mode == "learned" else "| | |"
             lines.append(f"| {run} | {mode} | {cells} | {extra} |")
-        split = _deskew_split_probe(run) if run in SPLIT_RUNS else None
+        split = _val3_diagnosis(run, "deskew-split-val3", lambda method, items: _displaced_scores(
+            method, items, SPLIT_DISPLACEMENTS)) if run in SPLIT_RUNS else None
         for mode in SPLIT_DISPLACEMENTS if split else ():
             lines.append(f"| {run} | {mode} | " + " | ".join(f"{split[mode][r]:.0f}" for r in REGIONS) + " | | | | |")
     lines += ["", "The events' share on val3: each model against its no-events twin trained alike (same code, budget "
