@@ -9,7 +9,7 @@ design.
                                             # the larger design split (80 val sequences of seed 3)
     python benchmarks/design.py train --only eventdc-tiny-gate eventdc-tiny-sweep [--seed 0] [--jobs 2]
     python benchmarks/design.py report      # -> runs/design/report.md
-    python benchmarks/design.py report --rounds-only   # rounds 6 to 15's tables alone -> runs/design/rounds.md
+    python benchmarks/design.py report --rounds-only   # rounds 6 to 17's tables alone -> runs/design/rounds.md
 
 Runs are configs/design/NAME.yaml at a seed: ``runs/design/NAME`` (seed 0) or ``NAME.seedS``. The
 report's tables: the val RMSE of every design run beside cpu-bench's eventdc-tiny before round 3, its
@@ -22,9 +22,9 @@ the motion-fill models find the moving objects; round 4: that probability's AUC 
 and without blur, by class of road user on scenes where some stand still, and the window oracle
 (what choosing the motion fill's window per pixel or per object would be worth); round 5: round 3's shipped
 eventdc-tiny and its twin by lighting and with the LiDAR deskewed by the engine's ground truth (the
-deskew oracle), a night-only pilot, and the learned deskew (``deskew_max_px``); rounds 6 to 15: the candidates
+deskew oracle), a night-only pilot, and the learned deskew (``deskew_max_px``); rounds 6 to 17: the candidates
 against round 5's preset, by a rule fixed before each round, on the val split and on the larger design split;
-rounds 14 and 15's probe there: each deskew model with its points moved by zero, its learned and the engine's
+rounds 14 to 17's probe there: each deskew model with its points moved by zero, its learned and the engine's
 exact displacement, and each model's events' share against its twin. Scores are cached in
 benchmarks/results/design/, so the report rebuilds on a clone.
 """
@@ -668,7 +668,7 @@ def _far_pixels(name: str) -> dict:
     return result
 
 
-# Rounds 6 to 15: candidates against round 5's preset (its design runs, seeds 0 and 1), judged
+# Rounds 6 to 17: candidates against round 5's preset (its design runs, seeds 0 and 1), judged
 # by a rule written down before each round's runs (docs/benchmark.md, "How the design was chosen").
 PRESET_RUNS = ("eventdc-tiny-deskew-rays", "eventdc-tiny-deskew-rays.seed1")
 # The same preset and seeds trained again on the candidates' code (2026-12-23): the runs above are of the
@@ -679,7 +679,8 @@ CANDIDATES = {"eventdc-tiny-deskew-rays-mean-fill": 6, "eventdc-tiny-deskew-rays
               "eventdc-tiny-deskew-rays-fill-level": 8, "eventdc-tiny-deskew-rays-body": 9,
               "eventdc-tiny-deskew-rays-integrate": 10, "eventdc-tiny-deskew-rays-body-integrate": 11,
               "eventdc-tiny-deskew-rays-integrate-residual": 12, "eventdc-tiny-deskew-rays-integrate4": 13,
-              "eventdc-tiny-deskew-rays-w3": 14, "eventdc-tiny-deskew-rays-w3-branch": 15}
+              "eventdc-tiny-deskew-rays-w3": 14, "eventdc-tiny-deskew-rays-w3-branch": 15,
+              "eventdc-tiny-deskew-rays-corr": 16, "eventdc-tiny-deskew-rays-event-time": 17}
 JUDGED = ("lidar_fov", "lidar_fov_dynamic", "dynamic")
 
 
@@ -773,7 +774,7 @@ def _val3_score(run: str, pretrained: str | None = None) -> dict | None:
     return score
 
 
-# Rounds 14 and 15: the deskew probe and the events' share on val3: each (model, no-events twin) pair trained alike
+# Rounds 14 to 17: the deskew probe and the events' share on val3: each (model, no-events twin) pair trained alike
 # (round 5's preset and its twin retrained on the code of 2026-12-23 and -24: nothing the preset computes changed).
 VAL3_TWINS = (("eventdc-tiny-deskew-rays-rerun", "eventdc-tiny-deskew-rays-no-events-rerun"),
               ("eventdc-tiny-deskew-rays-rerun.seed1", "eventdc-tiny-deskew-rays-no-events-rerun.seed1"),
@@ -782,17 +783,28 @@ VAL3_TWINS = (("eventdc-tiny-deskew-rays-rerun", "eventdc-tiny-deskew-rays-no-ev
               ("eventdc-tiny-deskew-rays-w3", "eventdc-tiny-deskew-rays-w3-no-events"),
               ("eventdc-tiny-deskew-rays-w3.seed1", "eventdc-tiny-deskew-rays-w3-no-events.seed1"),
               ("eventdc-tiny-deskew-rays-w3-branch", "eventdc-tiny-deskew-rays-w3-branch-no-events"),
-              ("eventdc-tiny-deskew-rays-w3-branch.seed1", "eventdc-tiny-deskew-rays-w3-branch-no-events.seed1"))
+              ("eventdc-tiny-deskew-rays-w3-branch.seed1", "eventdc-tiny-deskew-rays-w3-branch-no-events.seed1"),
+              # Rounds 16 and 17's twin is the preset's: without events neither motion cue is built.
+              ("eventdc-tiny-deskew-rays-corr", "eventdc-tiny-deskew-rays-no-events-rerun"),
+              ("eventdc-tiny-deskew-rays-corr.seed1", "eventdc-tiny-deskew-rays-no-events-rerun.seed1"),
+              ("eventdc-tiny-deskew-rays-event-time", "eventdc-tiny-deskew-rays-no-events-rerun"),
+              ("eventdc-tiny-deskew-rays-event-time.seed1", "eventdc-tiny-deskew-rays-no-events-rerun.seed1"))
 # The probe's runs (seed 0; ~2 min each alone): round 5's preset and its twin (both retrained on today's code),
-# round 13's confirmation pair, rounds 14 and 15.
+# round 13's confirmation pair, rounds 14 to 17.
 PROBE_RUNS = ("eventdc-tiny-deskew-rays-rerun", "eventdc-tiny-deskew-rays-no-events-rerun",
               "eventdc-tiny-deskew-rays-integrate4-4k", "eventdc-tiny-deskew-rays-integrate4-no-events-4k",
-              "eventdc-tiny-deskew-rays-w3", "eventdc-tiny-deskew-rays-w3-branch")
+              "eventdc-tiny-deskew-rays-w3", "eventdc-tiny-deskew-rays-w3-branch", "eventdc-tiny-deskew-rays-corr",
+              "eventdc-tiny-deskew-rays-event-time")
 DISPLACEMENTS = ("zero", "learned", "engine's")
 # Where the exact displacement pays: on the points inside the moving objects' image-instant masks, or on the
 # rest (among them a moving object's trailing returns, which the sweep left outside its mask). Round 5's pair.
 SPLIT_DISPLACEMENTS = ("engine's on moving points", "engine's on the others")
 SPLIT_RUNS = ("eventdc-tiny-deskew-rays-rerun", "eventdc-tiny-deskew-rays-no-events-rerun")
+# Which displacements pay (round 17's premise): the engine's displacement on the points it moves by |d| in [lo, hi)
+# px only, the learned one elsewhere (all points, moving or not). Round 5's rerun, seed 0.
+MAGNITUDE_DISPLACEMENTS = {"engine's where it is 0-2 px": (0.0, 2.0), "engine's where it is 2-4 px": (2.0, 4.0),
+                           "engine's where it is 4-8 px": (4.0, 8.0), "engine's where it is 8 px or more": (8.0, np.inf)}
+MAGNITUDE_RUNS = ("eventdc-tiny-deskew-rays-rerun",)
 
 
 @functools.lru_cache(maxsize=1)
@@ -833,6 +845,10 @@ def _displaced(model, mode: str):
                 elif mode in SPLIT_DISPLACEMENTS:
                     inside = (moving > 0) if mode == SPLIT_DISPLACEMENTS[0] else (moving <= 0)
                     displacement = torch.where(inside & (sparse > 0), target, displacement)
+                elif mode in MAGNITUDE_DISPLACEMENTS:
+                    low, high = MAGNITUDE_DISPLACEMENTS[mode]
+                    length = torch.linalg.vector_norm(target, dim=1, keepdim=True)
+                    displacement = torch.where((length >= low) & (length < high) & (sparse > 0), target, displacement)
                 return move(sparse, displacement)
 
             heads.move_points = moved
@@ -899,19 +915,20 @@ def _deskew_probe(method, items: list[dict]) -> dict:
 
 
 def _probe_lines() -> list[str]:
-    """Rounds 14 and 15's tables on val3: the deskew probe of ``PROBE_RUNS``, then the events' share per pair."""
+    """Rounds 14 to 17's tables on val3: the deskew probe of ``PROBE_RUNS``, then the events' share per pair."""
     probes = {run: _val3_diagnosis(run, "deskew-probe-val3", _deskew_probe) for run in PROBE_RUNS}
     probes = {run: p for run, p in probes.items() if p}
     if not probes:
         return []
-    lines = ["", f"Rounds 14 and 15: the deskew probe on the larger design split ({VAL3_DATA.name}; final weights, "
+    lines = ["", f"Rounds 14 to 17: the deskew probe on the larger design split ({VAL3_DATA.name}; final weights, "
              f"GT to 80 m): each deskew run with its LiDAR points moved by zero (no deskew), by its learned displacement, and by the "
              f"engine's exact one (lidar_motion; nothing else changed, not retrained), RMSE in mm; and how its "
              f"displacement misses the engine's on the points of moving objects / the others: end-point error (px), "
              f"the zero predictor's, and the least-squares slope of the learned displacement on the engine's "
              f"(1 = unbiased, 0 = no deskew). For round 5's pair also the exact displacement on the points inside "
              f"the moving objects' masks at the image instant only, or on the others only (among them a moving "
-             f"object's trailing returns), the learned one elsewhere.", "",
+             f"object's trailing returns), the learned one elsewhere; for its seed 0 also the exact displacement on "
+             f"the points it moves by a given length only (moving or not), the learned one elsewhere.", "",
              "| run | displacement | " + " | ".join(REGIONS) + " | EPE / zero (moving) | slope (moving) | "
              "EPE / zero (others) | slope (others) |", "|" + "---|" * (6 + len(REGIONS))]
     for run, probe in probes.items():
@@ -925,6 +942,11 @@ def _probe_lines() -> list[str]:
             method, items, SPLIT_DISPLACEMENTS)) if run in SPLIT_RUNS else None
         for mode in SPLIT_DISPLACEMENTS if split else ():
             lines.append(f"| {run} | {mode} | " + " | ".join(f"{split[mode][r]:.0f}" for r in REGIONS) + " | | | | |")
+        by_length = _val3_diagnosis(run, "deskew-magnitude-val3", lambda method, items: _displaced_scores(
+            method, items, MAGNITUDE_DISPLACEMENTS)) if run in MAGNITUDE_RUNS else None
+        for mode in MAGNITUDE_DISPLACEMENTS if by_length else ():
+            lines.append(f"| {run} | {mode} | " + " | ".join(f"{by_length[mode][r]:.0f}" for r in REGIONS)
+                         + " | | | | |")
     lines += ["", "The events' share on val3: each model against its no-events twin trained alike (same code, budget "
               "and seed), RMSE in mm and the events' gain, 1 - model / twin.", "",
               "| model | twin | " + " | ".join(f"{r}: model / twin / gain" for r in REGIONS) + " |",
@@ -938,7 +960,7 @@ def _probe_lines() -> list[str]:
 
 
 def _val3_rows() -> list[str]:
-    """Rounds 6 to 15 on the larger design split against the rerun preset, then OGNI-DC's seeds and the
+    """Rounds 6 to 17 on the larger design split against the rerun preset, then OGNI-DC's seeds and the
     shipped models against its two-seed mean."""
     rows = _rounds_rows(_val3_score, {"the rerun": RERUN_RUNS})
     if not rows:
@@ -1016,10 +1038,10 @@ def _anatomy(method, items) -> dict:
 
 
 def _rounds_lines() -> list[str]:
-    """The rounds 6 to 15 tables: the candidates against both references on the val split, then on val3."""
+    """The rounds 6 to 17 tables: the candidates against both references on the val split, then on val3."""
     against = lambda label: f" against {label} (" + " / ".join(JUDGED) + ") | rule"
     references = {"the 2026-12-17 runs": PRESET_RUNS, "the rerun": RERUN_RUNS}
-    lines = ["", "Rounds 6 to 15: candidates (one change each; round 11 is rounds 9 and 10 together, round 15 is "
+    lines = ["", "Rounds 6 to 17: candidates (one change each; round 11 is rounds 9 and 10 together, round 15 is "
              "round 14 with one more) against round 5's preset, val RMSE in mm of seeds 0 / 1 (2000 steps) and the change of their mean against the preset's "
              "two runs: those of 2026-12-17 (the rule's reference when rounds 6 to 11 were judged) and the rerun of "
              "the same config and seeds on the candidates' code (2026-12-23). The rule: adopt if (a) better on "
@@ -1029,7 +1051,7 @@ def _rounds_lines() -> list[str]:
              "|" + "---|" * (2 + len(REGIONS) + 2 * len(references)), *_rounds_rows(_val_score, references)]
     val3 = _val3_rows()
     if val3:
-        lines += ["", f"Rounds 6 to 15 on the larger design split ({VAL3_DATA.name}: `python benchmarks/design.py data`, "
+        lines += ["", f"Rounds 6 to 17 on the larger design split ({VAL3_DATA.name}: `python benchmarks/design.py data`, "
                   f"80 sequences x 10 frames of seed 3, all val; GT to 80 m, final weights): RMSE in mm of each "
                   f"seed, the mean's change against the rerun preset's and the same rule; the last rows, each a single "
                   f"run, against the rerun preset's two-seed mean.", "",
@@ -1046,7 +1068,7 @@ def cmd_report(args) -> None:
     torch.set_num_threads(1)
     stamp = f"{platform.machine()} CPU ({os.cpu_count()} cores), {datetime.date.today().isoformat()}"
     if args.rounds_only:  # the rounds' tables alone, without the diagnoses of new runs
-        text = "\n".join([f"Design rounds 6 to 15: `python benchmarks/design.py report --rounds-only`, {stamp}.",
+        text = "\n".join([f"Design rounds 6 to 17: `python benchmarks/design.py report --rounds-only`, {stamp}.",
                           *_rounds_lines()]) + "\n"
         write_text(RUNS / "rounds.md", text)
         print(text)

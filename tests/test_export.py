@@ -96,13 +96,17 @@ def _tiny_batch(seed: int) -> dict:
             "K": torch.tensor([[[64.0, 0.0, 31.5], [0.0, 64.0, 31.5], [0.0, 0.0, 1.0]]])}
 
 
-@pytest.mark.parametrize("branch", [False, True])
-def test_the_deskew_exports_with_the_points_instants_as_an_input(tmp_path, branch):
+@pytest.mark.parametrize("branch,correlation,event_time", [(False, 0, False), (True, 0, False), (False, 3, False),
+                                                            (False, 0, True)])
+def test_the_deskew_exports_with_the_points_instants_as_an_input(tmp_path, branch, correlation, event_time):
     from eventdc.models import build_model
     from eventdc.runtime.onnx import model_to_onnx
 
     torch.manual_seed(0)
-    model = build_model("eventdc-tiny", deskew_max_px=8, velocity_branch=branch).eval()
+    model = build_model("eventdc-tiny", deskew_max_px=8, velocity_branch=branch, event_correlation=correlation,
+                        guide_event_time=event_time).eval()
+    if correlation or event_time:  # a feature that reaches the output: the head's zero-initialised output layer, randomised
+        torch.nn.init.normal_(model.residual_head.out.weight, std=0.05)
     head = model.residual_head
     with torch.no_grad():  # a velocity that moves points by several pixels, as a trained one does
         bias, k = (head.velocity_out.bias, 0) if branch else (head.out.bias, head._velocity_channel)

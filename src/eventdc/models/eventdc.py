@@ -16,6 +16,7 @@ import torch.nn.functional as F
 from torch import Tensor, nn
 
 from eventdc.errors import EventDCError
+from eventdc.models.event_motion import EventCorrelation, event_time_planes
 from eventdc.models.encoders import BasicBlock, Encoder, effb0_encoder, make_norm, resnet_encoder
 from eventdc.models.fusion import EMA, LDF
 from eventdc.models.heads import GuideStem, ResidualHead, fill_inputs
@@ -85,6 +86,13 @@ class EventDCConfig:
     # the output shared with the depth (design round 15: L_deskew weighted 3 in the shared layers bought the
     # moving objects at the expense of the rest).
     velocity_branch: bool = False
+    # Residual head: r > 0 adds to the guidance projections of an event correlation volume at H/2 (the early half of the voxel
+    # grid's time bins against the late half shifted by up to r cells; models/event_motion.py): the motion cue a
+    # convolution cannot form (ours; design round 16). Without events (use_events=False) there is none.
+    event_correlation: int = 0
+    # Residual head: the guidance also sees each pixel's mean event time and event magnitude (models/event_motion.py):
+    # the spatial slope of the mean time is an edge's inverse speed (ours; design round 17). None without events.
+    guide_event_time: bool = False
     # Residual head: the guidance also sees each pixel's viewing ray ((u - cx) / fx, (v - cy) / fy, from
     # the input's K), so that a translation-invariant network can tell where the ego's flow points
     # (radially out of the principal point) in a crop (ours; for the deskew).
@@ -129,9 +137,15 @@ class EventDCConfig:
             if not values or any(k < 0 or (k and k % 2 == 0) for k in values) or (len(values) > 1 and 0 in values):
                 raise EventDCError(f"{name} must be 0 or odd window sizes, got {getattr(self, name)}")
         residual_only = ("misalignment_gate", "point_fallback", "deskew_max_px", "guide_rays", "guide_fill_level",
-                         "residual_blocks", "integration_steps", "integration_residual")
+                         "residual_blocks", "integration_steps", "integration_residual", "event_correlation",
+                         "guide_event_time")
         if any(getattr(self, name) for name in residual_only) and self.head != "residual":
             raise EventDCError(f"{', '.join(residual_only)} need head='residual'")
+        if self.event_correlation < 0 or (self.event_correlation and self.event_channels < 3):
+            raise EventDCError(f"event_correlation must be 0 or a radius >= 1 over a voxel grid of >= 3 time bins, got "
+                               f"{self.event_correlation} with event_channels={self.event_channels}")
+        if self.guide_event_time and self.event_channels < 2:
+            raise EventDCError(f"guide_event_time needs a voxel grid of >= 2 time bins, got event_channels={self.event_channels}")
         if self.fill != "closest" and self.head != "residual":
             raise EventDCError(f"fill={self.fill!r} needs head='residual' (the paper's head has no fill)")
         if not (self.deskew_max_px >= 0 and self.deskew_max_px < float("inf")):
@@ -148,6 +162,11 @@ class EventDCConfig:
         if self.event_fusion == "early" and (self.ema or self.ldf):
             raise EventDCError("event_fusion='early' is the control without EMA/LDF: set ema=False, ldf=False")
         return self
+
+    @property
+    def event_time_planes(self) -> bool:
+        """Whether the guidance gets guide_event_time's planes (there are none without events)."""
+        return self.guide_event_time and self.use_events
 
     @property
     def modulating(self) -> bool:
@@ -198,10 +217,12 @@ class EventDC(nn.Module):
         if cfg.head == "residual":
             if strides[0] > 4:
                 raise EventDCError(f"the residual head needs the first stage at stride <= 4, got {strides[0]}")
-            # + sparse, validity, fill [, the two ray coordinates] [, the fill level]
+            # + sparse, validity, fill [, the two ray coordinates] [, the fill level] [, mean event time, magnitude]
             guide_in = (3 + (cfg.event_channels if cfg.use_events else 0) + 3 + (2 if cfg.guide_rays else 0)
-                        + int(cfg.guide_fill_level))
+                        + int(cfg.guide_fill_level) + (2 if cfg.event_time_planes else 0))
             self.guide = GuideStem(guide_in, cfg.guide_channels)
+            self.event_correlation = (EventCorrelation(cfg.event_correlation, cfg.guide_channels)
+                                      if cfg.event_correlation and cfg.use_events else None)
             self.residual_head = ResidualHead(chans[0], cfg.guide_channels, cfg.propagation_steps, cfg.lidar_trust,
                                               cfg.misalignment_gate, cfg.point_fallback, cfg.motion_fill,
                                               cfg.deskew_max_px, cfg.fill, cfg.propagation_dilations,
@@ -282,7 +303,11 @@ class EventDC(nn.Module):
                 guide_in.append(pixel_rays(sample["K"], *rgb.shape[-2:]).to(rgb.dtype))
             if cfg.guide_fill_level:
                 guide_in.append(fill_level(s) / (FILL_LEVELS + 1))
-            guide = self.guide(guide_in)
+            if cfg.event_time_planes:
+                guide_in.append(event_time_planes(events))
+            guide = self.guide(guide_in)  # B×g×H/2×W/2
+            if self.event_correlation is not None:
+                guide = guide + self.event_correlation(events)
             times = sample.get("sparse_time")
             if cfg.deskew_max_px and times is None:
                 times = torch.zeros_like(s)
