@@ -737,10 +737,12 @@ def _val_score(run: str) -> dict | None:
 
 
 # The larger design split's runs besides the candidates and the preset: the shipped eventdc-tiny and its twin
-# (round 5's preset at 4000 steps), round 13's confirmation at 4000 steps, and OGNI-DC's two seeds at the
-# common budget (seed 0: the shipped weights, its final ones).
+# (round 5's preset at 4000 steps), rounds 13 and 17's confirmations at 4000 steps (17's beside the preset's twin
+# trained again at 4000 steps), and OGNI-DC's two seeds at the common budget (seed 0: the shipped weights).
 VAL3_REFERENCES = {"shipped eventdc-tiny": "eventdc-tiny", "shipped eventdc-tiny-no-events": "eventdc-tiny-no-events",
                    "eventdc-tiny-deskew-rays-integrate4-4k": None, "eventdc-tiny-deskew-rays-integrate4-no-events-4k": None,
+                   "eventdc-tiny-deskew-rays-event-time-4k": None, "eventdc-tiny-deskew-rays-event-time-4k.seed1": None,
+                   "eventdc-tiny-deskew-rays-no-events-4k": None, "eventdc-tiny-deskew-rays-no-events-4k.seed1": None,
                    "ognidc-cpu": "ognidc-cpu", "ognidc-cpu.seed1": None}
 
 
@@ -788,7 +790,10 @@ VAL3_TWINS = (("eventdc-tiny-deskew-rays-rerun", "eventdc-tiny-deskew-rays-no-ev
               ("eventdc-tiny-deskew-rays-corr", "eventdc-tiny-deskew-rays-no-events-rerun"),
               ("eventdc-tiny-deskew-rays-corr.seed1", "eventdc-tiny-deskew-rays-no-events-rerun.seed1"),
               ("eventdc-tiny-deskew-rays-event-time", "eventdc-tiny-deskew-rays-no-events-rerun"),
-              ("eventdc-tiny-deskew-rays-event-time.seed1", "eventdc-tiny-deskew-rays-no-events-rerun.seed1"))
+              ("eventdc-tiny-deskew-rays-event-time.seed1", "eventdc-tiny-deskew-rays-no-events-rerun.seed1"),
+              # Round 17's confirmation at 4000 steps against the preset's twin at 4000 steps on the same code.
+              ("eventdc-tiny-deskew-rays-event-time-4k", "eventdc-tiny-deskew-rays-no-events-4k"),
+              ("eventdc-tiny-deskew-rays-event-time-4k.seed1", "eventdc-tiny-deskew-rays-no-events-4k.seed1"))
 # The probe's runs (seed 0; ~2 min each alone): round 5's preset and its twin (both retrained on today's code),
 # round 13's confirmation pair, rounds 14 to 17.
 PROBE_RUNS = ("eventdc-tiny-deskew-rays-rerun", "eventdc-tiny-deskew-rays-no-events-rerun",

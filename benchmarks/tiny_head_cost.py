@@ -6,8 +6,8 @@ Times, round-robin in one process, ONNX Runtime and PyTorch eager (batch 1, synt
 cpu-bench v1's eventdc-tiny (the paper's head at 1/4 resolution, ``TINY_V1``), today's eventdc-tiny,
 today's without the deskew and the viewing rays (design round 3's), without the motion fill too
 (cpu-bench v2 before design round 3), today's with fewer propagation steps, and today's with design rounds 9,
-10, 13, 15 and 16's additions (a deeper head, the depth integration in 10 and in 4 steps, the deskew's velocity
-from layers of its own, the event correlation feature); and what two fast paths
+10, 13 and 15 to 17's additions (a deeper head, the depth integration in 10 and in 4 steps, the deskew's velocity
+from layers of its own, the event correlation feature, the mean event time); and what two fast paths
 buy: today's exported at opset 17 (deformable convs as GridSample + MatMul instead of ONNX's
 DeformConv) and today's in eager with the pure-PyTorch propagation instead of the numba kernel.
 Prints the median per model (over rounds x 3 timed calls) and its ratio to v1's (whose eager row is
@@ -35,12 +35,13 @@ VARIANTS = {"eventdc-tiny": {}, "without the deskew and rays (round 3)": NO_DESK
             "without the motion fill (v2)": {**NO_DESKEW, "motion_fill": 0},
             "residual, 6 propagation steps": {"propagation_steps": 6},
             "residual, no propagation": {"propagation_steps": 0},
-            # design rounds 9, 10, 13, 15 and 16's candidates (BENCHMARKS.md, "Design rounds 6 to 13", "14 and 15", "16")
+            # design rounds 9, 10, 13 and 15 to 17's candidates (BENCHMARKS.md, "Design rounds 6 to 13", "14 and 15", "16 and 17")
             "with a deeper head (round 9)": {"residual_blocks": 1},
             "with the depth integration (round 10)": {"integration_steps": 10},
             "with 4 integration steps (round 13)": {"integration_steps": 4},
             "with the velocity branch (round 15)": {"velocity_branch": True},
-            "with the event correlation (round 16)": {"event_correlation": 4}}  # and V1: eventdc.models.eventdc.TINY_V1
+            "with the event correlation (round 16)": {"event_correlation": 4},
+            "with the mean event time (round 17)": {"guide_event_time": True}}  # and V1: eventdc.models.eventdc.TINY_V1
 OPSET_17 = "eventdc-tiny, DCNs as GridSample (opset 17)"  # ONNX Runtime only
 TORCH_PROPAGATION = "eventdc-tiny, propagation in PyTorch (no numba)"  # eager only
 
