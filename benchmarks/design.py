@@ -742,7 +742,7 @@ def _val_score(run: str) -> dict | None:
 VAL3_REFERENCES = {"shipped eventdc-tiny": "eventdc-tiny", "shipped eventdc-tiny-no-events": "eventdc-tiny-no-events",
                    "eventdc-tiny-deskew-rays-integrate4-4k": None, "eventdc-tiny-deskew-rays-integrate4-no-events-4k": None,
                    "eventdc-tiny-deskew-rays-event-time-4k": None, "eventdc-tiny-deskew-rays-event-time-4k.seed1": None,
-                   "eventdc-tiny-deskew-rays-no-events-4k-rerun": None, "eventdc-tiny-deskew-rays-no-events-4k-rerun.seed1": None,
+                   "eventdc-tiny-deskew-rays-no-events-rerun-4k": None, "eventdc-tiny-deskew-rays-no-events-rerun-4k.seed1": None,
                    "ognidc-cpu": "ognidc-cpu", "ognidc-cpu.seed1": None}
 
 
@@ -792,8 +792,8 @@ VAL3_TWINS = (("eventdc-tiny-deskew-rays-rerun", "eventdc-tiny-deskew-rays-no-ev
               ("eventdc-tiny-deskew-rays-event-time", "eventdc-tiny-deskew-rays-no-events-rerun"),
               ("eventdc-tiny-deskew-rays-event-time.seed1", "eventdc-tiny-deskew-rays-no-events-rerun.seed1"),
               # Round 17's confirmation at 4000 steps against the preset's twin at 4000 steps on the same code.
-              ("eventdc-tiny-deskew-rays-event-time-4k", "eventdc-tiny-deskew-rays-no-events-4k-rerun"),
-              ("eventdc-tiny-deskew-rays-event-time-4k.seed1", "eventdc-tiny-deskew-rays-no-events-4k-rerun.seed1"))
+              ("eventdc-tiny-deskew-rays-event-time-4k", "eventdc-tiny-deskew-rays-no-events-rerun-4k"),
+              ("eventdc-tiny-deskew-rays-event-time-4k.seed1", "eventdc-tiny-deskew-rays-no-events-rerun-4k.seed1"))
 # The probe's runs (seed 0; ~2 min each alone): round 5's preset and its twin (both retrained on today's code),
 # round 13's confirmation pair, rounds 14 to 17.
 PROBE_RUNS = ("eventdc-tiny-deskew-rays-rerun", "eventdc-tiny-deskew-rays-no-events-rerun",
