@@ -2,7 +2,7 @@
 correlation feature and each pixel's mean event time.
 
 Why: the deskew needs each moving object's image velocity, and the events are the one input that carries
-it, but the head's convolutions recovered only ~0.4 of it (BENCHMARKS.md, "Rounds 14 and 15: the deskew
+it, but the head's convolutions recovered only ~0.4 of it (BENCHMARKS.md, "Rounds 14 to 17: the deskew
 probe"). A convolution adds its inputs; matching where an edge is early in the window with where it is late
 needs their product, which is what a correlation volume computes (RAFT's cost volume, here between the
 first and the last time bins of one voxel grid instead of between two frames).

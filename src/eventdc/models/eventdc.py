@@ -86,9 +86,9 @@ class EventDCConfig:
     # the output shared with the depth (design round 15: L_deskew weighted 3 in the shared layers bought the
     # moving objects at the expense of the rest).
     velocity_branch: bool = False
-    # Residual head: r > 0 adds to the guidance projections of an event correlation volume at H/2 (the early half of the voxel
-    # grid's time bins against the late half shifted by up to r cells; models/event_motion.py): the motion cue a
-    # convolution cannot form (ours; design round 16). Without events (use_events=False) there is none.
+    # Residual head: r > 0 adds to the guidance projections of an event correlation volume at H/2 (the early
+    # half of the voxel grid's time bins against the late half shifted by up to r cells; models/event_motion.py):
+    # the motion cue a convolution cannot form (ours; design round 16). Without events there is none.
     event_correlation: int = 0
     # Residual head: the guidance also sees each pixel's mean event time and event magnitude (models/event_motion.py):
     # the spatial slope of the mean time is an edge's inverse speed (ours; design round 17). None without events.
