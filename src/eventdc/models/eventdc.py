@@ -145,7 +145,8 @@ class EventDCConfig:
             raise EventDCError(f"event_correlation must be 0 or a radius >= 1 over a voxel grid of >= 3 time bins, got "
                                f"{self.event_correlation} with event_channels={self.event_channels}")
         if self.guide_event_time and self.event_channels < 2:
-            raise EventDCError(f"guide_event_time needs a voxel grid of >= 2 time bins, got event_channels={self.event_channels}")
+            raise EventDCError(f"guide_event_time needs a voxel grid of >= 2 time bins, got "
+                               f"event_channels={self.event_channels}")
         if self.fill != "closest" and self.head != "residual":
             raise EventDCError(f"fill={self.fill!r} needs head='residual' (the paper's head has no fill)")
         if not (self.deskew_max_px >= 0 and self.deskew_max_px < float("inf")):
