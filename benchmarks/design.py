@@ -810,6 +810,14 @@ SPLIT_RUNS = ("eventdc-tiny-deskew-rays-rerun", "eventdc-tiny-deskew-rays-no-eve
 MAGNITUDE_DISPLACEMENTS = {"engine's where it is 0-2 px": (0.0, 2.0), "engine's where it is 2-4 px": (2.0, 4.0),
                            "engine's where it is 4-8 px": (4.0, 8.0), "engine's where it is 8 px or more": (8.0, np.inf)}
 MAGNITUDE_RUNS = ("eventdc-tiny-deskew-rays-rerun",)
+# What the points of moving objects in each displacement band are (val3's data, no model): how fast their surface
+# moves in the image and how long before the image they were captured. The first band starts at 0.5 px: below it
+# the rounding to a pixel moves nothing.
+SPEED_BANDS = ((0.5, 2.0), (2.0, 4.0), (4.0, 8.0), (8.0, np.inf))
+# A design that passed the rounds' rule at the common budget, confirmed at 4000 steps: its two seeds' mean against
+# the shipped eventdc-tiny (round 5's preset at 4000 steps, seed 0: the only such checkpoint on the design machine)
+# by the same rule, and against OGNI-DC's two seeds at the common budget.
+CONFIRMATIONS = {17: ("eventdc-tiny-deskew-rays-event-time-4k", "eventdc-tiny-deskew-rays-event-time-4k.seed1")}
 
 
 @functools.lru_cache(maxsize=1)
@@ -826,8 +834,9 @@ def _decoded_val3_with_motion(data_config: str) -> list[dict]:
 def _displaced(model, mode: str):
     """``model`` (a deskew EventDC) as a module whose residual head moves the points by zero, by its learned
     displacement or by the engine's (``sample["lidar_motion"]``), or by the engine's on the points of moving
-    objects only (``SPLIT_DISPLACEMENTS``: inside the image-instant motion mask) or on the others only, the
-    learned one elsewhere: the probe replaces ``move_points``'s displacement argument, nothing else."""
+    objects only (``SPLIT_DISPLACEMENTS``: inside the image-instant motion mask) or on the others only, or by
+    the engine's where it is of a given length only (``MAGNITUDE_DISPLACEMENTS``), the learned one elsewhere:
+    the probe replaces ``move_points``'s displacement argument, nothing else."""
     import torch
 
     import eventdc.models.heads as heads
@@ -917,6 +926,61 @@ def _deskew_probe(method, items: list[dict]) -> dict:
     result["displacement"] = {region: {"epe_px": e / n, "zero_predictor_px": z / n, "slope": pt / tt, "points": int(n)}
                               for region, (e, z, pt, tt, n) in sums.items()}
     return result
+
+
+def _moving_point_speeds(method, items: list[dict]) -> dict:
+    """For the points of moving objects (inside the image-instant motion mask) by the length of the engine's
+    displacement (``SPEED_BANDS``, px): their count and the 10 / 50 / 90 % quantiles of their image speed
+    (px per 10 ms: the displacement's length over the time from capture to the image) and of that time (ms)."""
+    import torch
+
+    lengths, times = [], []
+    for item in items:
+        points = (item["sparse"][0] > 0) & (item["motion"][0] > 0)
+        lengths.append(torch.linalg.vector_norm(item["lidar_motion"], dim=0)[points])
+        times.append(-item["sparse_time"][0][points])
+    lengths, times = torch.cat(lengths).double(), torch.cat(times).double()
+    quantiles = torch.tensor([0.1, 0.5, 0.9], dtype=torch.float64)
+    result = {}
+    for low, high in SPEED_BANDS:
+        band = (lengths >= low) & (lengths < high) & (times > 0)
+        of = lambda x: [float(q) for q in torch.quantile(x, quantiles)] if len(x) else None  # noqa: E731
+        result[f"{low:g}-{high:g} px" if high < np.inf else f"{low:g} px or more"] = {
+            "points": int(band.sum()), "speed_px_per_10ms": of(lengths[band] / times[band] * 0.01),
+            "captured_ms_before": of(times[band] * 1000)}
+    return result
+
+
+def _speed_lines() -> list[str]:
+    speeds = _val3_diagnosis(MAGNITUDE_RUNS[0], "moving-point-speeds-val3", _moving_point_speeds)
+    if not speeds:
+        return []
+    return ["", f"Round 17's premise: the points of moving objects on {VAL3_DATA.name} by the length of the engine's "
+            f"displacement (px; under 0.5 px the rounding to a pixel moves nothing): their count and the 10 / 50 / 90 % "
+            f"quantiles of their image speed (px per 10 ms) and of the time from their capture to the image (ms).", "",
+            "| displacement | points | speed (px / 10 ms) | captured before the image (ms) |", "|---|---|---|---|",
+            *(f"| {band} | {v['points']} | " + " / ".join(f"{q:.2f}" for q in v["speed_px_per_10ms"]) + " | "
+              + " / ".join(f"{q:.1f}" for q in v["captured_ms_before"]) + " |"
+              for band, v in speeds.items() if v["points"])]
+
+
+def _confirmation_rows() -> list[str]:
+    """``CONFIRMATIONS``: each 4000-step pair's two-seed mean against the shipped eventdc-tiny (the rounds' rule)
+    and against OGNI-DC's two-seed mean at the common budget, changes in % on ``JUDGED``."""
+    shipped = _val3_score("shipped eventdc-tiny", VAL3_REFERENCES["shipped eventdc-tiny"])
+    ognidc = [_val3_score(run, VAL3_REFERENCES[run]) for run in ("ognidc-cpu", "ognidc-cpu.seed1")]
+    rows = []
+    for round_, runs in CONFIRMATIONS.items():
+        seeds = [_val3_score(run) for run in runs]
+        if None in seeds or shipped is None or None in ognidc:
+            continue
+        mean = {r: (seeds[0][r] + seeds[1][r]) / 2 for r in REGIONS}
+        change = {r: mean[r] / shipped[r] - 1 for r in REGIONS}
+        to_ognidc = " / ".join(f"{(2 * mean[r] / (ognidc[0][r] + ognidc[1][r]) - 1) * 100:+.1f} %" for r in JUDGED)
+        rows.append(f"| {round_} | {runs[0]} (two seeds) | " + " | ".join(f"{mean[r]:.0f}" for r in JUDGED)
+                    + " | " + " / ".join(f"{change[r] * 100:+.1f} %" for r in JUDGED) + f" | {verdict(change)} | "
+                    + to_ognidc + " |")
+    return rows
 
 
 def _probe_lines() -> list[str]:
@@ -1062,7 +1126,14 @@ def _rounds_lines() -> list[str]:
                   f"run, against the rerun preset's two-seed mean.", "",
                   "| round | run | " + " | ".join(REGIONS) + " |" + against("the rerun") + " |",
                   "|" + "---|" * (4 + len(REGIONS)), *val3]
-    return lines + _probe_lines()
+    confirmations = _confirmation_rows()
+    if confirmations:
+        lines += ["", "Confirmations at 4000 steps on the larger design split: the two seeds' mean RMSE in mm, its "
+                  "change against the shipped eventdc-tiny (round 5's preset at 4000 steps, seed 0) and the rounds' "
+                  "rule, and its change against OGNI-DC's two seeds at the common budget.", "",
+                  "| round | run | " + " | ".join(JUDGED) + " | against shipped eventdc-tiny | rule | against OGNI-DC |",
+                  "|" + "---|" * (5 + len(JUDGED)), *confirmations]
+    return lines + _probe_lines() + _speed_lines()
 
 
 def cmd_report(args) -> None:

@@ -157,6 +157,11 @@ def test_the_deskew_probe_moves_the_points_by_zero_the_learned_or_the_engines_di
                                 for mode in design.SPLIT_DISPLACEMENTS)
     assert at(on_moving, 15, 10) == pytest.approx(20.0, rel=1e-4)  # the engine's, there
     assert at(on_others, 10, 13) == pytest.approx(20.0, rel=1e-4)  # the learned one, there
+    with torch.no_grad():  # the engine's 5 px lie in the 4-8 px band only
+        in_band, out_of_band = (design._displaced(model, mode)(dict(x, lidar_motion=motion))
+                                for mode in ("engine's where it is 4-8 px", "engine's where it is 0-2 px"))
+    assert at(in_band, 15, 10) == pytest.approx(20.0, rel=1e-4)
+    assert at(out_of_band, 10, 13) == pytest.approx(20.0, rel=1e-4)
     import eventdc.models.heads as heads
     assert heads.move_points.__name__ == "move_points"  # put back
 
@@ -180,3 +185,41 @@ def test_the_events_share_table_pairs_each_model_with_its_twin(design, tmp_path,
     assert f"| {model} | learned | 2500 | {2850:.0f} | 3000 | 4000 | 1.00 / 1.60 | 0.40 | 1.00 / 1.60 | 0.40 |" in lines
     row = next(line for line in lines if line.startswith(f"| {model} | {twin} |"))
     assert "| 2850 / 3000 / +5.0 % |" in row and "| 2500 / 2500 / +0.0 % |" in row
+
+
+def test_the_moving_points_speeds_by_displacement_band(design):
+    """A moving point displaced (3, 4) px, captured 20 ms before the image: 5 px, 2.5 px per 10 ms, in the
+    4-8 px band; a point outside the motion mask and one displaced 0.2 px count nowhere."""
+    import torch
+
+    item = {"sparse": torch.zeros(1, 4, 4), "motion": torch.zeros(1, 4, 4), "sparse_time": torch.zeros(1, 4, 4),
+            "lidar_motion": torch.zeros(2, 4, 4)}
+    for (v, u), moving, d in (((0, 0), 1.0, (3.0, 4.0)), ((1, 1), 0.0, (3.0, 4.0)), ((2, 2), 1.0, (0.2, 0.0))):
+        item["sparse"][0, v, u], item["motion"][0, v, u], item["sparse_time"][0, v, u] = 10.0, moving, -0.02
+        item["lidar_motion"][:, v, u] = torch.tensor(d)
+    speeds = design._moving_point_speeds(None, [item])
+    assert [band["points"] for band in speeds.values()] == [0, 0, 1, 0]
+    assert speeds["4-8 px"]["speed_px_per_10ms"] == pytest.approx([2.5] * 3)
+    assert speeds["4-8 px"]["captured_ms_before"] == pytest.approx([20.0] * 3)
+    assert "8 px or more" in speeds and speeds["8 px or more"]["speed_px_per_10ms"] is None
+
+
+def test_a_confirmation_is_its_two_seeds_mean_against_the_shipped_model_and_ognidc(design, tmp_path, monkeypatch):
+    import json
+
+    monkeypatch.setattr(design, "RESULTS", tmp_path)
+    runs = design.CONFIRMATIONS[17]
+
+    def cache(name, fov, lfd, dyn):
+        scores = {"sha256": "0" * 64, "samples": 800, "lidar_fov": fov, "lidar_fov_dynamic": lfd, "dynamic": dyn,
+                  "static": 4000.0}
+        (tmp_path / f"{name.replace(' ', '-')}.val3.json").write_text(json.dumps(scores))
+
+    cache(runs[0], 2400.0, 3500.0, 3700.0)
+    cache(runs[1], 2600.0, 3700.0, 3900.0)  # mean 2500 / 3600 / 3800
+    cache("shipped eventdc-tiny", 2525.0, 3600.0, 3800.0)  # -0.99 % / 0 / 0: rule (a)
+    cache("ognidc-cpu", 2400.0, 4000.0, 4000.0)
+    cache("ognidc-cpu.seed1", 2600.0, 4000.0, 4000.0)  # mean 2500 / 4000 / 4000
+    [row] = design._confirmation_rows()
+    assert row == (f"| 17 | {runs[0]} (two seeds) | 2500 | 3600 | 3800 | -1.0 % / +0.0 % / +0.0 % | adopt (a) | "
+                   "+0.0 % / -10.0 % / -5.0 % |")

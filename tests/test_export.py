@@ -105,7 +105,7 @@ def test_the_deskew_exports_with_the_points_instants_as_an_input(tmp_path, branc
     torch.manual_seed(0)
     model = build_model("eventdc-tiny", deskew_max_px=8, velocity_branch=branch, event_correlation=correlation,
                         guide_event_time=event_time).eval()
-    if correlation or event_time:  # a feature that reaches the output: the head's zero-initialised output layer, randomised
+    if correlation or event_time:  # so that the cue reaches the output: the zero-initialised output layer, randomised
         torch.nn.init.normal_(model.residual_head.out.weight, std=0.05)
     head = model.residual_head
     with torch.no_grad():  # a velocity that moves points by several pixels, as a trained one does

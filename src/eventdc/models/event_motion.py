@@ -9,8 +9,8 @@ first and the last time bins of one voxel grid instead of between two frames).
 
 A 1×1 projection of the volume, ``Σ_d W_c(d) · early(x) · late(x + d)``, equals ``early(x) · (W_c ⋆ late)(x)``:
 one (2r+1)² conv of the late map, times the early map. That is the same function as building the (2r+1)²
-channels and projecting them, at a fraction of the cost (an explicit volume at r = 4 took 36 ms at 320×256 on
-2 cores; tests/test_event_motion.py checks the two agree).
+channels and projecting them, without that (2r+1)²-channel tensor (tests/test_event_motion.py checks the two
+agree).
 """
 
 from __future__ import annotations
