@@ -36,21 +36,25 @@ RUNS = ROOT / "runs" / "cpu-bench"
 RESULTS = ROOT / "benchmarks" / "results" / "cpu-bench"
 DATA = {"blur": ROOT / "data" / "cpu-bench" / "fullsyn-cpu", "no-blur": ROOT / "data" / "cpu-bench" / "fullsyn-cpu-noblur",
         "fresh": ROOT / "data" / "cpu-bench" / "fullsyn-cpu-fresh",
-        "fresh-11": ROOT / "data" / "cpu-bench" / "fullsyn-cpu-fresh11"}
+        "fresh-11": ROOT / "data" / "cpu-bench" / "fullsyn-cpu-fresh11",
+        "fresh-13": ROOT / "data" / "cpu-bench" / "fullsyn-cpu-fresh13"}
 # The dataset: 300 sequences x 10 frames of seed 0 (240 train, 20 val, the last 40 test), the 40 test
 # sequences rendered again without any blur (same events, LiDAR and GT), 40 test sequences of seed 7,
-# generated after design round 3 froze that eventdc-tiny, and 40 of seed 11, generated after design
-# round 5 froze today's (docs/benchmark.md); neither fresh set was used to tune anything.
+# generated after design round 3 froze that eventdc-tiny, 40 of seed 11, generated after design
+# round 5 froze its preset, and 40 of seed 13, generated after design round 17 froze today's
+# (docs/benchmark.md); no fresh set was used to tune anything.
 SYNTH = {
     "blur": ["--seed", "0", "--sequences", "300", "--val-sequences", "20", "--test-sequences", "40"],
     "no-blur": ["--seed", "0", "--first-sequence", "260", "--sequences", "40", "--val-sequences", "0",
                 "--test-sequences", "40", "motion_blur=false", "radial_blur_strength=0"],
     "fresh": ["--seed", "7", "--sequences", "40", "--val-sequences", "0", "--test-sequences", "40"],
     "fresh-11": ["--seed", "11", "--sequences", "40", "--val-sequences", "0", "--test-sequences", "40"],
+    "fresh-13": ["--seed", "13", "--sequences", "40", "--val-sequences", "0", "--test-sequences", "40"],
 }
 TITLES = {"blur": "motion and zoom blur", "no-blur": "the same scenes without blur",
           "fresh": "a fresh seed of scenes (seed 7, generated after design round 3, never tuned on)",
-          "fresh-11": "a fresh seed of scenes (seed 11, generated after design round 5 froze eventdc-tiny)"}
+          "fresh-11": "a fresh seed of scenes (seed 11, generated after design round 5 froze eventdc-tiny)",
+          "fresh-13": "a fresh seed of scenes (seed 13, generated after design round 17 froze eventdc-tiny)"}
 TEST_SETS = tuple(DATA)
 # Evaluation caps: the headline scores depth to KITTI's 80 m; "full" is the whole frame to 200 m.
 CAPS = {"80m": 80.0, "full": None}

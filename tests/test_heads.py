@@ -305,9 +305,9 @@ def test_misalignment_gate_is_checked():
         with pytest.raises(EventDCError, match="misalignment_gate|point_fallback|motion_fill"):
             build_model("eventdc-tiny", **bad)
     # The paper's head does not use the motion fill; the CPU presets' head="paper" ablation turns the
-    # deskew and the rays off (configs/cpu-bench/eventdc-tiny-paper-head.yaml).
+    # deskew, the rays and the event time off (configs/cpu-bench/eventdc-tiny-paper-head.yaml).
     assert not hasattr(build_model("eventdc-tiny", head="paper", full_resolution_head=False, deskew_max_px=0,
-                                   guide_rays=False), "residual_head")
+                                   guide_rays=False, guide_event_time=False), "residual_head")
 
 
 def test_closest_in_window_closed_form():

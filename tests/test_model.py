@@ -138,7 +138,7 @@ def test_early_fusion_control_concatenates_events_to_rgb():
     assert model.rgb_encoder[0][0][0].in_channels == 3 + 5
     out = model(_sample(32, 64))
     assert set(out) == {"pred", "initial", "lidar_trust", "moving", "lidar_displacement"}  # the residual head's; no EMA/LDF ones
-    assert model.guide.conv[0].in_channels == 3 + 5 + 3 + 2  # its guidance sees the events too (and the rays)
+    assert model.guide.conv[0].in_channels == 3 + 5 + 2 + 3 + 2  # its guidance sees the events (and their mean time) and the rays
     with pytest.raises(EventDCError, match="early"):
         build_model("eventdc-tiny", event_fusion="early")
 
@@ -200,24 +200,28 @@ def test_checkpoints_from_before_the_motion_fill_and_the_deskew_still_load():
 
     sample = _sample(32, 64)
     for before in ({"motion_fill": 0}, {}):  # before design round 3, and between rounds 3 and 5 (no deskew)
-        old = build_model("eventdc-tiny", **before, deskew_max_px=0, guide_rays=False).eval()
+        old = build_model("eventdc-tiny", **before, deskew_max_px=0, guide_rays=False, guide_event_time=False).eval()
         state = {"model_spec": {"name": "eventdc-tiny", "overrides": {}}, "config": {}, "model": old.state_dict()}
         loaded = model_from_checkpoint(state)
         assert loaded.config == old.config
         with torch.no_grad():
             torch.testing.assert_close(loaded(sample)["pred"], old(sample)["pred"])
-    other = build_model("eventdc-tiny", motion_fill=0, deskew_max_px=0, guide_rays=False, guide_channels=16).state_dict()
+    other = build_model("eventdc-tiny", motion_fill=0, deskew_max_px=0, guide_rays=False, guide_event_time=False,
+                        guide_channels=16).state_dict()
     with pytest.raises(EventDCError, match="weights do not fit this model"):
         model_from_checkpoint(dict(state, model=other))
 
 
-def test_checkpoints_that_recorded_options_before_the_deskew_existed_still_load():
-    """A checkpoint of design round 3's preset records every option of its day: the deskew's and the
-    rays' are missing, and take their defaults (off), not today's preset values."""
+@pytest.mark.parametrize("newer", [("deskew_max_px", "guide_rays", "guide_event_time"), ("guide_event_time",)])
+def test_checkpoints_that_recorded_options_before_they_existed_still_load(newer):
+    """A checkpoint records every option of its day (design round 3's preset: no deskew, rays or event
+    time; round 5's: no event time); the missing ones take their defaults (off), not today's preset values."""
     from eventdc.checkpoint import model_from_checkpoint
 
-    old = build_model("eventdc-tiny", deskew_max_px=0, guide_rays=False).eval()
-    resolved = {k: v for k, v in old.eventdc_spec["resolved"].items() if k not in ("deskew_max_px", "guide_rays")}
+    off = {"deskew_max_px": 0, "guide_rays": False, "guide_event_time": False}
+    old = build_model("eventdc-tiny", **{key: off[key] for key in newer}).eval()
+    assert build_model("eventdc-tiny").config != old.config  # today's preset has them
+    resolved = {k: v for k, v in old.eventdc_spec["resolved"].items() if k not in newer}
     state = {"model_spec": {"name": "eventdc-tiny", "overrides": {}, "resolved": resolved}, "config": {},
              "model": old.state_dict()}
     loaded = model_from_checkpoint(state)

@@ -4,4 +4,4 @@ base: [eventdc-tiny.yaml]  # its data and loss; the model differs
 name: cpu-bench-eventdc-tiny-paper-head
 out_dir: runs/cpu-bench/eventdc-tiny-paper-head
 model: {name: eventdc-tiny, overrides: {head: paper, full_resolution_head: false, head_blocks: 0, motion_fill: 0, deskew_max_px: 0,
-                                    guide_rays: false}}
+                                    guide_rays: false, guide_event_time: false}}

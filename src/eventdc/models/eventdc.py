@@ -366,12 +366,14 @@ PRESETS: dict[str, tuple[str, dict]] = {
     # The CPU variants: encoders from 1/4 resolution (4 stages), and our residual head with
     # event-guided propagation for full-resolution depth (docs/model.md; cpu-bench v2's pilot chose it)
     # the motion fill on moving objects (design round 3, benchmarks/design.py), and the learned deskew
-    # with the viewing rays in the guidance (design round 5): eventdc-tiny needs ``K`` and reads ``sparse_time``.
+    # with the viewing rays in the guidance (design round 5), each pixel's mean event time and magnitude in the
+    # guidance (eventdc-tiny only, design round 17): eventdc-tiny needs ``K`` and reads ``sparse_time``.
     "eventdc-tiny": ("EventDC for real-time CPU inference (encoders from 1/4 resolution, residual head at full "
                      "resolution, learned LiDAR deskew)",
                      {"channels": (16, 32, 48, 64), "strides": (2, 2, 2, 2), "stem_stride": 2, "blocks": 1,
                       "head_blocks": 0, "full_resolution_head": False, "head": "residual", "guide_channels": 24,
-                      "propagation_steps": 12, "motion_fill": 5, "deskew_max_px": 16, "guide_rays": True}),
+                      "propagation_steps": 12, "motion_fill": 5, "deskew_max_px": 16, "guide_rays": True,
+                      "guide_event_time": True}),
     # eventdc-small took eventdc-tiny's motion fill, deskew and rays after design round 6, from one
     # validation run (BENCHMARKS.md, "Design rounds 6 to 13"); like tiny it needs ``K`` and reads
     # ``sparse_time``.
@@ -389,13 +391,13 @@ TINY_V1 = {"channels": (16, 24, 48, 80), "head": "paper", "propagation_steps": 0
 def legacy_overrides(model: nn.Module, overrides: dict, weights: dict) -> dict:
     """Overrides that rebuild the model a checkpoint's ``weights`` were trained as, when its recorded
     ``overrides`` predate a preset change (checkpoints that record no resolved options):
-    - every such checkpoint predates design round 5, so it has no deskew and no viewing rays;
+    - every such checkpoint predates design round 5, so it has no deskew, no viewing rays and no event time;
     - eventdc-tiny checkpoints from before design round 3 have no motion-fill channel (one output
       channel fewer in the residual head) and record no ``motion_fill``."""
     if not isinstance(model, EventDC) or getattr(model, "residual_head", None) is None:
         return {}
     defaults = {f.name: f.default for f in dataclasses.fields(EventDCConfig)}
-    legacy = {key: defaults[key] for key in ("deskew_max_px", "guide_rays")
+    legacy = {key: defaults[key] for key in ("deskew_max_px", "guide_rays", "guide_event_time")
               if key not in overrides and getattr(model.config, key) != defaults[key]}
     out = weights.get("residual_head.out.weight")
     if model.config.motion_fill and "motion_fill" not in overrides and out is not None:
