@@ -636,3 +636,30 @@ def test_residual_depth_integration_starts_as_the_identity():
         assert (model(sample)["pred"] - plain(sample)["pred"]).abs().max() > 1e-2
     with pytest.raises(EventDCError, match="integration_residual"):
         build_model("eventdc-tiny", integration_residual=True)
+
+def test_velocity_pooling_spreads_a_confident_velocity_over_its_window():
+    """Closed form: one confident pixel's velocity becomes the pooled velocity of every pixel whose k×k
+    window holds it; the blend weighs it against each pixel's own, and the option only exists with a deskew."""
+    from eventdc.models.heads import pool_velocity
+
+    velocity = torch.zeros(1, 2, 12, 12)
+    velocity[0, :, 4, 4] = torch.tensor([3.0, -1.0])
+    velocity[0, 0, 11, 11] = 7.0  # a pixel outside the confident one's window, the only one of some confidence in its own
+    confidence = torch.full((1, 1, 12, 12), -30.0)
+    confidence[0, 0, 4, 4] = 30.0
+    confidence[0, 0, 11, 11] = 0.0
+    pooled = pool_velocity(velocity, confidence, torch.full((1, 1, 12, 12), 30.0), 5)  # blend 1: the pooled one
+    window = torch.zeros(12, 12, dtype=torch.bool)
+    window[2:7, 2:7] = True
+    torch.testing.assert_close(pooled[0, 0][window], torch.full((25,), 3.0))
+    torch.testing.assert_close(pooled[0, 1][window], torch.full((25,), -1.0))
+    assert float(pooled[0, 0, 11, 11]) == pytest.approx(7.0, rel=1e-4)  # alone in its window: its own
+    own = pool_velocity(velocity, confidence, torch.full((1, 1, 12, 12), -30.0), 5)  # blend 0: the identity
+    torch.testing.assert_close(own, velocity)
+    half = pool_velocity(velocity, confidence, torch.zeros(1, 1, 12, 12), 5)
+    torch.testing.assert_close(half, (velocity + pooled) / 2)
+    model = build_model("eventdc-tiny", velocity_pooling=15)
+    assert model.residual_head.n_out == build_model("eventdc-tiny").residual_head.n_out + 2
+    for bad in ({"velocity_pooling": 4}, {"velocity_pooling": -1}, {"velocity_pooling": 5, "deskew_max_px": 0}):
+        with pytest.raises(EventDCError, match="velocity_pooling"):
+            build_model("eventdc-tiny", **bad)

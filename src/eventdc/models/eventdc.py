@@ -86,6 +86,11 @@ class EventDCConfig:
     # the output shared with the depth (design round 15: L_deskew weighted 3 in the shared layers bought the
     # moving objects at the expense of the rest).
     velocity_branch: bool = False
+    # Residual head with deskew_max_px: k > 0 blends into each pixel's velocity a confidence-weighted mean over
+    # its k×k window (heads.pool_velocity), so that points far from events take their object's velocity
+    # (ours; design round 18: the learned displacement's slope is 0.10 on moving points without events
+    # within 3 px, 0.40 with).
+    velocity_pooling: int = 0
     # Residual head: r > 0 adds to the guidance projections of an event correlation volume at H/2 (the early
     # half of the voxel grid's time bins against the late half shifted by up to r cells; models/event_motion.py):
     # the motion cue a convolution cannot form (ours; design round 16). Without events there is none.
@@ -138,7 +143,7 @@ class EventDCConfig:
                 raise EventDCError(f"{name} must be 0 or odd window sizes, got {getattr(self, name)}")
         residual_only = ("misalignment_gate", "point_fallback", "deskew_max_px", "guide_rays", "guide_fill_level",
                          "residual_blocks", "integration_steps", "integration_residual", "event_correlation",
-                         "guide_event_time")
+                         "guide_event_time", "velocity_pooling")
         if any(getattr(self, name) for name in residual_only) and self.head != "residual":
             raise EventDCError(f"{', '.join(residual_only)} need head='residual'")
         if self.event_correlation < 0 or (self.event_correlation and self.event_channels < 3):
@@ -156,6 +161,10 @@ class EventDCConfig:
             raise EventDCError(f"residual head needs guide_channels >= 1 and propagation_steps, residual_blocks, "
                                f"integration_steps >= 0, got {self.guide_channels}, {self.propagation_steps}, "
                                f"{self.residual_blocks}, {self.integration_steps}")
+        if self.velocity_pooling < 0 or (self.velocity_pooling and (self.velocity_pooling % 2 == 0
+                                                                     or not self.deskew_max_px)):
+            raise EventDCError(f"velocity_pooling must be 0 or an odd window size, with deskew_max_px > 0; got "
+                               f"{self.velocity_pooling} with deskew_max_px={self.deskew_max_px}")
         if self.velocity_branch and not self.deskew_max_px:
             raise EventDCError("velocity_branch=True predicts the deskew's velocity: it needs deskew_max_px > 0")
         if self.integration_residual and not self.integration_steps:
@@ -228,7 +237,7 @@ class EventDC(nn.Module):
                                               cfg.misalignment_gate, cfg.point_fallback, cfg.motion_fill,
                                               cfg.deskew_max_px, cfg.fill, cfg.propagation_dilations,
                                               cfg.residual_blocks, norm, cfg.integration_steps,
-                                              cfg.integration_residual, cfg.velocity_branch)
+                                              cfg.integration_residual, cfg.velocity_branch, cfg.velocity_pooling)
         else:
             n_up = _log2(strides[0]) if cfg.full_resolution_head else 0
             self.to_full = nn.ModuleList(_upsample(chans[0], chans[0], norm, 2) for _ in range(n_up))

@@ -130,18 +130,23 @@ class ResidualHead(nn.Module):
     motion fill (trained by the loss's ``L_deskew`` against the data engine's ``lidar_motion``).
     ``velocity_branch=True`` predicts that velocity with layers of its own (a 3x3 conv at H/2 and its own
     output layer, on the same decoder feature and guidance) instead of two channels of the shared output.
+    ``velocity_pooling=k > 0`` blends into each pixel's velocity a confidence-weighted mean of the
+    velocities of its k×k window (a normalised box filter, two more output channels: the confidence and
+    the blend), so that a point far from any event can take the velocity its object's edges show.
     """
 
     def __init__(self, decoder_channels: int, guide_channels: int, propagation_steps: int = 0,
                  lidar_trust: bool = True, misalignment_gate: float = 0.0, point_fallback: int = 0,
                  motion_fill: int | tuple[int, ...] = 0, deskew_max_px: float = 0.0, fill: str = "closest",
                  propagation_dilations: tuple[int, ...] = (1,), blocks: int = 0, norm=None,
-                 integration_steps: int = 0, integration_residual: bool = False, velocity_branch: bool = False):
+                 integration_steps: int = 0, integration_residual: bool = False, velocity_branch: bool = False,
+                 velocity_pooling: int = 0):
         super().__init__()
         self.propagation_dilations = tuple(int(d) for d in propagation_dilations)
         self.fill = fill  # depth_fill's kind, to refill after the misalignment gate
         self.deskew_max_px = float(deskew_max_px)
         self.velocity_branch = bool(velocity_branch) and self.deskew_max_px > 0
+        self.velocity_pooling = int(velocity_pooling) if self.deskew_max_px > 0 else 0
         g = guide_channels
         self.propagation_steps = int(propagation_steps)
         self.integration_steps = int(integration_steps)
@@ -152,10 +157,12 @@ class ResidualHead(nn.Module):
         windows = tuple(motion_fill) if isinstance(motion_fill, (list, tuple)) else (int(motion_fill),)
         self.motion_windows = tuple(int(k) for k in windows if k)
         # Channels: correction, [trust], [misalignment], [moving, window logits if several], [2 velocity, unless
-        # velocity_branch], [2 depth gradients, integration weight], [9 propagation logits].
+        # velocity_branch], [pooling confidence, pooling blend], [2 depth gradients, integration weight],
+        # [9 propagation logits].
         n_windows = len(self.motion_windows)
         self.n_out = (1 + int(self.lidar_trust) + int(self.misalignment_gate > 0) + int(n_windows > 0)
                       + (n_windows if n_windows > 1 else 0) + (2 if self._shared_velocity else 0)
+                      + (2 if self.velocity_pooling else 0)
                       + (3 if self.integration_steps else 0) + (9 if self.propagation_steps else 0))
         self.lateral = nn.Conv2d(decoder_channels, g, 1)
         norm = norm or make_norm("batch")
@@ -202,8 +209,12 @@ class ResidualHead(nn.Module):
         return self.deskew_max_px > 0 and not self.velocity_branch
 
     @property
-    def _integration_channel(self) -> int:
+    def _pooling_channel(self) -> int:
         return self._velocity_channel + (2 if self._shared_velocity else 0)
+
+    @property
+    def _integration_channel(self) -> int:
+        return self._pooling_channel + (2 if self.velocity_pooling else 0)
 
     def forward(self, decoded: Tensor, guide: Tensor, sparse: Tensor, fill: Tensor,
                 has_points: Tensor, sparse_time: Tensor | None = None) -> dict[str, Tensor]:
@@ -220,6 +231,9 @@ class ResidualHead(nn.Module):
             k, bound = self._velocity_channel, self.deskew_max_px
             velocity = (transposed_conv4x4_s2(self.velocity_body(features), self.velocity_out)
                         if self.velocity_branch else out[:, k:k + 2])  # B×2×H×W, px per 10 ms
+            if self.velocity_pooling:
+                k = self._pooling_channel
+                velocity = pool_velocity(velocity, out[:, k:k + 1], out[:, k + 1:k + 2], self.velocity_pooling)
             displacement = velocity * (-sparse_time / DESKEW_VELOCITY_UNIT_S)  # B×2×H×W px
             displacement = bound * torch.tanh(displacement / bound) * measured
             result["lidar_displacement"] = displacement
@@ -271,3 +285,16 @@ class ResidualHead(nn.Module):
             result["moving"] = moving
         result["depth"] = depth.clamp_min(MIN_DEPTH_UNITS)
         return result
+
+
+def pool_velocity(velocity: Tensor, confidence_logit: Tensor, blend_logit: Tensor, window: int) -> Tensor:
+    """``(1 - b) · v + b · box(c · v) / box(c)`` over k×k windows (B×2×H×W), with ``c = sigmoid(confidence)``
+    and ``b = sigmoid(blend)``: a normalised convolution, whose zero padding cancels in the ratio. The box
+    sums are two depthwise 1-D convs of ones (at 320x256, 7x faster than avg_pool2d on CPU)."""
+    confidence, blend = torch.sigmoid(confidence_logit), torch.sigmoid(blend_logit)
+    weighted = torch.cat((confidence * velocity, confidence), 1)  # B×3×H×W
+    pad = window // 2
+    weighted = F.conv2d(weighted, weighted.new_ones(3, 1, window, 1), padding=(pad, 0), groups=3)
+    weighted = F.conv2d(weighted, weighted.new_ones(3, 1, 1, window), padding=(0, pad), groups=3)
+    pooled = weighted[:, :2] / weighted[:, 2:].clamp_min(1e-6)
+    return (1 - blend) * velocity + blend * pooled
