@@ -7,20 +7,21 @@ weights:
     overrides:
       deskew_max_px: 16
       guide_rays: true
-    params: 913682
-    size_bytes: 3793327
-    sha256: d6e1a3a14a784d54bfae3c7241033cc89048eae11340d76b7ea3812fd0991ee1
+      guide_event_time: true
+    params: 914450
+    size_bytes: 3796719
+    sha256: 0d970e1d70d6d24eaa186defe9e6617839ed3c4467b40a052abc5418ac88ad15
     demo: true
     notes: 'cpu-bench v2 (docs/benchmark.md): fullsyn-cpu engine v3 seed 0, 4000 steps
       of batch 4, 128x128 crops, final weights; metrics on its 400 test samples with
       blur, GT to 80 m'
-    added: '2026-12-17'
+    added: '2026-12-24'
     trained:
       command: python benchmarks/cpu_bench.py train --only eventdc-tiny --steps 4000
         --seed 0  (= eventdc train --config configs/cpu-bench/eventdc-tiny.yaml train.steps=4000
         seed=0)
       source: /work/main/runs/cpu-bench/eventdc-tiny.steps4000/checkpoints/last.pt
-      config_name: design-eventdc-tiny-deskew-rays-4k
+      config_name: design-eventdc-tiny-deskew-rays-event-time-4k
       data:
         dataset: eventdc
         root: data/cpu-bench/fullsyn-cpu
@@ -29,55 +30,55 @@ weights:
           num_bins: 5
       steps: 4000
       ema: false
-      git: da604fe6abcb5dc899b1e5c11b0d9c5384f01369
-      time: '2026-12-17T12:11:53Z'
+      git: af0ee2c60f04c98d6a92ca218da32c0cc312bb9b+dirty
+      time: '2026-12-24T05:32:45Z'
     test_metrics:
       command: python benchmarks/cpu_bench.py eval --only eventdc-tiny --steps 4000
         --seed 0
       all:
-        rmse_mm: 3306.461671988496
-        mae_mm: 1263.0138035447776
-        irmse_per_km: 22.97065007459325
-        imae_per_km: 9.334917442680478
-        rel: 0.08527804099377971
-        sq_rel: 0.08532537735090466
-        silog: 0.16160640826282363
-        log_mae: 0.07454374267823809
-        log_rmse: 0.16319187867939916
-        delta_1_05: 68.69867632741558
-        delta_1_10: 81.12701078285102
-        delta_1_15: 86.7284578957468
-        delta_1_25: 91.9552382795402
+        rmse_mm: 3240.155900843967
+        mae_mm: 1237.854979320915
+        irmse_per_km: 23.368819195382642
+        imae_per_km: 9.403695241277878
+        rel: 0.08245939379700205
+        sq_rel: 0.07308514715659613
+        silog: 0.16166763886400262
+        log_mae: 0.07388324108898256
+        log_rmse: 0.16321218479017488
+        delta_1_05: 69.99359778129377
+        delta_1_10: 82.10539557228866
+        delta_1_15: 87.18561891153222
+        delta_1_25: 92.02563717724574
         num_images: 400
       dynamic:
-        rmse_mm: 3510.224088637967
-        mae_mm: 1352.9065343749262
-        irmse_per_km: 35.222293801332455
-        imae_per_km: 17.293973257021992
-        rel: 0.14761936351307398
-        sq_rel: 0.28144200306661954
-        silog: 0.20771737009240188
-        log_mae: 0.10268877236991517
-        log_rmse: 0.22246773528443264
-        delta_1_05: 69.7560973109246
-        delta_1_10: 80.6984454467814
-        delta_1_15: 85.06538523846349
-        delta_1_25: 88.66071973343163
+        rmse_mm: 3473.1418245578593
+        mae_mm: 1362.072757062204
+        irmse_per_km: 34.74865693718609
+        imae_per_km: 16.866166557365986
+        rel: 0.1454306688400001
+        sq_rel: 0.2535535031287976
+        silog: 0.2047075922787311
+        log_mae: 0.10213920719628021
+        log_rmse: 0.2190161685915048
+        delta_1_05: 69.82199723613526
+        delta_1_10: 81.21183220528755
+        delta_1_15: 85.50188257152577
+        delta_1_25: 89.00245341578204
         num_images: 400
       static:
-        rmse_mm: 3385.7411568102193
-        mae_mm: 1344.5822924025786
-        irmse_per_km: 15.986172258340618
-        imae_per_km: 7.323976606813265
-        rel: 0.07426675705935208
-        sq_rel: 0.04821721699866876
-        silog: 0.1456355738597884
-        log_mae: 0.07041237785025774
-        log_rmse: 0.1473003528377504
-        delta_1_05: 68.01872995435843
-        delta_1_10: 80.9750308836864
-        delta_1_15: 86.83297431900954
-        delta_1_25: 92.38552044285136
+        rmse_mm: 3317.2142881928276
+        mae_mm: 1313.3714627890504
+        irmse_per_km: 16.460842020027677
+        imae_per_km: 7.390411636389949
+        rel: 0.07098289946025613
+        sq_rel: 0.04037871528815069
+        silog: 0.1446709110872148
+        log_mae: 0.06931384272657548
+        log_rmse: 0.14642709993844666
+        delta_1_05: 69.3263672623266
+        delta_1_10: 81.9654275584076
+        delta_1_15: 87.28064229594128
+        delta_1_25: 92.46914753782755
         num_images: 400
   eventdc-tiny-no-events:
     file: eventdc-tiny-no-events.pt
@@ -87,13 +88,13 @@ weights:
       guide_rays: true
       use_events: false
     params: 625274
-    size_bytes: 2607025
-    sha256: 27405260689cb220adee6280170f89903410d544bd7b095862eb0d7066a8efe1
+    size_bytes: 2607345
+    sha256: f084919744dd08fbbf7a9c317fb4db3300d8ce079fa78b19a1c7c9005821ec07
     demo: true
     notes: 'cpu-bench v2 (docs/benchmark.md): fullsyn-cpu engine v3 seed 0, 4000 steps
       of batch 4, 128x128 crops, final weights; metrics on its 400 test samples with
       blur, GT to 80 m'
-    added: '2026-12-17'
+    added: '2026-12-24'
     trained:
       command: python benchmarks/cpu_bench.py train --only eventdc-tiny-no-events
         --steps 4000 --seed 0  (= eventdc train --config configs/cpu-bench/eventdc-tiny-no-events.yaml
@@ -108,55 +109,55 @@ weights:
           num_bins: 5
       steps: 4000
       ema: false
-      git: da604fe6abcb5dc899b1e5c11b0d9c5384f01369
-      time: '2026-12-17T12:10:32Z'
+      git: a4d84314fe98a8e3e27e1e4fb7b60f4bc519aa09+dirty
+      time: '2026-12-24T06:18:20Z'
     test_metrics:
       command: python benchmarks/cpu_bench.py eval --only eventdc-tiny-no-events --steps
         4000 --seed 0
       all:
-        rmse_mm: 3306.805258689775
-        mae_mm: 1244.6858892703358
-        irmse_per_km: 24.331099783540857
-        imae_per_km: 9.691543837154256
-        rel: 0.08613512088649884
-        sq_rel: 0.10490778964065633
-        silog: 0.1665930177055218
-        log_mae: 0.07523140910895183
-        log_rmse: 0.16833015077150285
-        delta_1_05: 70.16709325489931
-        delta_1_10: 82.2362959690079
-        delta_1_15: 87.21143634858967
-        delta_1_25: 91.9224000735246
+        rmse_mm: 3347.073719894269
+        mae_mm: 1277.509549228916
+        irmse_per_km: 24.01527861561975
+        imae_per_km: 9.75205739227389
+        rel: 0.08775572505388725
+        sq_rel: 0.10673467683138264
+        silog: 0.16749578842700447
+        log_mae: 0.07671392153918105
+        log_rmse: 0.16929478366463588
+        delta_1_05: 69.56429167867277
+        delta_1_10: 81.70153425762446
+        delta_1_15: 86.72613389517599
+        delta_1_25: 91.66426635804079
         num_images: 400
       dynamic:
-        rmse_mm: 3727.438914186678
-        mae_mm: 1431.9033211170106
-        irmse_per_km: 37.517514862597466
-        imae_per_km: 18.061752027081315
-        rel: 0.1632099197931743
-        sq_rel: 0.33493500638096735
-        silog: 0.2223169580598292
-        log_mae: 0.1092650028269131
-        log_rmse: 0.23833451726816132
-        delta_1_05: 71.70825529195379
-        delta_1_10: 81.18327646098615
-        delta_1_15: 84.55213085929883
-        delta_1_25: 87.9226228417745
+        rmse_mm: 3694.3529638158097
+        mae_mm: 1415.5287875985232
+        irmse_per_km: 35.56210022681281
+        imae_per_km: 17.142006836031833
+        rel: 0.15964631987017958
+        sq_rel: 0.34566485341857417
+        silog: 0.21646837038695335
+        log_mae: 0.10631789878762271
+        log_rmse: 0.2317276369201734
+        delta_1_05: 72.15955343045202
+        delta_1_10: 81.66187370937133
+        delta_1_15: 84.86907670137441
+        delta_1_25: 88.13494629083107
         num_images: 400
       static:
-        rmse_mm: 3348.7649204800105
-        mae_mm: 1306.7050666835185
-        irmse_per_km: 16.51610837009971
-        imae_per_km: 7.467586131452863
-        rel: 0.07084175864704699
-        sq_rel: 0.05484676036061294
-        silog: 0.14411683057845484
-        log_mae: 0.06926849126372803
-        log_rmse: 0.1465200883904539
-        delta_1_05: 69.3268462521609
-        delta_1_10: 82.14926090325729
-        delta_1_15: 87.50261768221391
-        delta_1_25: 92.53583267018219
+        rmse_mm: 3390.4300752618915
+        mae_mm: 1344.5950407600892
+        irmse_per_km: 16.944445937422586
+        imae_per_km: 7.68153114547595
+        rel: 0.07302953264306362
+        sq_rel: 0.051363029659831326
+        silog: 0.14764944803139957
+        log_mae: 0.07140224954539998
+        log_rmse: 0.1498227682310483
+        delta_1_05: 68.74309992502923
+        delta_1_10: 81.56067464175403
+        delta_1_15: 86.95021908483746
+        delta_1_25: 92.20749101153297
         num_images: 400
   nlspn-cpu:
     file: nlspn-cpu.pt
