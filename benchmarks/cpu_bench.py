@@ -1,7 +1,7 @@
 """The CPU benchmark ``cpu-bench`` v2 (docs/benchmark.md): data, training, evaluation, tables, figure.
 
     python benchmarks/cpu_bench.py data              # fullsyn-cpu v2 seed 0, its test scenes without blur,
-                                                     # and a fresh-seed test set (seed 7)
+                                                     # and fresh-seed test sets (seeds 7, 11 and 13)
     python benchmarks/cpu_bench.py train --jobs 2    # every method, the common budget (configs/cpu-bench/)
     python benchmarks/cpu_bench.py train --only eventdc-tiny --steps 8000 --seed 1   # a convergence run
     python benchmarks/cpu_bench.py eval --jobs 2     # every test set; 80 m cap (headline) and full frame

@@ -9,7 +9,7 @@ design.
                                             # the larger design split (80 val sequences of seed 3)
     python benchmarks/design.py train --only eventdc-tiny-gate eventdc-tiny-sweep [--seed 0] [--jobs 2]
     python benchmarks/design.py report      # -> runs/design/report.md
-    python benchmarks/design.py report --rounds-only   # rounds 6 to 17's tables alone -> runs/design/rounds.md
+    python benchmarks/design.py report --rounds-only   # rounds 6 to 18's tables alone -> runs/design/rounds.md
 
 Runs are configs/design/NAME.yaml at a seed: ``runs/design/NAME`` (seed 0) or ``NAME.seedS``. The
 report's tables: the val RMSE of every design run beside cpu-bench's eventdc-tiny before round 3, its
@@ -22,8 +22,8 @@ the motion-fill models find the moving objects; round 4: that probability's AUC 
 and without blur, by class of road user on scenes where some stand still, and the window oracle
 (what choosing the motion fill's window per pixel or per object would be worth); round 5: round 3's shipped
 eventdc-tiny and its twin by lighting and with the LiDAR deskewed by the engine's ground truth (the
-deskew oracle), a night-only pilot, and the learned deskew (``deskew_max_px``); rounds 6 to 17: the candidates
-against round 5's preset, by a rule fixed before each round, on the val split and on the larger design split;
+deskew oracle), a night-only pilot, and the learned deskew (``deskew_max_px``); rounds 6 to 18: the candidates
+against round 5's preset (round 18: against round 17's, the preset since), by a rule fixed before each round, on the val split and on the larger design split;
 rounds 14 to 17's probe there: each deskew model with its points moved by zero, its learned and the engine's
 exact displacement, and each model's events' share against its twin. Scores are cached in
 benchmarks/results/design/, so the report rebuilds on a clone.
@@ -668,19 +668,22 @@ def _far_pixels(name: str) -> dict:
     return result
 
 
-# Rounds 6 to 17: candidates against round 5's preset (its design runs, seeds 0 and 1), judged
+# Rounds 6 to 18: candidates against round 5's preset (its design runs, seeds 0 and 1; round 18 against round 17's), judged
 # by a rule written down before each round's runs (docs/benchmark.md, "How the design was chosen").
 PRESET_RUNS = ("eventdc-tiny-deskew-rays", "eventdc-tiny-deskew-rays.seed1")
 # The same preset and seeds trained again on the candidates' code (2026-12-23): the runs above are of the
 # 2026-12-17 code, and a change of float rounding alone moved their val lidar_fov by 0.9-1.8 %.
 RERUN_RUNS = ("eventdc-tiny-deskew-rays-rerun", "eventdc-tiny-deskew-rays-rerun.seed1")
+# Round 17's runs: eventdc-tiny's preset since 2026-12-24, so the reference of the rounds after it.
+ROUND17_RUNS = ("eventdc-tiny-deskew-rays-event-time", "eventdc-tiny-deskew-rays-event-time.seed1")
 CANDIDATES = {"eventdc-tiny-deskew-rays-mean-fill": 6, "eventdc-tiny-deskew-rays-no-ldf": 6,
               "eventdc-tiny-deskew-rays-w03": 6, "eventdc-tiny-deskew-rays-reach": 7,
               "eventdc-tiny-deskew-rays-fill-level": 8, "eventdc-tiny-deskew-rays-body": 9,
               "eventdc-tiny-deskew-rays-integrate": 10, "eventdc-tiny-deskew-rays-body-integrate": 11,
               "eventdc-tiny-deskew-rays-integrate-residual": 12, "eventdc-tiny-deskew-rays-integrate4": 13,
               "eventdc-tiny-deskew-rays-w3": 14, "eventdc-tiny-deskew-rays-w3-branch": 15,
-              "eventdc-tiny-deskew-rays-corr": 16, "eventdc-tiny-deskew-rays-event-time": 17}
+              "eventdc-tiny-deskew-rays-corr": 16, "eventdc-tiny-deskew-rays-event-time": 17,
+              "eventdc-tiny-deskew-rays-event-time-pool": 18}
 JUDGED = ("lidar_fov", "lidar_fov_dynamic", "dynamic")
 
 
@@ -702,23 +705,24 @@ def early_stop(seed0: dict[str, float], preset: list[dict[str, float]]) -> bool:
     return all(seed0[r] > max(p[r] for p in preset) for r in ("lidar_fov", "lidar_fov_dynamic"))
 
 
-def _rounds_rows(score, references: dict[str, tuple[str, str]]) -> list[str]:
+def _rounds_rows(score, references: dict[str, tuple[str, str]], first_rounds: dict[str, int] | None = None) -> list[str]:
     """The candidates table: each seed's RMSE (``score(run)``, by region) and, against each reference (a label
-    and the preset's two runs), the change of the two-seed mean and the rule's verdict; a seed 0 alone gets
-    the early stop's verdict. No table without a reference's scores."""
+    and the preset's two runs), the change of the two-seed mean and the rule's verdict, for the rounds from the
+    reference's first round on (``first_rounds``, default all); a seed 0 alone gets the early stop's verdict. No
+    table without a reference's scores."""
     presets = {label: [score(run) for run in runs] for label, runs in references.items()}
     presets = {label: runs for label, runs in presets.items() if None not in runs}
     if not presets:
         return []
-    own = {runs[0] for runs in references.values()}
     rows = []
-    for name, round_ in [*((runs[0], 5) for runs in references.values()), *CANDIDATES.items()]:
+    preset_rows = [(runs[0], 5) for runs in references.values() if runs[0] not in CANDIDATES]  # a candidate's own round
+    for name, round_ in [*preset_rows, *CANDIDATES.items()]:
         seeds = [s for s in (score(name), score(f"{name}.seed1")) if s]
         if not seeds:
             continue
         cells = [" / ".join(f"{s[r]:.0f}" for s in seeds) for r in REGIONS]
-        for preset in presets.values():
-            if name in own:
+        for label, preset in presets.items():
+            if name == references[label][0] or round_ < (first_rounds or {}).get(label, 0):
                 cells += ["-", "-"]
             elif len(seeds) == 1:
                 cells += ["seed 0 only", "no (seed 0 worse than both preset seeds)" if early_stop(seeds[0], preset)
@@ -736,10 +740,10 @@ def _val_score(run: str) -> dict | None:
     return {r: history[-1][f"{r}/rmse_mm"] for r in REGIONS} if history else None
 
 
-# The larger design split's runs besides the candidates and the preset: the shipped eventdc-tiny and its twin
-# (round 5's preset at 4000 steps), rounds 13 and 17's confirmations at 4000 steps (17's beside the preset's twin
+# The larger design split's runs besides the candidates and the preset: eventdc-tiny and its twin as shipped from
+# 2026-12-17 to -24 (round 5's preset at 4000 steps; cached scores, their weights are in git history), rounds 13 and 17's confirmations at 4000 steps (17's beside the preset's twin
 # trained again at 4000 steps), and OGNI-DC's two seeds at the common budget (seed 0: the shipped weights).
-VAL3_REFERENCES = {"shipped eventdc-tiny": "eventdc-tiny", "shipped eventdc-tiny-no-events": "eventdc-tiny-no-events",
+VAL3_REFERENCES = {"round5-shipped eventdc-tiny": None, "round5-shipped eventdc-tiny-no-events": None,
                    "eventdc-tiny-deskew-rays-integrate4-4k": None, "eventdc-tiny-deskew-rays-integrate4-no-events-4k": None,
                    "eventdc-tiny-deskew-rays-event-time-4k": None, "eventdc-tiny-deskew-rays-event-time-4k.seed1": None,
                    "eventdc-tiny-deskew-rays-no-events-rerun-4k": None, "eventdc-tiny-deskew-rays-no-events-rerun-4k.seed1": None,
@@ -815,7 +819,7 @@ MAGNITUDE_RUNS = ("eventdc-tiny-deskew-rays-rerun",)
 # the rounding to a pixel moves nothing.
 SPEED_BANDS = ((0.5, 2.0), (2.0, 4.0), (4.0, 8.0), (8.0, np.inf))
 # A design that passed the rounds' rule at the common budget, confirmed at 4000 steps: its two seeds' mean against
-# the shipped eventdc-tiny (round 5's preset at 4000 steps, seed 0: the only such checkpoint on the design machine)
+# round 5's shipped eventdc-tiny (its preset at 4000 steps, seed 0: the only such checkpoint on the design machine)
 # by the same rule, and against OGNI-DC's two seeds at the common budget.
 CONFIRMATIONS = {17: ("eventdc-tiny-deskew-rays-event-time-4k", "eventdc-tiny-deskew-rays-event-time-4k.seed1")}
 
@@ -967,7 +971,7 @@ def _speed_lines() -> list[str]:
 def _confirmation_rows() -> list[str]:
     """``CONFIRMATIONS``: each 4000-step pair's two-seed mean against the shipped eventdc-tiny (the rounds' rule)
     and against OGNI-DC's two-seed mean at the common budget, changes in % on ``JUDGED``."""
-    shipped = _val3_score("shipped eventdc-tiny", VAL3_REFERENCES["shipped eventdc-tiny"])
+    shipped = _val3_score("round5-shipped eventdc-tiny", VAL3_REFERENCES["round5-shipped eventdc-tiny"])
     ognidc = [_val3_score(run, VAL3_REFERENCES[run]) for run in ("ognidc-cpu", "ognidc-cpu.seed1")]
     rows = []
     for round_, runs in CONFIRMATIONS.items():
@@ -1028,10 +1032,23 @@ def _probe_lines() -> list[str]:
     return lines
 
 
+# The references on the larger design split: round 5's preset retrained (rounds 6 to 17), round 17 (round 18 on).
+VAL3_PRESETS = {"the rerun": RERUN_RUNS, "round 17": ROUND17_RUNS}
+VAL3_FIRST_ROUNDS = {"round 17": 18}
+
+
+def _val3_presets() -> dict[str, tuple[str, str]]:
+    """``VAL3_PRESETS`` whose two runs are scored."""
+    return {label: runs for label, runs in VAL3_PRESETS.items() if None not in map(_val3_score, runs)}
+
+
 def _val3_rows() -> list[str]:
-    """Rounds 6 to 17 on the larger design split against the rerun preset, then OGNI-DC's seeds and the
-    shipped models against its two-seed mean."""
-    rows = _rounds_rows(_val3_score, {"the rerun": RERUN_RUNS})
+    """Rounds 6 to 18 on the larger design split against each scored reference (``_val3_presets``), then
+    OGNI-DC's seeds and the shipped models against the rerun's two-seed mean."""
+    references = _val3_presets()
+    if "the rerun" not in references:
+        return []
+    rows = _rounds_rows(_val3_score, references, VAL3_FIRST_ROUNDS)
     if not rows:
         return []
     preset = [_val3_score(run) for run in RERUN_RUNS]
@@ -1041,7 +1058,7 @@ def _val3_rows() -> list[str]:
         if s:
             change = " / ".join(f"{(s[r] / mean_preset[r] - 1) * 100:+.1f} %" for r in JUDGED)
             rows.append(f"| - | {name} ({s['sha256'][:8]}) | " + " | ".join(f"{s[r]:.0f}" for r in REGIONS)
-                        + f" | {change} | - |")
+                        + f" | {change} | - |" + " - | - |" * (len(references) - 1))
     return rows
 
 
@@ -1107,11 +1124,11 @@ def _anatomy(method, items) -> dict:
 
 
 def _rounds_lines() -> list[str]:
-    """The rounds 6 to 17 tables: the candidates against both references on the val split, then on val3."""
+    """The rounds 6 to 18 tables: the candidates against round 5's references on the val split, then on val3."""
     against = lambda label: f" against {label} (" + " / ".join(JUDGED) + ") | rule"
     references = {"the 2026-12-17 runs": PRESET_RUNS, "the rerun": RERUN_RUNS}
-    lines = ["", "Rounds 6 to 17: candidates (one change each; round 11 is rounds 9 and 10 together, round 15 is "
-             "round 14 with one more) against round 5's preset, val RMSE in mm of seeds 0 / 1 (2000 steps) and the change of their mean against the preset's "
+    lines = ["", "Rounds 6 to 18: candidates (one change each; round 11 is rounds 9 and 10 together, round 15 is "
+             "round 14 with one more, round 18 is round 17 with one more) against round 5's preset, val RMSE in mm of seeds 0 / 1 (2000 steps) and the change of their mean against the preset's "
              "two runs: those of 2026-12-17 (the rule's reference when rounds 6 to 11 were judged) and the rerun of "
              "the same config and seeds on the candidates' code (2026-12-23). The rule: adopt if (a) better on "
              "lidar_fov and at most 1 % worse on lidar_fov_dynamic and dynamic, or (b) at least 3 % better on both "
@@ -1120,18 +1137,19 @@ def _rounds_lines() -> list[str]:
              "|" + "---|" * (2 + len(REGIONS) + 2 * len(references)), *_rounds_rows(_val_score, references)]
     val3 = _val3_rows()
     if val3:
-        lines += ["", f"Rounds 6 to 17 on the larger design split ({VAL3_DATA.name}: `python benchmarks/design.py data`, "
+        lines += ["", f"Rounds 6 to 18 on the larger design split ({VAL3_DATA.name}: `python benchmarks/design.py data`, "
                   f"80 sequences x 10 frames of seed 3, all val; GT to 80 m, final weights): RMSE in mm of each "
-                  f"seed, the mean's change against the rerun preset's and the same rule; the last rows, each a single "
-                  f"run, against the rerun preset's two-seed mean.", "",
-                  "| round | run | " + " | ".join(REGIONS) + " |" + against("the rerun") + " |",
-                  "|" + "---|" * (4 + len(REGIONS)), *val3]
+                  f"seed, the mean's change against the rerun preset's (the reference of rounds 6 to 17) and round "
+                  f"17's (the preset since 2026-12-24, the reference of round 18) and the same rule; the last rows, "
+                  f"each a single run, against the rerun preset's two-seed mean.", "",
+                  "| round | run | " + " | ".join(REGIONS) + " |" + " |".join(map(against, _val3_presets())) + " |",
+                  "|" + "---|" * (2 + len(REGIONS) + 2 * len(_val3_presets())), *val3]
     confirmations = _confirmation_rows()
     if confirmations:
         lines += ["", "Confirmations at 4000 steps on the larger design split: the two seeds' mean RMSE in mm, its "
-                  "change against the shipped eventdc-tiny (round 5's preset at 4000 steps, seed 0) and the rounds' "
+                  "change against round 5's shipped eventdc-tiny (its preset at 4000 steps, seed 0) and the rounds' "
                   "rule, and its change against OGNI-DC's two seeds at the common budget.", "",
-                  "| round | run | " + " | ".join(JUDGED) + " | against shipped eventdc-tiny | rule | against OGNI-DC |",
+                  "| round | run | " + " | ".join(JUDGED) + " | against round 5's shipped eventdc-tiny | rule | against OGNI-DC |",
                   "|" + "---|" * (5 + len(JUDGED)), *confirmations]
     return lines + _probe_lines() + _speed_lines()
 
@@ -1144,7 +1162,7 @@ def cmd_report(args) -> None:
     torch.set_num_threads(1)
     stamp = f"{platform.machine()} CPU ({os.cpu_count()} cores), {datetime.date.today().isoformat()}"
     if args.rounds_only:  # the rounds' tables alone, without the diagnoses of new runs
-        text = "\n".join([f"Design rounds 6 to 17: `python benchmarks/design.py report --rounds-only`, {stamp}.",
+        text = "\n".join([f"Design rounds 6 to 18: `python benchmarks/design.py report --rounds-only`, {stamp}.",
                           *_rounds_lines()]) + "\n"
         write_text(RUNS / "rounds.md", text)
         print(text)

@@ -3,11 +3,12 @@
     python benchmarks/tiny_head_cost.py [--size 320x256] [--rounds 20] [--threads 2]
 
 Times, round-robin in one process, ONNX Runtime and PyTorch eager (batch 1, synthetic input):
-cpu-bench v1's eventdc-tiny (the paper's head at 1/4 resolution, ``TINY_V1``), today's eventdc-tiny,
-today's without the deskew and the viewing rays (design round 3's), without the motion fill too
-(cpu-bench v2 before design round 3), today's with fewer propagation steps, and today's with design rounds 9,
-10, 13 and 15 to 17's additions (a deeper head, the depth integration in 10 and in 4 steps, the deskew's velocity
-from layers of its own, the event correlation feature, the mean event time); and what two fast paths
+cpu-bench v1's eventdc-tiny (the paper's head at 1/4 resolution, ``TINY_V1``), today's eventdc-tiny (design
+round 17's), today's without the mean event time (round 5's), without the deskew and the viewing rays too
+(design round 3's), without the motion fill too (cpu-bench v2 before design round 3), today's with fewer
+propagation steps, and today's with design rounds 9, 10, 13, 15, 16 and 18's additions (a deeper head, the depth
+integration in 10 and in 4 steps, the deskew's velocity from layers of its own, the event correlation feature,
+the velocity pooling); and what two fast paths
 buy: today's exported at opset 17 (deformable convs as GridSample + MatMul instead of ONNX's
 DeformConv) and today's in eager with the pure-PyTorch propagation instead of the numba kernel.
 Prints the median per model (over rounds x 3 timed calls) and its ratio to v1's (whose eager row is
@@ -30,18 +31,21 @@ import numpy as np
 import torch
 
 V1 = "v1 (paper head at 1/4)"
-NO_DESKEW = {"deskew_max_px": 0, "guide_rays": False}
-VARIANTS = {"eventdc-tiny": {}, "without the deskew and rays (round 3)": NO_DESKEW,
+NO_EVENT_TIME = {"guide_event_time": False}
+NO_DESKEW = {**NO_EVENT_TIME, "deskew_max_px": 0, "guide_rays": False}
+VARIANTS = {"eventdc-tiny": {}, "without the mean event time (round 5)": NO_EVENT_TIME,
+            "without the deskew and rays (round 3)": NO_DESKEW,
             "without the motion fill (v2)": {**NO_DESKEW, "motion_fill": 0},
             "residual, 6 propagation steps": {"propagation_steps": 6},
             "residual, no propagation": {"propagation_steps": 0},
-            # design rounds 9, 10, 13 and 15 to 17's candidates (BENCHMARKS.md, "Design rounds 6 to 13", "14 and 15", "16 and 17")
+            # design rounds 9, 10, 13, 15, 16 and 18's candidates (BENCHMARKS.md, "Design rounds 6 to 13", "14 and 15",
+            # "16 and 17", "18")
             "with a deeper head (round 9)": {"residual_blocks": 1},
             "with the depth integration (round 10)": {"integration_steps": 10},
             "with 4 integration steps (round 13)": {"integration_steps": 4},
             "with the velocity branch (round 15)": {"velocity_branch": True},
             "with the event correlation (round 16)": {"event_correlation": 4},
-            "with the mean event time (round 17)": {"guide_event_time": True}}  # and V1: eventdc.models.eventdc.TINY_V1
+            "with the velocity pooling (round 18)": {"velocity_pooling": 15}}  # and V1: eventdc.models.eventdc.TINY_V1
 OPSET_17 = "eventdc-tiny, DCNs as GridSample (opset 17)"  # ONNX Runtime only
 TORCH_PROPAGATION = "eventdc-tiny, propagation in PyTorch (no numba)"  # eager only
 

@@ -99,6 +99,17 @@ def test_the_larger_design_split_judges_each_candidate_by_the_same_rule(design, 
     assert rows["eventdc-tiny-deskew-rays-integrate"].endswith("| seed 0 only | pending (no seed 1) |")
     assert rows["ognidc-cpu (abababab)"].endswith("| -1.0 % / +14.8 % / +12.5 % | - |")  # against the preset's mean
     assert "eventdc-tiny-deskew-rays-w03" not in rows  # never scored there
+    # Round 17 became the preset: round 18 is judged against it, the rounds before against the rerun only.
+    write(design.ROUND17_RUNS[0], 2300, 3000, 3100)
+    write(design.ROUND17_RUNS[1], 2500, 3100, 3300)
+    pool = "eventdc-tiny-deskew-rays-event-time-pool"
+    write(pool, 2400, 3000, 3100)
+    write(f"{pool}.seed1", 2500, 3100, 3300)  # against round 17: lidar_fov +2.1 %, level on moving objects
+    rows = {row.split(" | ")[1]: row for row in design._val3_rows()}
+    assert rows[design.ROUND17_RUNS[0]].endswith("| -2.0 % / +0.0 % / +0.0 % | adopt (a) | - | - |")
+    assert rows[pool].endswith("| +2.1 % / +0.0 % / +0.0 % | no |")
+    assert rows[body].endswith("| adopt (a) | - | - |")  # round 9 was never judged against round 17
+    assert rows["ognidc-cpu (abababab)"].endswith("| - | - | - |")
 
 
 def test_the_rounds_only_report_writes_both_tables(design, tmp_path, monkeypatch, capsys):
@@ -217,7 +228,7 @@ def test_a_confirmation_is_its_two_seeds_mean_against_the_shipped_model_and_ogni
 
     cache(runs[0], 2400.0, 3500.0, 3700.0)
     cache(runs[1], 2600.0, 3700.0, 3900.0)  # mean 2500 / 3600 / 3800
-    cache("shipped eventdc-tiny", 2525.0, 3600.0, 3800.0)  # -0.99 % / 0 / 0: rule (a)
+    cache("round5-shipped eventdc-tiny", 2525.0, 3600.0, 3800.0)  # -0.99 % / 0 / 0: rule (a)
     cache("ognidc-cpu", 2400.0, 4000.0, 4000.0)
     cache("ognidc-cpu.seed1", 2600.0, 4000.0, 4000.0)  # mean 2500 / 4000 / 4000
     [row] = design._confirmation_rows()
