@@ -23,7 +23,8 @@ and without blur, by class of road user on scenes where some stand still, and th
 (what choosing the motion fill's window per pixel or per object would be worth); round 5: round 3's shipped
 eventdc-tiny and its twin by lighting and with the LiDAR deskewed by the engine's ground truth (the
 deskew oracle), a night-only pilot, and the learned deskew (``deskew_max_px``); rounds 6 to 18: the candidates
-against round 5's preset (round 18: against round 17's, the preset since), by a rule fixed before each round, on the val split and on the larger design split;
+against round 5's preset (round 18: against round 17's, the preset since), by a rule fixed before each round,
+on the val split and on the larger design split;
 rounds 14 to 17's probe there: each deskew model with its points moved by zero, its learned and the engine's
 exact displacement, and each model's events' share against its twin. Scores are cached in
 benchmarks/results/design/, so the report rebuilds on a clone.
@@ -668,8 +669,8 @@ def _far_pixels(name: str) -> dict:
     return result
 
 
-# Rounds 6 to 18: candidates against round 5's preset (its design runs, seeds 0 and 1; round 18 against round 17's), judged
-# by a rule written down before each round's runs (docs/benchmark.md, "How the design was chosen").
+# Rounds 6 to 18: candidates against round 5's preset (its design runs, seeds 0 and 1; round 18 against
+# round 17's), judged by a rule written down before each round's runs (docs/benchmark.md, "How the design was chosen").
 PRESET_RUNS = ("eventdc-tiny-deskew-rays", "eventdc-tiny-deskew-rays.seed1")
 # The same preset and seeds trained again on the candidates' code (2026-12-23): the runs above are of the
 # 2026-12-17 code, and a change of float rounding alone moved their val lidar_fov by 0.9-1.8 %.
@@ -705,7 +706,8 @@ def early_stop(seed0: dict[str, float], preset: list[dict[str, float]]) -> bool:
     return all(seed0[r] > max(p[r] for p in preset) for r in ("lidar_fov", "lidar_fov_dynamic"))
 
 
-def _rounds_rows(score, references: dict[str, tuple[str, str]], first_rounds: dict[str, int] | None = None) -> list[str]:
+def _rounds_rows(score, references: dict[str, tuple[str, str]],
+                 first_rounds: dict[str, int] | None = None) -> list[str]:
     """The candidates table: each seed's RMSE (``score(run)``, by region) and, against each reference (a label
     and the preset's two runs), the change of the two-seed mean and the rule's verdict, for the rounds from the
     reference's first round on (``first_rounds``, default all); a seed 0 alone gets the early stop's verdict. No
@@ -741,8 +743,9 @@ def _val_score(run: str) -> dict | None:
 
 
 # The larger design split's runs besides the candidates and the preset: eventdc-tiny and its twin as shipped from
-# 2026-12-17 to -24 (round 5's preset at 4000 steps; cached scores, their weights are in git history), rounds 13 and 17's confirmations at 4000 steps (17's beside the preset's twin
-# trained again at 4000 steps), and OGNI-DC's two seeds at the common budget (seed 0: the shipped weights).
+# 2026-12-17 to -24 (round 5's preset at 4000 steps; cached scores, their weights are in git history), rounds 13
+# and 17's confirmations at 4000 steps (17's beside the preset's twin trained again at 4000 steps), and OGNI-DC's
+# two seeds at the common budget (seed 0: the shipped weights).
 VAL3_REFERENCES = {"round5-shipped eventdc-tiny": None, "round5-shipped eventdc-tiny-no-events": None,
                    "eventdc-tiny-deskew-rays-integrate4-4k": None, "eventdc-tiny-deskew-rays-integrate4-no-events-4k": None,
                    "eventdc-tiny-deskew-rays-event-time-4k": None, "eventdc-tiny-deskew-rays-event-time-4k.seed1": None,
@@ -1128,7 +1131,8 @@ def _rounds_lines() -> list[str]:
     against = lambda label: f" against {label} (" + " / ".join(JUDGED) + ") | rule"
     references = {"the 2026-12-17 runs": PRESET_RUNS, "the rerun": RERUN_RUNS}
     lines = ["", "Rounds 6 to 18: candidates (one change each; round 11 is rounds 9 and 10 together, round 15 is "
-             "round 14 with one more, round 18 is round 17 with one more) against round 5's preset, val RMSE in mm of seeds 0 / 1 (2000 steps) and the change of their mean against the preset's "
+             "round 14 with one more, round 18 is round 17 with one more) against round 5's preset, val RMSE in mm "
+             "of seeds 0 / 1 (2000 steps) and the change of their mean against the preset's "
              "two runs: those of 2026-12-17 (the rule's reference when rounds 6 to 11 were judged) and the rerun of "
              "the same config and seeds on the candidates' code (2026-12-23). The rule: adopt if (a) better on "
              "lidar_fov and at most 1 % worse on lidar_fov_dynamic and dynamic, or (b) at least 3 % better on both "
@@ -1149,7 +1153,8 @@ def _rounds_lines() -> list[str]:
         lines += ["", "Confirmations at 4000 steps on the larger design split: the two seeds' mean RMSE in mm, its "
                   "change against round 5's shipped eventdc-tiny (its preset at 4000 steps, seed 0) and the rounds' "
                   "rule, and its change against OGNI-DC's two seeds at the common budget.", "",
-                  "| round | run | " + " | ".join(JUDGED) + " | against round 5's shipped eventdc-tiny | rule | against OGNI-DC |",
+                  "| round | run | " + " | ".join(JUDGED)
+                  + " | against round 5's shipped eventdc-tiny | rule | against OGNI-DC |",
                   "|" + "---|" * (5 + len(JUDGED)), *confirmations]
     return lines + _probe_lines() + _speed_lines()
 

@@ -95,7 +95,8 @@ def test_the_mean_event_times_slope_is_an_edges_inverse_speed():
 def test_guide_event_time_options():
     with_planes = build_model("eventdc-tiny")  # the preset has them since design round 17
     assert with_planes.config.guide_event_time
-    assert with_planes.guide.conv[0].in_channels == build_model("eventdc-tiny", guide_event_time=False).guide.conv[0].in_channels + 2
+    without = build_model("eventdc-tiny", guide_event_time=False)
+    assert with_planes.guide.conv[0].in_channels == without.guide.conv[0].in_channels + 2
     twin = build_model("eventdc-tiny", guide_event_time=True, use_events=False)  # no events, no planes
     assert twin.guide.conv[0].in_channels == build_model("eventdc-tiny", use_events=False).guide.conv[0].in_channels
     with pytest.raises(EventDCError, match="guide_event_time"):

@@ -644,7 +644,7 @@ def test_velocity_pooling_spreads_a_confident_velocity_over_its_window():
 
     velocity = torch.zeros(1, 2, 12, 12)
     velocity[0, :, 4, 4] = torch.tensor([3.0, -1.0])
-    velocity[0, 0, 11, 11] = 7.0  # a pixel outside the confident one's window, the only one of some confidence in its own
+    velocity[0, 0, 11, 11] = 7.0  # outside the confident pixel's window, and the only confidence in its own
     confidence = torch.full((1, 1, 12, 12), -30.0)
     confidence[0, 0, 4, 4] = 30.0
     confidence[0, 0, 11, 11] = 0.0

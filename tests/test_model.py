@@ -138,7 +138,8 @@ def test_early_fusion_control_concatenates_events_to_rgb():
     assert model.rgb_encoder[0][0][0].in_channels == 3 + 5
     out = model(_sample(32, 64))
     assert set(out) == {"pred", "initial", "lidar_trust", "moving", "lidar_displacement"}  # the residual head's; no EMA/LDF ones
-    assert model.guide.conv[0].in_channels == 3 + 5 + 2 + 3 + 2  # its guidance sees the events (and their mean time) and the rays
+    # its guidance sees the events (and their mean time and magnitude) and the rays
+    assert model.guide.conv[0].in_channels == 3 + 5 + 2 + 3 + 2
     with pytest.raises(EventDCError, match="early"):
         build_model("eventdc-tiny", event_fusion="early")
 
