@@ -4,160 +4,155 @@ weights:
   eventdc-tiny:
     file: eventdc-tiny.pt
     model: eventdc-tiny
-    overrides:
-      deskew_max_px: 16
-      guide_rays: true
-      guide_event_time: true
+    overrides: {}
     params: 914450
-    size_bytes: 3796719
-    sha256: 0d970e1d70d6d24eaa186defe9e6617839ed3c4467b40a052abc5418ac88ad15
+    size_bytes: 3801967
+    sha256: 04fd22361e8160a1a9ed3e2355b606cd75af9837d582d04363287481d1e986ae
     demo: true
-    notes: 'cpu-bench v2 (docs/benchmark.md): fullsyn-cpu engine v3 seed 0, 4000 steps
+    notes: 'cpu-bench v2 (docs/benchmark.md): fullsyn-cpu engine v3 seed 0, 8000 steps
       of batch 4, 128x128 crops, final weights; metrics on its 400 test samples with
       blur, GT to 80 m'
     added: '2026-12-24'
     trained:
-      command: python benchmarks/cpu_bench.py train --only eventdc-tiny --steps 4000
-        --seed 0  (= eventdc train --config configs/cpu-bench/eventdc-tiny.yaml train.steps=4000
+      command: python benchmarks/cpu_bench.py train --only eventdc-tiny --steps 8000
+        --seed 0  (= eventdc train --config configs/cpu-bench/eventdc-tiny.yaml train.steps=8000
         seed=0)
-      source: /work/main/runs/cpu-bench/eventdc-tiny.steps4000/checkpoints/last.pt
-      config_name: design-eventdc-tiny-deskew-rays-event-time-4k
+      source: /work/main/runs/cpu-bench/eventdc-tiny.steps8000/checkpoints/last.pt
+      config_name: cpu-bench-eventdc-tiny.steps8000
       data:
         dataset: eventdc
         root: data/cpu-bench/fullsyn-cpu
         representation:
           name: voxel
           num_bins: 5
-      steps: 4000
+      steps: 8000
       ema: false
-      git: af0ee2c60f04c98d6a92ca218da32c0cc312bb9b+dirty
-      time: '2026-12-24T05:32:45Z'
+      git: 59456625c0be72dbf892abd12ff8a84783ea637c+dirty
+      time: '2026-12-24T08:45:43Z'
     test_metrics:
-      command: python benchmarks/cpu_bench.py eval --only eventdc-tiny --steps 4000
+      command: python benchmarks/cpu_bench.py eval --only eventdc-tiny --steps 8000
         --seed 0
       all:
-        rmse_mm: 3240.155900843967
-        mae_mm: 1237.854979320915
-        irmse_per_km: 23.368819195382642
-        imae_per_km: 9.403695241277878
-        rel: 0.08245939379700205
-        sq_rel: 0.07308514715659613
-        silog: 0.16166763886400262
-        log_mae: 0.07388324108898256
-        log_rmse: 0.16321218479017488
-        delta_1_05: 69.99359778129377
-        delta_1_10: 82.10539557228866
-        delta_1_15: 87.18561891153222
-        delta_1_25: 92.02563717724574
+        rmse_mm: 2959.6223321980756
+        mae_mm: 1074.9307210415448
+        irmse_per_km: 20.806730928490328
+        imae_per_km: 8.376247775794925
+        rel: 0.07003404221630652
+        sq_rel: 0.05685944746104885
+        silog: 0.1448729618234888
+        log_mae: 0.06408269689581607
+        log_rmse: 0.14575176007883794
+        delta_1_05: 72.17090787265823
+        delta_1_10: 84.91223977303406
+        delta_1_15: 89.79314928523992
+        delta_1_25: 93.93919186537862
         num_images: 400
       dynamic:
-        rmse_mm: 3473.1418245578593
-        mae_mm: 1362.072757062204
-        irmse_per_km: 34.74865693718609
-        imae_per_km: 16.866166557365986
-        rel: 0.1454306688400001
-        sq_rel: 0.2535535031287976
-        silog: 0.2047075922787311
-        log_mae: 0.10213920719628021
-        log_rmse: 0.2190161685915048
-        delta_1_05: 69.82199723613526
-        delta_1_10: 81.21183220528755
-        delta_1_15: 85.50188257152577
-        delta_1_25: 89.00245341578204
+        rmse_mm: 3260.072306755834
+        mae_mm: 1235.7895267745462
+        irmse_per_km: 29.61088626494758
+        imae_per_km: 14.263016486358037
+        rel: 0.12088635797292221
+        sq_rel: 0.21132190628054703
+        silog: 0.18180932856493784
+        log_mae: 0.08739069824560479
+        log_rmse: 0.19210907544394082
+        delta_1_05: 71.79604696946123
+        delta_1_10: 83.1244893111829
+        delta_1_15: 87.31425744256144
+        delta_1_25: 90.90583163003372
         num_images: 400
       static:
-        rmse_mm: 3317.2142881928276
-        mae_mm: 1313.3714627890504
-        irmse_per_km: 16.460842020027677
-        imae_per_km: 7.390411636389949
-        rel: 0.07098289946025613
-        sq_rel: 0.04037871528815069
-        silog: 0.1446709110872148
-        log_mae: 0.06931384272657548
-        log_rmse: 0.14642709993844666
-        delta_1_05: 69.3263672623266
-        delta_1_10: 81.9654275584076
-        delta_1_15: 87.28064229594128
-        delta_1_25: 92.46914753782755
+        rmse_mm: 3023.1677858491194
+        mae_mm: 1147.159059041397
+        irmse_per_km: 15.858403660656668
+        imae_per_km: 6.907338439801492
+        rel: 0.06255965468478245
+        sq_rel: 0.028633538204794154
+        silog: 0.13376092325149125
+        log_mae: 0.061609931263223644
+        log_rmse: 0.13480850125361699
+        delta_1_05: 71.44041758993595
+        delta_1_10: 84.80162244168882
+        delta_1_15: 89.92305937277499
+        delta_1_25: 94.2359709733971
         num_images: 400
   eventdc-tiny-no-events:
     file: eventdc-tiny-no-events.pt
     model: eventdc-tiny
     overrides:
-      deskew_max_px: 16
-      guide_rays: true
       use_events: false
     params: 625274
-    size_bytes: 2607345
-    sha256: f084919744dd08fbbf7a9c317fb4db3300d8ce079fa78b19a1c7c9005821ec07
+    size_bytes: 2612657
+    sha256: 0957167a7c283ba30652e8396052d09ef53c5effa291487ed69b184f5fe301a9
     demo: true
-    notes: 'cpu-bench v2 (docs/benchmark.md): fullsyn-cpu engine v3 seed 0, 4000 steps
+    notes: 'cpu-bench v2 (docs/benchmark.md): fullsyn-cpu engine v3 seed 0, 8000 steps
       of batch 4, 128x128 crops, final weights; metrics on its 400 test samples with
       blur, GT to 80 m'
     added: '2026-12-24'
     trained:
       command: python benchmarks/cpu_bench.py train --only eventdc-tiny-no-events
-        --steps 4000 --seed 0  (= eventdc train --config configs/cpu-bench/eventdc-tiny-no-events.yaml
-        train.steps=4000 seed=0)
-      source: /work/main/runs/cpu-bench/eventdc-tiny-no-events.steps4000/checkpoints/last.pt
-      config_name: design-eventdc-tiny-deskew-rays-no-events-4k
+        --steps 8000 --seed 0  (= eventdc train --config configs/cpu-bench/eventdc-tiny-no-events.yaml
+        train.steps=8000 seed=0)
+      source: /work/main/runs/cpu-bench/eventdc-tiny-no-events.steps8000/checkpoints/last.pt
+      config_name: cpu-bench-eventdc-tiny-no-events.steps8000
       data:
         dataset: eventdc
         root: data/cpu-bench/fullsyn-cpu
         representation:
           name: voxel
           num_bins: 5
-      steps: 4000
+      steps: 8000
       ema: false
-      git: a4d84314fe98a8e3e27e1e4fb7b60f4bc519aa09+dirty
-      time: '2026-12-24T06:18:20Z'
+      git: 59456625c0be72dbf892abd12ff8a84783ea637c+dirty
+      time: '2026-12-24T08:39:32Z'
     test_metrics:
       command: python benchmarks/cpu_bench.py eval --only eventdc-tiny-no-events --steps
-        4000 --seed 0
+        8000 --seed 0
       all:
-        rmse_mm: 3347.073719894269
-        mae_mm: 1277.509549228916
-        irmse_per_km: 24.01527861561975
-        imae_per_km: 9.75205739227389
-        rel: 0.08775572505388725
-        sq_rel: 0.10673467683138264
-        silog: 0.16749578842700447
-        log_mae: 0.07671392153918105
-        log_rmse: 0.16929478366463588
-        delta_1_05: 69.56429167867277
-        delta_1_10: 81.70153425762446
-        delta_1_15: 86.72613389517599
-        delta_1_25: 91.66426635804079
+        rmse_mm: 3029.614641408176
+        mae_mm: 1108.0424766300896
+        irmse_per_km: 21.678946731313367
+        imae_per_km: 8.414838558176324
+        rel: 0.0727843890967093
+        sq_rel: 0.06997886224992894
+        silog: 0.14883527062987434
+        log_mae: 0.0655905005388363
+        log_rmse: 0.14980676464597414
+        delta_1_05: 72.88217894135904
+        delta_1_10: 84.25871919098647
+        delta_1_15: 89.0350759324681
+        delta_1_25: 93.4872776498559
         num_images: 400
       dynamic:
-        rmse_mm: 3694.3529638158097
-        mae_mm: 1415.5287875985232
-        irmse_per_km: 35.56210022681281
-        imae_per_km: 17.142006836031833
-        rel: 0.15964631987017958
-        sq_rel: 0.34566485341857417
-        silog: 0.21646837038695335
-        log_mae: 0.10631789878762271
-        log_rmse: 0.2317276369201734
-        delta_1_05: 72.15955343045202
-        delta_1_10: 81.66187370937133
-        delta_1_15: 84.86907670137441
-        delta_1_25: 88.13494629083107
+        rmse_mm: 3665.241271543789
+        mae_mm: 1436.9933612088414
+        irmse_per_km: 34.4614302683158
+        imae_per_km: 16.786855767739134
+        rel: 0.14955843121700438
+        sq_rel: 0.29915150406968183
+        silog: 0.20836198508749376
+        log_mae: 0.10257530461752122
+        log_rmse: 0.22291880136537454
+        delta_1_05: 69.82603355666518
+        delta_1_10: 80.41949438406319
+        delta_1_15: 84.52957373162533
+        delta_1_25: 88.62022509954102
         num_images: 400
       static:
-        rmse_mm: 3390.4300752618915
-        mae_mm: 1344.5950407600892
-        irmse_per_km: 16.944445937422586
-        imae_per_km: 7.68153114547595
-        rel: 0.07302953264306362
-        sq_rel: 0.051363029659831326
-        silog: 0.14764944803139957
-        log_mae: 0.07140224954539998
-        log_rmse: 0.1498227682310483
-        delta_1_05: 68.74309992502923
-        delta_1_10: 81.56067464175403
-        delta_1_15: 86.95021908483746
-        delta_1_25: 92.20749101153297
+        rmse_mm: 3049.7570485944552
+        mae_mm: 1166.522426750118
+        irmse_per_km: 15.157768311401366
+        imae_per_km: 6.628018259180035
+        rel: 0.06195881950296246
+        sq_rel: 0.03084941001295949
+        silog: 0.1315082673219586
+        log_mae: 0.06151490904880091
+        log_rmse: 0.13296456747810909
+        delta_1_05: 72.37521083111032
+        delta_1_10: 84.24928927947113
+        delta_1_15: 89.31059721640332
+        delta_1_25: 93.9853341773988
         num_images: 400
   nlspn-cpu:
     file: nlspn-cpu.pt
