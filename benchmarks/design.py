@@ -1045,10 +1045,9 @@ def _val3_presets() -> dict[str, tuple[str, str]]:
     return {label: runs for label, runs in VAL3_PRESETS.items() if None not in map(_val3_score, runs)}
 
 
-def _val3_rows() -> list[str]:
-    """Rounds 6 to 18 on the larger design split against each scored reference (``_val3_presets``), then
+def _val3_rows(references: dict[str, tuple[str, str]]) -> list[str]:
+    """Rounds 6 to 18 on the larger design split against each scored reference (``_val3_presets()``), then
     OGNI-DC's seeds and the shipped models against the rerun's two-seed mean."""
-    references = _val3_presets()
     if "the rerun" not in references:
         return []
     rows = _rounds_rows(_val3_score, references, VAL3_FIRST_ROUNDS)
@@ -1139,15 +1138,16 @@ def _rounds_lines() -> list[str]:
              "and at most 1 % worse on lidar_fov.", "",
              "| round | run | " + " | ".join(REGIONS) + " |" + " |".join(map(against, references)) + " |",
              "|" + "---|" * (2 + len(REGIONS) + 2 * len(references)), *_rounds_rows(_val_score, references)]
-    val3 = _val3_rows()
+    val3_references = _val3_presets()
+    val3 = _val3_rows(val3_references)
     if val3:
         lines += ["", f"Rounds 6 to 18 on the larger design split ({VAL3_DATA.name}: `python benchmarks/design.py data`, "
                   f"80 sequences x 10 frames of seed 3, all val; GT to 80 m, final weights): RMSE in mm of each "
                   f"seed, the mean's change against the rerun preset's (the reference of rounds 6 to 17) and round "
                   f"17's (the preset since 2026-12-24, the reference of round 18) and the same rule; the last rows, "
                   f"each a single run, against the rerun preset's two-seed mean.", "",
-                  "| round | run | " + " | ".join(REGIONS) + " |" + " |".join(map(against, _val3_presets())) + " |",
-                  "|" + "---|" * (2 + len(REGIONS) + 2 * len(_val3_presets())), *val3]
+                  "| round | run | " + " | ".join(REGIONS) + " |" + " |".join(map(against, val3_references)) + " |",
+                  "|" + "---|" * (2 + len(REGIONS) + 2 * len(val3_references)), *val3]
     confirmations = _confirmation_rows()
     if confirmations:
         lines += ["", "Confirmations at 4000 steps on the larger design split: the two seeds' mean RMSE in mm, its "

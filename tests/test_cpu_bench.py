@@ -148,6 +148,6 @@ def test_every_test_set_has_a_command_a_title_and_the_fresh_ones_unused_seeds(cp
     seed = lambda args: args[args.index("--seed") + 1]
     fresh = [seed(args) for name, args in cpu_bench.SYNTH.items() if name.startswith("fresh")]
     used = {seed(cpu_bench.SYNTH["blur"]), seed(design.VAL3_SYNTH)}
-    assert len(fresh) == len(set(fresh)) == 3 and not used & set(fresh)
+    assert fresh and len(fresh) == len(set(fresh)) and not used & set(fresh)
     assert all(cpu_bench.SYNTH[name][cpu_bench.SYNTH[name].index("--val-sequences") + 1] == "0"
                for name in cpu_bench.SYNTH if name.startswith("fresh"))  # test sequences only

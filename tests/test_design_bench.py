@@ -85,7 +85,7 @@ def test_the_larger_design_split_judges_each_candidate_by_the_same_rule(design, 
                   "static": static}
         (tmp_path / f"{run.replace(' ', '-')}.val3.json").write_text(json.dumps(scores))
 
-    assert design._val3_rows() == []  # no preset scores: no table
+    assert design._val3_rows(design._val3_presets()) == []  # no preset scores: no table
     write(design.RERUN_RUNS[0], 2400, 3000, 3100)
     write(design.RERUN_RUNS[1], 2500, 3100, 3300)
     body = "eventdc-tiny-deskew-rays-body"
@@ -93,7 +93,7 @@ def test_the_larger_design_split_judges_each_candidate_by_the_same_rule(design, 
     write(f"{body}.seed1", 2500, 3130, 3300)  # mean: lidar_fov -1.0 %, lfd +0.5 %, dynamic 0.0 %
     write("eventdc-tiny-deskew-rays-integrate", 2600, 2900, 3000)  # a seed 0 alone is not judged yet
     write("ognidc-cpu", 2425, 3500, 3600)
-    rows = {row.split(" | ")[1]: row for row in design._val3_rows()}
+    rows = {row.split(" | ")[1]: row for row in design._val3_rows(design._val3_presets())}
     assert rows[body].endswith("| -1.0 % / +0.5 % / +0.0 % | adopt (a) |")
     assert "| 2350 / 2500 | 3000 / 3130 |" in rows[body]
     assert rows["eventdc-tiny-deskew-rays-integrate"].endswith("| seed 0 only | pending (no seed 1) |")
@@ -105,7 +105,7 @@ def test_the_larger_design_split_judges_each_candidate_by_the_same_rule(design, 
     pool = "eventdc-tiny-deskew-rays-event-time-pool"
     write(pool, 2400, 3000, 3100)
     write(f"{pool}.seed1", 2500, 3100, 3300)  # against round 17: lidar_fov +2.1 %, level on moving objects
-    rows = {row.split(" | ")[1]: row for row in design._val3_rows()}
+    rows = {row.split(" | ")[1]: row for row in design._val3_rows(design._val3_presets())}
     assert rows[design.ROUND17_RUNS[0]].endswith("| -2.0 % / +0.0 % / +0.0 % | adopt (a) | - | - |")
     assert rows[pool].endswith("| +2.1 % / +0.0 % / +0.0 % | no |")
     assert rows[body].endswith("| adopt (a) | - | - |")  # round 9 was never judged against round 17

@@ -219,8 +219,9 @@ def test_checkpoints_that_recorded_options_before_they_existed_still_load(newer)
     time; round 5's: no event time); the missing ones take their defaults (off), not today's preset values."""
     from eventdc.checkpoint import model_from_checkpoint
 
-    off = {"deskew_max_px": 0, "guide_rays": False, "guide_event_time": False}
-    old = build_model("eventdc-tiny", **{key: off[key] for key in newer}).eval()
+    from eventdc.models.registry import option_defaults
+
+    old = build_model("eventdc-tiny", **{key: option_defaults("eventdc-tiny")[key] for key in newer}).eval()
     assert build_model("eventdc-tiny").config != old.config  # today's preset has them
     resolved = {k: v for k, v in old.eventdc_spec["resolved"].items() if k not in newer}
     state = {"model_spec": {"name": "eventdc-tiny", "overrides": {}, "resolved": resolved}, "config": {},
