@@ -369,6 +369,24 @@ def test_numba_backend_thread_counts_agree(threads, serial_forward, numba_calls,
     assert numba_calls
 
 
+@pytest.mark.parametrize("parallel", [False, True])
+def test_numba_table_is_the_zero_bordered_channels_last_input(parallel):
+    """The kernels' table (N, H+2, W+2, C) from a non-contiguous input, on the calling thread and
+    split among the workers, against numpy's transpose and pad."""
+    import numpy as np
+
+    import eventdc.ops.deform_conv_numba as numba_path
+
+    gen = torch.Generator().manual_seed(3)
+    x = torch.randn(2, 13, 18, 20, generator=gen)[:, :, :, ::2]  # strided: 2×13×18×10 (two row ranges)
+    offset, weight = torch.zeros(2, 18, 18, 10), torch.zeros(4, 13, 3, 3)
+    plan = numba_path._Plan(x, offset, None, weight, (1, 1), (1, 1), (1, 1))
+    with numba_path._workers.active():
+        table = plan.table(x, parallel=parallel)
+    expected = np.pad(x.numpy().transpose(0, 2, 3, 1), ((0, 0), (1, 1), (1, 1), (0, 0)))
+    np.testing.assert_array_equal(table, expected)
+
+
 def test_numba_backend_gradcheck_float64(numba_calls):
     gen = torch.Generator().manual_seed(0)
 

@@ -366,6 +366,21 @@ def _channels_first_rows(parts, dst, lo, hi):
                     dst[c, y, x] = total
 
 
+@numba.njit(cache=True, nogil=True)
+def _channels_last_rows(src, dst, lo, hi):
+    """dst[b, y + 1, x + 1, :] = src[b, :, y, x] for rows y in lo..hi of every image b: the input
+    (N, C, H, W) into the zero-bordered table (N, H+2, W+2, C). Channel by channel along a row: the reads are contiguous and
+    the row's writes (W·C values) stay in L2. 2.4-4x faster than torch's permuted copy_ at
+    benchmarks/deform_conv.py's and eventdc-tiny's shapes (which, with 16 floats per channel at a
+    time, also suffers from the channels' power-of-two strides mapping to the same cache sets)."""
+    images, channels, width = src.shape[0], src.shape[1], src.shape[3]
+    for b in range(images):
+        for y in range(lo, hi):
+            for c in range(channels):
+                for x in range(width):
+                    dst[b, y + 1, x + 1, c] = src[b, c, y, x]
+
+
 def _by_rows(rows: int, work) -> None:
     """``work(lo, hi)`` over row ranges covering 0..rows, split among the workers."""
     count = max(1, min(_workers.threads, rows // 8))
@@ -395,16 +410,16 @@ class _Plan(Shapes):
 
     def table(self, x: Tensor, parallel: bool = True) -> np.ndarray:
         """Channels-last, 1-pixel zero-bordered input (N, H+2, W+2, C) in a scratch buffer, one pass
-        (split among the workers when ``parallel``, else torch's own threads)."""
+        (split among the workers when ``parallel``, else on the calling thread)."""
         table = _scratch.get("table", (self.n, self.h + 2, self.w + 2, self.c), x.dtype)
         for border in (table[:, 0], table[:, -1], table[:, :, 0], table[:, :, -1]):
             border.zero_()
-        source = x.detach().permute(0, 2, 3, 1)
+        source, table_np = x.detach().contiguous().numpy(), table.numpy()
         if parallel:
-            _by_rows(self.h, lambda lo, hi: table[:, 1 + lo:1 + hi, 1:-1].copy_(source[:, lo:hi]))
+            _by_rows(self.h, lambda lo, hi: _channels_last_rows(source, table_np, lo, hi))
         else:
-            table[:, 1:-1, 1:-1].copy_(source)
-        return table.numpy()
+            _channels_last_rows(source, table_np, 0, self.h)
+        return table_np
 
     def n_tiles(self, tile: int) -> int:
         return -(-self.l // tile)
