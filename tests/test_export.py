@@ -190,3 +190,24 @@ def test_depth_integration_and_deeper_head_export(tmp_path, residual):
         k = head._integration_channel
         head.out.weight[k:k + 3].normal_(0, 0.3)
     _assert_onnx_parity(model, _tiny_batch(seed=3), tmp_path / "integrate.onnx")
+
+
+def test_velocity_pooling_exports(tmp_path):
+    """Design round 18's pooled velocity (off in every preset) runs in ONNX Runtime as in PyTorch."""
+    from eventdc.models import build_model
+
+    torch.manual_seed(0)
+    model = build_model("eventdc-tiny", velocity_pooling=5).eval()
+    head = model.residual_head
+    v, k = head._velocity_channel, head._pooling_channel
+    with torch.no_grad():  # velocities, confidences and blends that vary per pixel (a uniform velocity pools to itself)
+        head.out.bias[v], head.out.bias[v + 1] = 2.0, -1.0
+        head.out.weight[v:v + 2].normal_(0, 0.5)
+        head.out.weight[k:k + 2].normal_(0, 0.3)
+    batch = _tiny_batch(seed=4)
+    _assert_onnx_parity(model, batch, tmp_path / "pooling.onnx")
+    head.velocity_pooling = 0  # the same weights without the pooling predict otherwise: the test sees it
+    with torch.no_grad():
+        unpooled = model(batch)["pred"]
+        head.velocity_pooling = 5
+        assert (model(batch)["pred"] - unpooled).abs().max() > 1e-3
