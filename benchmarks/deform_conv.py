@@ -22,6 +22,10 @@ A second table says what bounds the numba backend (docs/model.md): per output pi
 FLOPs against the bytes the numba kernels move to and from memory (:func:`traffic`), and those
 bytes at the machine's copy bandwidth (a 256 MiB ``Tensor.copy_``, measured first), next to the
 conv's time.
+
+A third table splits the numba forward as its serial schedule runs it (:func:`forward_parts`): the
+channels-last table (the numba kernel, and torch's permuted ``copy_`` it replaced, side by side), the
+im2col columns, and their matmul with its GFLOP/s, next to the conv.
 """
 
 from __future__ import annotations
@@ -125,6 +129,43 @@ def copy_bandwidth_gbs(mib: int = 256, repeats: int = 5) -> float:
     return 2 * src.numel() * 4 / (statistics.median(times) / 1e3) / 1e9
 
 
+def forward_parts(shape: tuple[int, int, int, int], repeats: int) -> dict[str, float]:
+    """The numba forward's parts on the calling thread (torch's threads for the matmul), median ms of
+    ``repeats`` round-robin rounds: the channels-last table by the numba kernel and by torch's permuted
+    ``copy_`` (what it replaced), the im2col columns of every tile, and the columns' matmul."""
+    from eventdc.ops import deform_conv_numba as kernels
+
+    n, c, h, w = shape
+    gen = torch.Generator().manual_seed(0)
+    x, weight = torch.randn(n, c, h, w, generator=gen), torch.randn(c, c, 3, 3, generator=gen) * 0.05
+    offset, mask = torch.randn(n, 18, h, w, generator=gen), torch.rand(n, 9, h, w, generator=gen)
+    plan = kernels._Plan(x, offset, mask, weight, (1, 1), (1, 1), (1, 1))
+    table = plan.table(x, parallel=False)
+    border = torch.zeros(n, h + 2, w + 2, c)
+    cols = torch.empty(plan.forward_tile, plan.k * plan.c)
+    out = torch.empty(n, c, plan.l)
+    tiles = [(b, lo, hi) for b in range(n) for lo, hi in plan.tiles(plan.forward_tile)]
+
+    def columns():
+        for b, lo, hi in tiles:
+            kernels._columns_kernel(table[b], *plan.geometry(b), lo, hi, plan.limits, plan.one, cols.numpy())
+
+    def matmul():
+        for b, lo, hi in tiles:
+            torch.mm(plan.weight_kc, cols[:hi - lo].t(), out=out[b, :, lo:hi])
+
+    parts = {"table": lambda: plan.table(x, parallel=False),
+             "torch copy_": lambda: border[:, 1:-1, 1:-1].copy_(x.permute(0, 2, 3, 1)),
+             "columns": columns, "matmul": matmul}
+    samples: dict[str, list[float]] = {name: [] for name in parts}
+    for round_index in range(repeats + 1):
+        for name, fn in parts.items():
+            elapsed = _once(fn)
+            if round_index:
+                samples[name].append(elapsed)
+    return {name: statistics.median(times) for name, times in samples.items()}
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--repeats", type=int, default=5)
@@ -160,6 +201,15 @@ def main() -> None:
         print(f"| {','.join(map(str, shape))} | {t['flops']:.0f} | {t['fwd_bytes']:.0f} | "
               f"{t['flops'] / t['fwd_bytes']:.0f} | {at_bw[0]:.1f} | {conv_ms[shape][0]:.1f} | {t['bwd_bytes']:.0f} | "
               f"{at_bw[1]:.1f} | {conv_ms[shape][1]:.1f} |")
+    print("\n| N,C,H,W | table ms (numba) | table ms (torch copy_) | copy_/numba | columns ms | matmul ms | "
+          "matmul GFLOP/s | conv fwd ms |")
+    print("|---" * 8 + "|")
+    for shape in SHAPES:
+        r, pixels = forward_parts(shape, args.repeats), shape[0] * shape[2] * shape[3]
+        gflops = traffic(shape, args.threads)["flops"] * pixels / (r["matmul"] / 1e3) / 1e9
+        print(f"| {','.join(map(str, shape))} | {r['table']:.2f} | {r['torch copy_']:.2f} | "
+              f"{r['torch copy_'] / r['table']:.1f}x | {r['columns']:.1f} | {r['matmul']:.1f} | {gflops:.0f} | "
+              f"{conv_ms[shape][0]:.1f} |")
 
 
 if __name__ == "__main__":

@@ -381,8 +381,13 @@ def test_numba_table_is_the_zero_bordered_channels_last_input(parallel):
     x = torch.randn(2, 13, 18, 20, generator=gen)[:, :, :, ::2]  # strided: 2×13×18×10 (two row ranges)
     offset, weight = torch.zeros(2, 18, 18, 10), torch.zeros(4, 13, 3, 3)
     plan = numba_path._Plan(x, offset, None, weight, (1, 1), (1, 1), (1, 1))
-    with numba_path._workers.active():
-        table = plan.table(x, parallel=parallel)
+    previous = torch.get_num_threads()
+    torch.set_num_threads(2)  # two workers, one row range each, whatever the machine
+    try:
+        with numba_path._workers.active():
+            table = plan.table(x, parallel=parallel)
+    finally:
+        torch.set_num_threads(previous)
     expected = np.pad(x.numpy().transpose(0, 2, 3, 1), ((0, 0), (1, 1), (1, 1), (0, 0)))
     np.testing.assert_array_equal(table, expected)
 
