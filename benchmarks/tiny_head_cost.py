@@ -8,11 +8,11 @@ round 17's), today's without the mean event time (round 5's), without the deskew
 (design round 3's), without the motion fill too (cpu-bench v2 before design round 3), today's with fewer
 propagation steps, and today's with design rounds 9, 10, 13, 15, 16 and 18's additions (a deeper head, the depth
 integration in 10 and in 4 steps, the deskew's velocity from layers of its own, the event correlation feature,
-the velocity pooling); and what two fast paths
+the velocity pooling) and design round 19's (EMA at the two deepest encoder stages only, no EMA); and what two fast paths
 buy: today's exported at opset 17 (deformable convs as GridSample + MatMul instead of ONNX's
 DeformConv) and today's in eager with the pure-PyTorch propagation instead of the numba kernel.
-Prints the median per model (over rounds x 3 timed calls) and its ratio to v1's (whose eager row is
-untouched by either fast path: a yardstick of the machine's speed at that moment).
+Prints the median per model (over rounds x 3 timed calls), its ratio to v1's (whose eager row is
+untouched by either fast path: a yardstick of the machine's speed at that moment) and to today's eventdc-tiny's.
 Run it on a machine with nothing else running.
 """
 
@@ -45,7 +45,10 @@ VARIANTS = {"eventdc-tiny": {}, "without the mean event time (round 5)": NO_EVEN
             "with 4 integration steps (round 13)": {"integration_steps": 4},
             "with the velocity branch (round 15)": {"velocity_branch": True},
             "with the event correlation (round 16)": {"event_correlation": 4},
-            "with the velocity pooling (round 18)": {"velocity_pooling": 15}}  # and V1: eventdc.models.eventdc.TINY_V1
+            "with the velocity pooling (round 18)": {"velocity_pooling": 15},
+            # design round 19's candidates, for the eager target: EMA at the two deepest stages only, and none
+            "with EMA from stage 2 (round 19)": {"ema_first_stage": 2},
+            "without EMA (round 19)": {"ema": False}}  # and V1: eventdc.models.eventdc.TINY_V1
 OPSET_17 = "eventdc-tiny, DCNs as GridSample (opset 17)"  # ONNX Runtime only
 TORCH_PROPAGATION = "eventdc-tiny, propagation in PyTorch (no numba)"  # eager only
 
@@ -104,11 +107,13 @@ def main(argv: list[str] | None = None) -> None:
                     times[k].append(time.perf_counter() - t)
     print(f"`python benchmarks/tiny_head_cost.py --size {args.size} --rounds {args.rounds} --threads {args.threads}`, "
           f"{platform.machine()} CPU ({os.cpu_count()} cores), {datetime.datetime.now(datetime.timezone.utc):%Y-%m-%d %H:%M} UTC")
-    print("\n| model | backend | params (M) | median latency (ms) | × v1 (same backend) |\n|---|---|---|---|---|")
+    print("\n| model | backend | params (M) | median latency (ms) | × v1 (same backend) | × eventdc-tiny (same backend) |"
+          "\n|---|---|---|---|---|---|")
     for k, t in times.items():
         name, backend = k.split(" | ")
-        base = np.median(times[f"{V1} | {backend}"])
-        print(f"| {name} | {backend} | {params[name] / 1e6:.2f} | {np.median(t) * 1000:.1f} | {np.median(t) / base:.2f} |")
+        base, tiny = np.median(times[f"{V1} | {backend}"]), np.median(times[f"eventdc-tiny | {backend}"])
+        print(f"| {name} | {backend} | {params[name] / 1e6:.2f} | {np.median(t) * 1000:.1f} | {np.median(t) / base:.2f} | "
+              f"{np.median(t) / tiny:.2f} |")
 
 
     if args.profile:

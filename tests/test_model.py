@@ -101,7 +101,7 @@ def test_gradients_reach_alpha_beta_and_offset_predictors():
         loss.backward()
         optimizer.step()
     assert set(terms) == {"re", "str", "mot"}
-    for stage in model.ema:
+    for stage in model.ema.values():
         assert float(stage.alpha.grad.abs()) > 0 and float(stage.beta.grad.abs()) > 0
         assert float(stage.align_rgb.conv.offset_predictor.weight.grad.abs().sum()) > 0
         assert float(stage.align_depth.conv.offset_predictor.weight.grad.abs().sum()) > 0
@@ -130,6 +130,22 @@ def test_ablation_switches_remove_their_components():
     sample = _sample(32, 32)
     del sample["events"]
     assert no_events.eval()(sample)["pred"].shape == (1, 1, 32, 32)
+
+
+def test_ema_first_stage_keeps_ema_at_the_deeper_stages_only():
+    full, no_ema = build_model("eventdc-tiny"), build_model("eventdc-tiny", ema=False)
+    deep = build_model("eventdc-tiny", ema_first_stage=2)
+    assert list(deep.ema) == ["2", "3"] and list(deep.fuse) == ["0", "1"]
+    # Stage by stage, each module is the full model's EMA or the no-EMA model's fusion conv.
+    assert _params(deep) == (_params(full) - sum(_params(full.ema[k]) for k in ("0", "1"))
+                             + sum(_params(no_ema.fuse[k]) for k in ("0", "1")))
+    # The paper's layout keeps its parameter names, so that earlier checkpoints load.
+    assert {n for n, _ in build_model("eventdc-tiny", ema_first_stage=0).named_parameters()} == {
+        n for n, _ in full.named_parameters()}
+    out = deep.eval()(_sample(64, 64))
+    assert len(out["aligned_rgb"]) == len(out["aligned_depth"]) == 2
+    with pytest.raises(EventDCError, match="ema_first_stage"):
+        build_model("eventdc-tiny", ema_first_stage=-1)
 
 
 def test_early_fusion_control_concatenates_events_to_rgb():

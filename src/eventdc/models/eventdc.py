@@ -110,6 +110,9 @@ class EventDCConfig:
     event_fusion: str = "modulate"  # "early": events as extra RGB-encoder input channels, no EMA/LDF
     deformable: bool = True  # False: plain 3x3 convs where EMA and LDF use DCNs
     ema: bool = True
+    # EMA at the encoder stages from this one on (0: every stage, the paper's), the plain fusion conv of
+    # ema=False at the stages before: EMA's cost is mostly at the finest stages (ours; design round 19).
+    ema_first_stage: int = 0
     ldf: bool = True
     encoder_learn_mask: bool = False  # the rebuttal: EMA learns offsets only
     scale_init: float = 1.0  # initial alpha and beta
@@ -169,6 +172,8 @@ class EventDCConfig:
             raise EventDCError("velocity_branch=True predicts the deskew's velocity: it needs deskew_max_px > 0")
         if self.integration_residual and not self.integration_steps:
             raise EventDCError("integration_residual=True corrects the integrated gradients: it needs integration_steps > 0")
+        if self.ema_first_stage < 0:
+            raise EventDCError(f"ema_first_stage must be >= 0, got {self.ema_first_stage}")
         if self.event_fusion == "early" and (self.ema or self.ldf):
             raise EventDCError("event_fusion='early' is the control without EMA/LDF: set ema=False, ldf=False")
         return self
@@ -212,12 +217,16 @@ class EventDC(nn.Module):
         self.event_encoder: Encoder | None = make(cfg.event_channels, True) if cfg.modulating else None
         chans, strides = self.rgb_encoder.channels, self.rgb_encoder.strides
         self.output_stride = strides[-1]
-        if cfg.ema:
-            self.ema = nn.ModuleList(EMA(c, norm, cfg.modulating, cfg.deformable, cfg.encoder_learn_mask,
-                                         cfg.scale_init, cfg.dcn_backend) for c in chans)
-        else:
-            self.fuse = nn.ModuleList(nn.Sequential(nn.Conv2d(c, c, 3, padding=1, bias=False), norm(c),
-                                                    nn.ReLU(inplace=True)) for c in chans)
+        # Keyed by stage, so that EMA's parameter names do not depend on ema_first_stage.
+        first_ema = cfg.ema_first_stage if cfg.ema else len(chans)
+        if first_ema < len(chans):
+            self.ema = nn.ModuleDict({str(j): EMA(c, norm, cfg.modulating, cfg.deformable, cfg.encoder_learn_mask,
+                                                  cfg.scale_init, cfg.dcn_backend)
+                                      for j, c in enumerate(chans) if j >= first_ema})
+        if first_ema > 0:
+            self.fuse = nn.ModuleDict({str(j): nn.Sequential(nn.Conv2d(c, c, 3, padding=1, bias=False), norm(c),
+                                                             nn.ReLU(inplace=True))
+                                       for j, c in enumerate(chans) if j < first_ema})
         # Decoder: stage j+1 -> j, then a final upsampling to full resolution when stage 0 is strided.
         self.up = nn.ModuleList(_upsample(chans[j + 1], chans[j], norm, strides[j + 1] // strides[j])
                                 for j in range(len(chans) - 1))
@@ -291,12 +300,12 @@ class EventDC(nn.Module):
             if self.event_encoder is not None:
                 x_event = self.event_encoder[j](x_event)
                 event_feats.append(x_event)
-            if cfg.ema:
-                x_depth, a_rgb, a_depth = self.ema[j](x_rgb, x_depth, x_event if self.event_encoder else None)
+            if cfg.ema and j >= cfg.ema_first_stage:
+                x_depth, a_rgb, a_depth = self.ema[str(j)](x_rgb, x_depth, x_event if self.event_encoder else None)
                 aligned_rgb.append(a_rgb)
                 aligned_depth.append(a_depth)
             else:
-                x_depth = self.fuse[j](x_rgb + x_depth)
+                x_depth = self.fuse[str(j)](x_rgb + x_depth)
             skips.append(x_depth)  # F_j: next depth stage input and decoder skip
         out = {}
         d, masks = skips[-1], []
