@@ -9,7 +9,7 @@ design.
                                             # the larger design split (80 val sequences of seed 3)
     python benchmarks/design.py train --only eventdc-tiny-gate eventdc-tiny-sweep [--seed 0] [--jobs 2]
     python benchmarks/design.py report      # -> runs/design/report.md
-    python benchmarks/design.py report --rounds-only   # rounds 6 to 18's tables alone -> runs/design/rounds.md
+    python benchmarks/design.py report --rounds-only   # rounds 6 to 19's tables alone -> runs/design/rounds.md
 
 Runs are configs/design/NAME.yaml at a seed: ``runs/design/NAME`` (seed 0) or ``NAME.seedS``. The
 report's tables: the val RMSE of every design run beside cpu-bench's eventdc-tiny before round 3, its
@@ -22,9 +22,9 @@ the motion-fill models find the moving objects; round 4: that probability's AUC 
 and without blur, by class of road user on scenes where some stand still, and the window oracle
 (what choosing the motion fill's window per pixel or per object would be worth); round 5: round 3's shipped
 eventdc-tiny and its twin by lighting and with the LiDAR deskewed by the engine's ground truth (the
-deskew oracle), a night-only pilot, and the learned deskew (``deskew_max_px``); rounds 6 to 18: the candidates
-against round 5's preset (round 18: against round 17's, the preset since), by a rule fixed before each round,
-on the val split and on the larger design split;
+deskew oracle), a night-only pilot, and the learned deskew (``deskew_max_px``); rounds 6 to 19: the candidates
+against round 5's preset (rounds 18 and 19: against round 17's, the preset since), by a rule fixed before each
+round, on the val split and on the larger design split; round 19's probe of the moving objects' top rows;
 rounds 14 to 17's probe there: each deskew model with its points moved by zero, its learned and the engine's
 exact displacement, and each model's events' share against its twin. Scores are cached in
 benchmarks/results/design/, so the report rebuilds on a clone.
@@ -669,7 +669,7 @@ def _far_pixels(name: str) -> dict:
     return result
 
 
-# Rounds 6 to 18: candidates against round 5's preset (its design runs, seeds 0 and 1; round 18 against
+# Rounds 6 to 19: candidates against round 5's preset (its design runs, seeds 0 and 1; rounds 18 and 19 against
 # round 17's), judged by a rule written down before each round's runs (docs/benchmark.md, "How the design was chosen").
 PRESET_RUNS = ("eventdc-tiny-deskew-rays", "eventdc-tiny-deskew-rays.seed1")
 # The same preset and seeds trained again on the candidates' code (2026-12-23): the runs above are of the
@@ -684,14 +684,20 @@ CANDIDATES = {"eventdc-tiny-deskew-rays-mean-fill": 6, "eventdc-tiny-deskew-rays
               "eventdc-tiny-deskew-rays-integrate-residual": 12, "eventdc-tiny-deskew-rays-integrate4": 13,
               "eventdc-tiny-deskew-rays-w3": 14, "eventdc-tiny-deskew-rays-w3-branch": 15,
               "eventdc-tiny-deskew-rays-corr": 16, "eventdc-tiny-deskew-rays-event-time": 17,
-              "eventdc-tiny-deskew-rays-event-time-pool": 18}
+              "eventdc-tiny-deskew-rays-event-time-pool": 18, "eventdc-tiny-deskew-rays-event-time-ema2": 19,
+              "eventdc-tiny-deskew-rays-event-time-no-ema": 19, "eventdc-tiny-deskew-rays-event-time-ema-depth": 20}
 JUDGED = ("lidar_fov", "lidar_fov_dynamic", "dynamic")
+# Rounds whose candidates are for the latency: judged by non-inferiority (at most 1 % worse on each judged
+# region), their cost by benchmarks/tiny_head_cost.py.
+LATENCY_ROUNDS = (19, 20)
 
 
-def verdict(change: dict[str, float]) -> str:
+def verdict(change: dict[str, float], round_: int = 0) -> str:
     """The rounds' rule on a candidate's mean change against the preset (fractions, + = worse): (a) better on
     lidar_fov and at most 1 % worse on both moving regions, or (b) at least 3 % better on both moving
-    regions and at most 1 % worse on lidar_fov."""
+    regions and at most 1 % worse on lidar_fov. A latency round's: at most 1 % worse on all three."""
+    if round_ in LATENCY_ROUNDS:
+        return "accuracy holds" if max(change[r] for r in JUDGED) <= 0.01 else "no"
     moving = (change["lidar_fov_dynamic"], change["dynamic"])
     if change["lidar_fov"] < 0 and max(moving) <= 0.01:
         return "adopt (a)"
@@ -731,7 +737,7 @@ def _rounds_rows(score, references: dict[str, tuple[str, str]],
                           else "pending (no seed 1)"]
             else:
                 change = {r: (seeds[0][r] + seeds[1][r]) / (preset[0][r] + preset[1][r]) - 1 for r in REGIONS}
-                cells += [" / ".join(f"{change[r] * 100:+.1f} %" for r in JUDGED), verdict(change)]
+                cells += [" / ".join(f"{change[r] * 100:+.1f} %" for r in JUDGED), verdict(change, round_)]
         rows.append(f"| {round_} | {name} | " + " | ".join(cells) + " |")
     return rows
 
@@ -783,6 +789,91 @@ def _val3_score(run: str, pretrained: str | None = None) -> dict | None:
     return score
 
 
+# Round 19's probe: each moving-object pixel by how many rows it lies above its object's highest LiDAR point (the
+# make-demo failure of 2026-12-24: a far object's top rows took the background's depth), inside lidar_fov and above it.
+TOP_POINT_BANDS = {"at or below": (-10**6, 0), "1-2 rows above": (1, 2), "3-5 rows above": (3, 5),
+                   "6-10 rows above": (6, 10), "more than 10 above": (11, 10**6)}
+# Round 17's seed 0 (the preset's design run), its twin, and the shipped pair (8000 steps).
+TOP_POINT_RUNS = {"eventdc-tiny-deskew-rays-event-time": None, "eventdc-tiny-deskew-rays-no-events-rerun": None,
+                  "shipped eventdc-tiny": "eventdc-tiny", "shipped eventdc-tiny-no-events": "eventdc-tiny-no-events"}
+
+
+def _top_point_anatomy(run: str, pretrained: str | None = None) -> dict | None:
+    """Round 19's probe on val3: the moving-object pixels (GT to 80 m) of each object with LiDAR points, by rows
+    above the object's highest point (TOP_POINT_BANDS), in lidar_fov and above it: pixels, RMSE, share of the
+    region's moving squared error and the mean of the model's moving-object probability; cached as
+    ``RESULTS/RUN.top-point.val3.json``."""
+    import cv2
+    import torch
+
+    from eventdc.metrics import lidar_fov_mask, write_json
+    from eventdc.pretrained import pretrained_path, sha256_file
+    from eventdc.runtime.scoring import load_method, quantize_depth
+
+    cached = RESULTS / f"{run.replace(' ', '-')}.top-point.val3.json"
+    if cached.is_file():
+        return json.loads(cached.read_text())
+    ckpt = pretrained_path(pretrained) if pretrained else _checkpoint(run)
+    if ckpt is None or not VAL3_DATA.is_dir():
+        return None
+    method = load_method(str(ckpt))
+    model = method.model.eval()
+    keys = [(band, region) for band in TOP_POINT_BANDS for region in ("lidar_fov", "above lidar_fov")]
+    sse, count, prob = dict.fromkeys(keys, 0.0), dict.fromkeys(keys, 0), dict.fromkeys(keys, 0.0)
+    with torch.no_grad():
+        for item in _decoded_val3(json.dumps(method.data_config, sort_keys=True)):
+            out = model(_batch(item))
+            pred = np.clip(quantize_depth(out["pred"][0, 0].numpy()), 1e-3, MAX_DEPTH_M)
+            gt, sparse = item["gt"][0].numpy(), item["sparse"][0].numpy()
+            moving = item["motion"][0].numpy() > 0
+            valid = moving & (gt > 0) & (gt <= MAX_DEPTH_M)
+            fov = lidar_fov_mask(sparse)
+            fov = np.zeros_like(valid) if fov is None else fov
+            moving_prob = out["moving"][0, 0].numpy() if "moving" in out else np.zeros_like(pred)
+            path = VAL3_DATA / item["meta"]["sequence"] / "instance" / f"{item['meta']['index']:06d}.png"
+            instance = cv2.imread(str(path), cv2.IMREAD_UNCHANGED).astype(np.int64)
+            squared = ((pred - gt) * 1000.0) ** 2
+            row = np.arange(gt.shape[0])[:, None]
+            for i in np.unique(instance[valid]):
+                point_rows = np.flatnonzero(((instance == i) & (sparse > 0)).any(1))
+                if point_rows.size == 0:
+                    continue
+                above = point_rows[0] - row  # rows above the object's highest point (<= 0 at or below it)
+                on = (instance == i) & valid
+                for band, (low, high) in TOP_POINT_BANDS.items():
+                    for region, inside in (("lidar_fov", fov), ("above lidar_fov", ~fov)):
+                        selected = on & inside & (above >= low) & (above <= high)
+                        sse[(band, region)] += float(squared[selected].sum())
+                        count[(band, region)] += int(selected.sum())
+                        prob[(band, region)] += float(moving_prob[selected].sum())
+    totals = {region: sum(v for (_, r), v in sse.items() if r == region) for region in ("lidar_fov", "above lidar_fov")}
+    result = {"sha256": sha256_file(ckpt), "bands": {
+        f"{band} | {region}": {"pixels": count[(band, region)],
+                               "rmse_mm": (sse[(band, region)] / max(count[(band, region)], 1)) ** 0.5,
+                               "sse_share": sse[(band, region)] / max(totals[region], 1e-12),
+                               "mean_moving_probability": prob[(band, region)] / max(count[(band, region)], 1)}
+        for band, region in keys}}
+    write_json(cached, result)
+    return result
+
+
+def _top_point_lines() -> list[str]:
+    results = {name: _top_point_anatomy(name, pretrained) for name, pretrained in TOP_POINT_RUNS.items()}
+    results = {name: res for name, res in results.items() if res}
+    if not results:
+        return []
+    lines = ["", "Round 19's probe (val3): the moving-object pixels of each object with LiDAR points, by rows above its "
+             "highest point, in lidar_fov and above it: pixels / RMSE (mm) / share of the region's moving-object squared "
+             "error / mean moving-object probability (the motion fill's blend).", "",
+             "| run | " + " | ".join(next(iter(results.values()))["bands"]) + " |",
+             "|" + "---|" * (1 + len(next(iter(results.values()))["bands"]))]
+    for name, res in results.items():
+        lines.append(f"| {name} ({res['sha256'][:8]}) | " + " | ".join(
+            f"{b['pixels']} / {b['rmse_mm']:.0f} / {b['sse_share'] * 100:.1f} % / {b['mean_moving_probability']:.2f}"
+            for b in res["bands"].values()) + " |")
+    return lines
+
+
 # Rounds 14 to 17: the deskew probe and the events' share on val3: each (model, no-events twin) pair trained alike
 # (round 5's preset and its twin retrained on the code of 2026-12-23 and -24: nothing the preset computes changed).
 VAL3_TWINS = (("eventdc-tiny-deskew-rays-rerun", "eventdc-tiny-deskew-rays-no-events-rerun"),
@@ -800,7 +891,12 @@ VAL3_TWINS = (("eventdc-tiny-deskew-rays-rerun", "eventdc-tiny-deskew-rays-no-ev
               ("eventdc-tiny-deskew-rays-event-time.seed1", "eventdc-tiny-deskew-rays-no-events-rerun.seed1"),
               # Round 17's confirmation at 4000 steps against the preset's twin at 4000 steps on the same code.
               ("eventdc-tiny-deskew-rays-event-time-4k", "eventdc-tiny-deskew-rays-no-events-rerun-4k"),
-              ("eventdc-tiny-deskew-rays-event-time-4k.seed1", "eventdc-tiny-deskew-rays-no-events-rerun-4k.seed1"))
+              ("eventdc-tiny-deskew-rays-event-time-4k.seed1", "eventdc-tiny-deskew-rays-no-events-rerun-4k.seed1"),
+              # Round 19's candidates, each against its own twin (the same change without events).
+              ("eventdc-tiny-deskew-rays-event-time-ema2", "eventdc-tiny-deskew-rays-ema2-no-events"),
+              ("eventdc-tiny-deskew-rays-event-time-ema2.seed1", "eventdc-tiny-deskew-rays-ema2-no-events.seed1"),
+              ("eventdc-tiny-deskew-rays-event-time-no-ema", "eventdc-tiny-deskew-rays-no-ema-no-events"),
+              ("eventdc-tiny-deskew-rays-event-time-no-ema.seed1", "eventdc-tiny-deskew-rays-no-ema-no-events.seed1"))
 # The probe's runs (seed 0; ~2 min each alone): round 5's preset and its twin (both retrained on today's code),
 # round 13's confirmation pair, rounds 14 to 17.
 PROBE_RUNS = ("eventdc-tiny-deskew-rays-rerun", "eventdc-tiny-deskew-rays-no-events-rerun",
@@ -1046,7 +1142,7 @@ def _val3_presets() -> dict[str, tuple[str, str]]:
 
 
 def _val3_rows(references: dict[str, tuple[str, str]]) -> list[str]:
-    """Rounds 6 to 18 on the larger design split against each scored reference (``_val3_presets()``), then
+    """Rounds 6 to 19 on the larger design split against each scored reference (``_val3_presets()``), then
     OGNI-DC's seeds and the shipped models against the rerun's two-seed mean."""
     if "the rerun" not in references:
         return []
@@ -1126,11 +1222,11 @@ def _anatomy(method, items) -> dict:
 
 
 def _rounds_lines() -> list[str]:
-    """The rounds 6 to 18 tables: the candidates against round 5's references on the val split, then on val3."""
+    """The rounds 6 to 19 tables: the candidates against round 5's references on the val split, then on val3."""
     against = lambda label: f" against {label} (" + " / ".join(JUDGED) + ") | rule"
     references = {"the 2026-12-17 runs": PRESET_RUNS, "the rerun": RERUN_RUNS}
-    lines = ["", "Rounds 6 to 18: candidates (one change each; round 11 is rounds 9 and 10 together, round 15 is "
-             "round 14 with one more, round 18 is round 17 with one more) against round 5's preset, val RMSE in mm "
+    lines = ["", "Rounds 6 to 19: candidates (one change each; round 11 is rounds 9 and 10 together, round 15 is "
+             "round 14 with one more, rounds 18 and 19 are round 17 with one change) against round 5's preset, val RMSE in mm "
              "of seeds 0 / 1 (2000 steps) and the change of their mean against the preset's "
              "two runs: those of 2026-12-17 (the rule's reference when rounds 6 to 11 were judged) and the rerun of "
              "the same config and seeds on the candidates' code (2026-12-23). The rule: adopt if (a) better on "
@@ -1141,10 +1237,11 @@ def _rounds_lines() -> list[str]:
     val3_references = _val3_presets()
     val3 = _val3_rows(val3_references)
     if val3:
-        lines += ["", f"Rounds 6 to 18 on the larger design split ({VAL3_DATA.name}: `python benchmarks/design.py data`, "
+        lines += ["", f"Rounds 6 to 19 on the larger design split ({VAL3_DATA.name}: `python benchmarks/design.py data`, "
                   f"80 sequences x 10 frames of seed 3, all val; GT to 80 m, final weights): RMSE in mm of each "
                   f"seed, the mean's change against the rerun preset's (the reference of rounds 6 to 17) and round "
-                  f"17's (the preset since 2026-12-24, the reference of round 18) and the same rule; the last rows, "
+                  f"17's (the preset since 2026-12-24, the reference of rounds 18 and 19) and the same rule (round 19, for "
+                  f"the latency: at most 1 % worse on each of the three); the last rows, "
                   f"each a single run, against the rerun preset's two-seed mean.", "",
                   "| round | run | " + " | ".join(REGIONS) + " |" + " |".join(map(against, val3_references)) + " |",
                   "|" + "---|" * (2 + len(REGIONS) + 2 * len(val3_references)), *val3]
@@ -1156,7 +1253,7 @@ def _rounds_lines() -> list[str]:
                   "| round | run | " + " | ".join(JUDGED)
                   + " | against round 5's shipped eventdc-tiny | rule | against OGNI-DC |",
                   "|" + "---|" * (5 + len(JUDGED)), *confirmations]
-    return lines + _probe_lines() + _speed_lines()
+    return lines + _probe_lines() + _top_point_lines() + _speed_lines()
 
 
 def cmd_report(args) -> None:
@@ -1167,7 +1264,7 @@ def cmd_report(args) -> None:
     torch.set_num_threads(1)
     stamp = f"{platform.machine()} CPU ({os.cpu_count()} cores), {datetime.date.today().isoformat()}"
     if args.rounds_only:  # the rounds' tables alone, without the diagnoses of new runs
-        text = "\n".join([f"Design rounds 6 to 18: `python benchmarks/design.py report --rounds-only`, {stamp}.",
+        text = "\n".join([f"Design rounds 6 to 19: `python benchmarks/design.py report --rounds-only`, {stamp}.",
                           *_rounds_lines()]) + "\n"
         write_text(RUNS / "rounds.md", text)
         print(text)

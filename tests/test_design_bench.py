@@ -65,6 +65,11 @@ def test_the_rounds_rule_on_its_edges(design):
     assert design.verdict(change(0.0101, -0.05, -0.05)) == "no"
     assert design.verdict(change(0.013, -0.042, -0.027)) == "no"  # round 10: dynamic short of 3 %
     assert design.verdict(change(-0.006, 0.042, 0.055)) == "no"  # round 9: moving objects worse
+    # A latency round's candidate: at most 1 % worse on each region, better or not.
+    latency_round = design.LATENCY_ROUNDS[0]
+    assert design.verdict(change(0.01, 0.01, 0.01), latency_round) == "accuracy holds"
+    assert design.verdict(change(0.0, 0.0, 0.0), latency_round) == "accuracy holds"
+    assert design.verdict(change(-0.05, 0.0101, -0.05), latency_round) == "no"
     preset = [{"lidar_fov": 2458, "lidar_fov_dynamic": 2977}, {"lidar_fov": 2436, "lidar_fov_dynamic": 3033}]
     assert design.early_stop({"lidar_fov": 2664, "lidar_fov_dynamic": 3072}, preset)  # round 7's seed 0
     assert not design.early_stop({"lidar_fov": 2664, "lidar_fov_dynamic": 3000}, preset)  # within the presets

@@ -88,6 +88,25 @@ def test_ema_dcn_at_initialisation_is_a_plain_conv():
         assert torch.allclose(aligned, F.conv2d(x, conv.weight, conv.bias, padding=1), atol=1e-5)
 
 
+
+def test_ema_aligning_the_depth_only_passes_the_rgb_feature_through():
+    torch.manual_seed(0)
+    both, depth_only = EMA(8, torch.nn.BatchNorm2d), EMA(8, torch.nn.BatchNorm2d, align_rgb=False)
+    assert not hasattr(depth_only, "align_rgb") and not hasattr(depth_only, "alpha")
+    assert depth_only.event_split.out_channels == 8 and both.event_split.out_channels == 16
+    rgb, depth, events = torch.randn(3, 2, 8, 12, 16).unbind(0)
+    # The same depth path as the full EMA's when the split's depth half and the depth aligner are the same.
+    with torch.no_grad():
+        depth_only.event_split.weight.copy_(both.event_split.weight[8:])
+        depth_only.event_split.bias.copy_(both.event_split.bias[8:])
+    depth_only.align_depth.load_state_dict(both.align_depth.state_dict())
+    _, aligned_rgb, aligned_depth = depth_only.eval()(rgb, depth, events)
+    _, _, reference_depth = both.eval()(rgb, depth, events)
+    assert torch.equal(aligned_rgb, rgb)
+    assert torch.allclose(aligned_depth, reference_depth, atol=1e-6)
+    model = build_model("eventdc-tiny", ema_align_rgb=False)
+    assert not any("align_rgb" in n for n, _ in model.named_parameters())
+
 def test_gradients_reach_alpha_beta_and_offset_predictors():
     torch.manual_seed(0)
     model = build_model("eventdc-tiny")

@@ -113,6 +113,8 @@ class EventDCConfig:
     # EMA at the encoder stages from this one on (0: every stage, the paper's), the plain fusion conv of
     # ema=False at the stages before: EMA's cost is mostly at the finest stages (ours; design round 19).
     ema_first_stage: int = 0
+    # EMA aligns the RGB feature too (the paper's); False: the depth only (ours; design round 19, for the latency).
+    ema_align_rgb: bool = True
     ldf: bool = True
     encoder_learn_mask: bool = False  # the rebuttal: EMA learns offsets only
     scale_init: float = 1.0  # initial alpha and beta
@@ -221,7 +223,7 @@ class EventDC(nn.Module):
         first_ema = cfg.ema_first_stage if cfg.ema else len(chans)
         if first_ema < len(chans):
             self.ema = nn.ModuleDict({str(j): EMA(c, norm, cfg.modulating, cfg.deformable, cfg.encoder_learn_mask,
-                                                  cfg.scale_init, cfg.dcn_backend)
+                                                  cfg.scale_init, cfg.dcn_backend, cfg.ema_align_rgb)
                                       for j, c in enumerate(chans) if j >= first_ema})
         if first_ema > 0:
             self.fuse = nn.ModuleDict({str(j): nn.Sequential(nn.Conv2d(c, c, 3, padding=1, bias=False), norm(c),
