@@ -9,7 +9,7 @@ design.
                                             # the larger design split (80 val sequences of seed 3)
     python benchmarks/design.py train --only eventdc-tiny-gate eventdc-tiny-sweep [--seed 0] [--jobs 2]
     python benchmarks/design.py report      # -> runs/design/report.md
-    python benchmarks/design.py report --rounds-only   # rounds 6 to 19's tables alone -> runs/design/rounds.md
+    python benchmarks/design.py report --rounds-only   # rounds 6 to 20's tables alone -> runs/design/rounds.md
 
 Runs are configs/design/NAME.yaml at a seed: ``runs/design/NAME`` (seed 0) or ``NAME.seedS``. The
 report's tables: the val RMSE of every design run beside cpu-bench's eventdc-tiny before round 3, its
@@ -22,8 +22,8 @@ the motion-fill models find the moving objects; round 4: that probability's AUC 
 and without blur, by class of road user on scenes where some stand still, and the window oracle
 (what choosing the motion fill's window per pixel or per object would be worth); round 5: round 3's shipped
 eventdc-tiny and its twin by lighting and with the LiDAR deskewed by the engine's ground truth (the
-deskew oracle), a night-only pilot, and the learned deskew (``deskew_max_px``); rounds 6 to 19: the candidates
-against round 5's preset (rounds 18 and 19: against round 17's, the preset since), by a rule fixed before each
+deskew oracle), a night-only pilot, and the learned deskew (``deskew_max_px``); rounds 6 to 20: the candidates
+against round 5's preset (rounds 18 to 20: against round 17's, the preset since), by a rule fixed before each
 round, on the val split and on the larger design split; round 19's probe of the moving objects' top rows;
 rounds 14 to 17's probe there: each deskew model with its points moved by zero, its learned and the engine's
 exact displacement, and each model's events' share against its twin. Scores are cached in
@@ -669,7 +669,7 @@ def _far_pixels(name: str) -> dict:
     return result
 
 
-# Rounds 6 to 19: candidates against round 5's preset (its design runs, seeds 0 and 1; rounds 18 and 19 against
+# Rounds 6 to 20: candidates against round 5's preset (its design runs, seeds 0 and 1; rounds 18 to 20 against
 # round 17's), judged by a rule written down before each round's runs (docs/benchmark.md, "How the design was chosen").
 PRESET_RUNS = ("eventdc-tiny-deskew-rays", "eventdc-tiny-deskew-rays.seed1")
 # The same preset and seeds trained again on the candidates' code (2026-12-23): the runs above are of the
@@ -818,7 +818,9 @@ def _top_point_anatomy(run: str, pretrained: str | None = None) -> dict | None:
         return None
     method = load_method(str(ckpt))
     model = method.model.eval()
-    keys = [(band, region) for band in TOP_POINT_BANDS for region in ("lidar_fov", "above lidar_fov")]
+    # At or below its highest point an object is inside lidar_fov (which starts at the image's highest point).
+    keys = [(band, region) for band in TOP_POINT_BANDS for region in ("lidar_fov", "above lidar_fov")
+            if (band, region) != ("at or below", "above lidar_fov")]
     sse, count, prob = dict.fromkeys(keys, 0.0), dict.fromkeys(keys, 0), dict.fromkeys(keys, 0.0)
     with torch.no_grad():
         for item in _decoded_val3(json.dumps(method.data_config, sort_keys=True)):
@@ -842,13 +844,15 @@ def _top_point_anatomy(run: str, pretrained: str | None = None) -> dict | None:
                 on = (instance == i) & valid
                 for band, (low, high) in TOP_POINT_BANDS.items():
                     for region, inside in (("lidar_fov", fov), ("above lidar_fov", ~fov)):
+                        if (band, region) not in sse:
+                            continue
                         selected = on & inside & (above >= low) & (above <= high)
                         sse[(band, region)] += float(squared[selected].sum())
                         count[(band, region)] += int(selected.sum())
                         prob[(band, region)] += float(moving_prob[selected].sum())
     totals = {region: sum(v for (_, r), v in sse.items() if r == region) for region in ("lidar_fov", "above lidar_fov")}
     result = {"sha256": sha256_file(ckpt), "bands": {
-        f"{band} | {region}": {"pixels": count[(band, region)],
+        f"{band}, {region}": {"pixels": count[(band, region)],
                                "rmse_mm": (sse[(band, region)] / max(count[(band, region)], 1)) ** 0.5,
                                "sse_share": sse[(band, region)] / max(totals[region], 1e-12),
                                "mean_moving_probability": prob[(band, region)] / max(count[(band, region)], 1)}
@@ -891,12 +895,7 @@ VAL3_TWINS = (("eventdc-tiny-deskew-rays-rerun", "eventdc-tiny-deskew-rays-no-ev
               ("eventdc-tiny-deskew-rays-event-time.seed1", "eventdc-tiny-deskew-rays-no-events-rerun.seed1"),
               # Round 17's confirmation at 4000 steps against the preset's twin at 4000 steps on the same code.
               ("eventdc-tiny-deskew-rays-event-time-4k", "eventdc-tiny-deskew-rays-no-events-rerun-4k"),
-              ("eventdc-tiny-deskew-rays-event-time-4k.seed1", "eventdc-tiny-deskew-rays-no-events-rerun-4k.seed1"),
-              # Round 19's candidates, each against its own twin (the same change without events).
-              ("eventdc-tiny-deskew-rays-event-time-ema2", "eventdc-tiny-deskew-rays-ema2-no-events"),
-              ("eventdc-tiny-deskew-rays-event-time-ema2.seed1", "eventdc-tiny-deskew-rays-ema2-no-events.seed1"),
-              ("eventdc-tiny-deskew-rays-event-time-no-ema", "eventdc-tiny-deskew-rays-no-ema-no-events"),
-              ("eventdc-tiny-deskew-rays-event-time-no-ema.seed1", "eventdc-tiny-deskew-rays-no-ema-no-events.seed1"))
+              ("eventdc-tiny-deskew-rays-event-time-4k.seed1", "eventdc-tiny-deskew-rays-no-events-rerun-4k.seed1"))
 # The probe's runs (seed 0; ~2 min each alone): round 5's preset and its twin (both retrained on today's code),
 # round 13's confirmation pair, rounds 14 to 17.
 PROBE_RUNS = ("eventdc-tiny-deskew-rays-rerun", "eventdc-tiny-deskew-rays-no-events-rerun",
@@ -1142,7 +1141,7 @@ def _val3_presets() -> dict[str, tuple[str, str]]:
 
 
 def _val3_rows(references: dict[str, tuple[str, str]]) -> list[str]:
-    """Rounds 6 to 19 on the larger design split against each scored reference (``_val3_presets()``), then
+    """Rounds 6 to 20 on the larger design split against each scored reference (``_val3_presets()``), then
     OGNI-DC's seeds and the shipped models against the rerun's two-seed mean."""
     if "the rerun" not in references:
         return []
@@ -1222,11 +1221,11 @@ def _anatomy(method, items) -> dict:
 
 
 def _rounds_lines() -> list[str]:
-    """The rounds 6 to 19 tables: the candidates against round 5's references on the val split, then on val3."""
+    """The rounds 6 to 20 tables: the candidates against round 5's references on the val split, then on val3."""
     against = lambda label: f" against {label} (" + " / ".join(JUDGED) + ") | rule"
     references = {"the 2026-12-17 runs": PRESET_RUNS, "the rerun": RERUN_RUNS}
-    lines = ["", "Rounds 6 to 19: candidates (one change each; round 11 is rounds 9 and 10 together, round 15 is "
-             "round 14 with one more, rounds 18 and 19 are round 17 with one change) against round 5's preset, val RMSE in mm "
+    lines = ["", "Rounds 6 to 20: candidates (one change each; round 11 is rounds 9 and 10 together, round 15 is "
+             "round 14 with one more, rounds 18 to 20 are round 17 with one change) against round 5's preset, val RMSE in mm "
              "of seeds 0 / 1 (2000 steps) and the change of their mean against the preset's "
              "two runs: those of 2026-12-17 (the rule's reference when rounds 6 to 11 were judged) and the rerun of "
              "the same config and seeds on the candidates' code (2026-12-23). The rule: adopt if (a) better on "
@@ -1237,11 +1236,11 @@ def _rounds_lines() -> list[str]:
     val3_references = _val3_presets()
     val3 = _val3_rows(val3_references)
     if val3:
-        lines += ["", f"Rounds 6 to 19 on the larger design split ({VAL3_DATA.name}: `python benchmarks/design.py data`, "
+        lines += ["", f"Rounds 6 to 20 on the larger design split ({VAL3_DATA.name}: `python benchmarks/design.py data`, "
                   f"80 sequences x 10 frames of seed 3, all val; GT to 80 m, final weights): RMSE in mm of each "
                   f"seed, the mean's change against the rerun preset's (the reference of rounds 6 to 17) and round "
-                  f"17's (the preset since 2026-12-24, the reference of rounds 18 and 19) and the same rule (round 19, for "
-                  f"the latency: at most 1 % worse on each of the three); the last rows, "
+                  f"17's (the preset since 2026-12-24, the reference of rounds 18 to 20) and the same rule (rounds 19 and "
+                  f"20, for the latency: at most 1 % worse on each of the three); the last rows, "
                   f"each a single run, against the rerun preset's two-seed mean.", "",
                   "| round | run | " + " | ".join(REGIONS) + " |" + " |".join(map(against, val3_references)) + " |",
                   "|" + "---|" * (2 + len(REGIONS) + 2 * len(val3_references)), *val3]
@@ -1264,7 +1263,7 @@ def cmd_report(args) -> None:
     torch.set_num_threads(1)
     stamp = f"{platform.machine()} CPU ({os.cpu_count()} cores), {datetime.date.today().isoformat()}"
     if args.rounds_only:  # the rounds' tables alone, without the diagnoses of new runs
-        text = "\n".join([f"Design rounds 6 to 19: `python benchmarks/design.py report --rounds-only`, {stamp}.",
+        text = "\n".join([f"Design rounds 6 to 20: `python benchmarks/design.py report --rounds-only`, {stamp}.",
                           *_rounds_lines()]) + "\n"
         write_text(RUNS / "rounds.md", text)
         print(text)
