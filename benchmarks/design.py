@@ -685,7 +685,8 @@ CANDIDATES = {"eventdc-tiny-deskew-rays-mean-fill": 6, "eventdc-tiny-deskew-rays
               "eventdc-tiny-deskew-rays-w3": 14, "eventdc-tiny-deskew-rays-w3-branch": 15,
               "eventdc-tiny-deskew-rays-corr": 16, "eventdc-tiny-deskew-rays-event-time": 17,
               "eventdc-tiny-deskew-rays-event-time-pool": 18, "eventdc-tiny-deskew-rays-event-time-ema2": 19,
-              "eventdc-tiny-deskew-rays-event-time-no-ema": 19, "eventdc-tiny-deskew-rays-event-time-ema-depth": 20}
+              "eventdc-tiny-deskew-rays-event-time-no-ema": 19, "eventdc-tiny-deskew-rays-event-time-ema-depth": 20,
+              "eventdc-tiny-deskew-rays-event-time-ema2-integrate4": 21}
 JUDGED = ("lidar_fov", "lidar_fov_dynamic", "dynamic")
 # Rounds whose candidates are for the latency: judged by non-inferiority (at most 1 % worse on each judged
 # region), their cost by benchmarks/tiny_head_cost.py.
@@ -895,7 +896,11 @@ VAL3_TWINS = (("eventdc-tiny-deskew-rays-rerun", "eventdc-tiny-deskew-rays-no-ev
               ("eventdc-tiny-deskew-rays-event-time.seed1", "eventdc-tiny-deskew-rays-no-events-rerun.seed1"),
               # Round 17's confirmation at 4000 steps against the preset's twin at 4000 steps on the same code.
               ("eventdc-tiny-deskew-rays-event-time-4k", "eventdc-tiny-deskew-rays-no-events-rerun-4k"),
-              ("eventdc-tiny-deskew-rays-event-time-4k.seed1", "eventdc-tiny-deskew-rays-no-events-rerun-4k.seed1"))
+              ("eventdc-tiny-deskew-rays-event-time-4k.seed1", "eventdc-tiny-deskew-rays-no-events-rerun-4k.seed1"),
+              # Round 21's candidate against its own twin (the same change without events).
+              ("eventdc-tiny-deskew-rays-event-time-ema2-integrate4", "eventdc-tiny-deskew-rays-ema2-integrate4-no-events"),
+              ("eventdc-tiny-deskew-rays-event-time-ema2-integrate4.seed1",
+               "eventdc-tiny-deskew-rays-ema2-integrate4-no-events.seed1"))
 # The probe's runs (seed 0; ~2 min each alone): round 5's preset and its twin (both retrained on today's code),
 # round 13's confirmation pair, rounds 14 to 17.
 PROBE_RUNS = ("eventdc-tiny-deskew-rays-rerun", "eventdc-tiny-deskew-rays-no-events-rerun",
