@@ -113,7 +113,7 @@ class EventDCConfig:
     # EMA at the encoder stages from this one on (0: every stage, the paper's), the plain fusion conv of
     # ema=False at the stages before: EMA's cost is mostly at the finest stages (ours; design round 19).
     ema_first_stage: int = 0
-    # EMA aligns the RGB feature too (the paper's); False: the depth only (ours; design round 19, for the latency).
+    # EMA aligns the RGB feature too (the paper's); False: the depth only (ours; design round 20, for the latency).
     ema_align_rgb: bool = True
     ldf: bool = True
     encoder_learn_mask: bool = False  # the rebuttal: EMA learns offsets only

@@ -34,7 +34,7 @@ class EMA(nn.Module):
     ``[E^I, E^S] = split(conv(E))``; ``Q̄ = I + α·E^I``, ``Q̃ = S + β·E^S``; offsets (and Δm when
     ``learn_mask``) predicted from Q̄ / Q̃ drive DCNs on the *original* I and S;
     ``F = conv(Î + Ŝ)``. Without events (``use_events=False``) the offsets come from I and S alone.
-    ``align_rgb=False`` (ours; design round 19, for the latency) aligns the depth only: ``Î = I``, and the split
+    ``align_rgb=False`` (ours; design round 20, for the latency) aligns the depth only: ``Î = I``, and the split
     gives ``E^S`` alone. The LiDAR is what is misaligned on moving objects; the image is at the frame time.
     """
 
@@ -43,6 +43,7 @@ class EMA(nn.Module):
                  align_rgb: bool = True):
         super().__init__()
         self.use_events = use_events
+        self.aligns_rgb = bool(align_rgb)
         if use_events:
             self.event_split = nn.Conv2d(channels, (2 if align_rgb else 1) * channels, 3, padding=1)
             if align_rgb:
@@ -55,17 +56,16 @@ class EMA(nn.Module):
 
     def forward(self, rgb: Tensor, depth: Tensor, events: Tensor | None) -> tuple[Tensor, Tensor, Tensor]:
         """(B,C,h,w) ×3 -> fused F, aligned Î, aligned Ŝ (all B×C×h×w)."""
-        aligns_rgb = hasattr(self, "align_rgb")
         guide_rgb, guide_depth = rgb, depth
         if self.use_events:
             split = self.event_split(events)
-            if aligns_rgb:
+            if self.aligns_rgb:
                 e_rgb, e_depth = split.chunk(2, dim=1)
                 guide_rgb = rgb + self.alpha * e_rgb
             else:
                 e_depth = split
             guide_depth = depth + self.beta * e_depth
-        aligned_rgb = self.align_rgb(rgb, guide_rgb) if aligns_rgb else rgb
+        aligned_rgb = self.align_rgb(rgb, guide_rgb) if self.aligns_rgb else rgb
         aligned_depth = self.align_depth(depth, guide_depth)
         return self.fuse(aligned_rgb + aligned_depth), aligned_rgb, aligned_depth
 
