@@ -686,11 +686,11 @@ CANDIDATES = {"eventdc-tiny-deskew-rays-mean-fill": 6, "eventdc-tiny-deskew-rays
               "eventdc-tiny-deskew-rays-corr": 16, "eventdc-tiny-deskew-rays-event-time": 17,
               "eventdc-tiny-deskew-rays-event-time-pool": 18, "eventdc-tiny-deskew-rays-event-time-ema2": 19,
               "eventdc-tiny-deskew-rays-event-time-no-ema": 19, "eventdc-tiny-deskew-rays-event-time-ema-depth": 20,
-              "eventdc-tiny-deskew-rays-event-time-ema2-integrate4": 21}
+              "eventdc-tiny-deskew-rays-event-time-ema2-integrate4": 21, "eventdc-tiny-deskew-rays-event-time-ema1": 22}
 JUDGED = ("lidar_fov", "lidar_fov_dynamic", "dynamic")
 # Rounds whose candidates are for the latency: judged by non-inferiority (at most 1 % worse on each judged
 # region), their cost by benchmarks/tiny_head_cost.py.
-LATENCY_ROUNDS = (19, 20)
+LATENCY_ROUNDS = (19, 20, 22)
 
 
 def verdict(change: dict[str, float], round_: int = 0) -> str:

@@ -8,8 +8,8 @@ round 17's), today's without the mean event time (round 5's), without the deskew
 (design round 3's), without the motion fill too (cpu-bench v2 before design round 3), today's with fewer
 propagation steps, and today's with design rounds 9, 10, 13, 15, 16 and 18's additions (a deeper head, the depth
 integration in 10 and in 4 steps, the deskew's velocity from layers of its own, the event correlation feature,
-the velocity pooling) and design rounds 19 to 21's (EMA at the two deepest encoder stages only, no EMA, EMA
-aligning the depth only, the first with 4 integration steps); and what two fast paths
+the velocity pooling) and design rounds 19 to 22's (EMA at the two deepest encoder stages only, no EMA, EMA
+aligning the depth only, the first with 4 integration steps, EMA from stage 1); and what two fast paths
 buy: today's exported at opset 17 (deformable convs as GridSample + MatMul instead of ONNX's
 DeformConv) and today's in eager with the pure-PyTorch propagation instead of the numba kernel.
 Prints the median per model (over rounds x 3 timed calls), its ratio to v1's (whose eager row is
@@ -53,7 +53,9 @@ VARIANTS = {"eventdc-tiny": {}, "without the mean event time (round 5)": NO_EVEN
             # design round 20's: EMA aligning the depth feature only
             "with EMA aligning the depth only (round 20)": {"ema_align_rgb": False},
             # design round 21's: round 19's first and round 13's together
-            "with EMA from stage 2 and 4 integration steps (round 21)": {"ema_first_stage": 2, "integration_steps": 4}}  # and V1: eventdc.models.eventdc.TINY_V1
+            "with EMA from stage 2 and 4 integration steps (round 21)": {"ema_first_stage": 2, "integration_steps": 4},
+            # design round 22's: EMA from stage 1 (none at 1/4 resolution)
+            "with EMA from stage 1 (round 22)": {"ema_first_stage": 1}}  # and V1: eventdc.models.eventdc.TINY_V1
 OPSET_17 = "eventdc-tiny, DCNs as GridSample (opset 17)"  # ONNX Runtime only
 TORCH_PROPAGATION = "eventdc-tiny, propagation in PyTorch (no numba)"  # eager only
 
