@@ -768,26 +768,39 @@ def _decoded_val3(data_config: str) -> list[dict]:
     return [dataset[i] for i in range(len(dataset))]
 
 
-def _val3_score(run: str, pretrained: str | None = None) -> dict | None:
-    """A finished run's (or a shipped model's) RMSE by region on the larger design split, GT to 80 m, cached
-    as ``RESULTS/RUN.val3.json``; None while it trains or without the data."""
+def _val3_cached(run: str, kind: str, compute, pretrained: str | None = None) -> dict | None:
+    """``compute(method, checkpoint)`` of a finished run (or of the shipped model ``pretrained``) on the larger design
+    split, cached as ``RESULTS/RUN.KIND.json``; None while it trains, without the data, or where ``compute``
+    returns None."""
     from eventdc.metrics import write_json
-    from eventdc.pretrained import pretrained_path, sha256_file
-    from eventdc.runtime.scoring import evaluate, load_method
+    from eventdc.pretrained import pretrained_path
+    from eventdc.runtime.scoring import load_method
 
-    cached = RESULTS / f"{run.replace(' ', '-')}.val3.json"
+    cached = RESULTS / f"{run.replace(' ', '-')}.{kind}.json"
     if cached.is_file():
         return json.loads(cached.read_text())
     ckpt = pretrained_path(pretrained) if pretrained else _checkpoint(run)
     if ckpt is None or not VAL3_DATA.is_dir():
         return None
-    method = load_method(str(ckpt))
-    items = _decoded_val3(json.dumps(method.data_config, sort_keys=True))
-    results = evaluate(method.model, items, batch_size=4, max_depth=MAX_DEPTH_M, event_channels=method.event_channels,
-                       progress=False)
-    score = {"sha256": sha256_file(ckpt), "samples": len(items), **{r: results[r]["rmse_mm"] for r in REGIONS}}
-    write_json(cached, score)
-    return score
+    result = compute(load_method(str(ckpt)), ckpt)
+    if result is not None:
+        write_json(cached, result)
+    return result
+
+
+def _val3_score(run: str, pretrained: str | None = None) -> dict | None:
+    """A finished run's (or a shipped model's) RMSE by region on the larger design split, GT to 80 m, cached
+    as ``RESULTS/RUN.val3.json``; None while it trains or without the data."""
+    from eventdc.pretrained import sha256_file
+    from eventdc.runtime.scoring import evaluate
+
+    def score(method, ckpt: Path) -> dict:
+        items = _decoded_val3(json.dumps(method.data_config, sort_keys=True))
+        results = evaluate(method.model, items, batch_size=4, max_depth=MAX_DEPTH_M,
+                           event_channels=method.event_channels, progress=False)
+        return {"sha256": sha256_file(ckpt), "samples": len(items), **{r: results[r]["rmse_mm"] for r in REGIONS}}
+
+    return _val3_cached(run, "val3", score, pretrained)
 
 
 # Round 19's probe: each moving-object pixel by how many rows it lies above its object's highest LiDAR point (the
@@ -800,24 +813,21 @@ TOP_POINT_RUNS = {"eventdc-tiny-deskew-rays-event-time": None, "eventdc-tiny-des
 
 
 def _top_point_anatomy(run: str, pretrained: str | None = None) -> dict | None:
-    """Round 19's probe on val3: the moving-object pixels (GT to 80 m) of each object with LiDAR points, by rows
-    above the object's highest point (TOP_POINT_BANDS), in lidar_fov and above it: pixels, RMSE, share of the
-    region's moving squared error and the mean of the model's moving-object probability; cached as
-    ``RESULTS/RUN.top-point.val3.json``."""
+    """Round 19's probe on val3 (``_top_point_bands``), cached as ``RESULTS/RUN.top-point.val3.json``."""
+    return _val3_cached(run, "top-point.val3", _top_point_bands, pretrained)
+
+
+def _top_point_bands(method, ckpt: Path) -> dict:
+    """The moving-object pixels (GT to 80 m) of each object with LiDAR points, by rows above the object's highest
+    point (TOP_POINT_BANDS), in lidar_fov and above it: pixels, RMSE, share of the region's moving squared error
+    and the mean of the model's moving-object probability."""
     import cv2
     import torch
 
-    from eventdc.metrics import lidar_fov_mask, write_json
-    from eventdc.pretrained import pretrained_path, sha256_file
-    from eventdc.runtime.scoring import load_method, quantize_depth
+    from eventdc.metrics import lidar_fov_mask
+    from eventdc.pretrained import sha256_file
+    from eventdc.runtime.scoring import quantize_depth
 
-    cached = RESULTS / f"{run.replace(' ', '-')}.top-point.val3.json"
-    if cached.is_file():
-        return json.loads(cached.read_text())
-    ckpt = pretrained_path(pretrained) if pretrained else _checkpoint(run)
-    if ckpt is None or not VAL3_DATA.is_dir():
-        return None
-    method = load_method(str(ckpt))
     model = method.model.eval()
     # At or below its highest point an object is inside lidar_fov (which starts at the image's highest point).
     keys = [(band, region) for band in TOP_POINT_BANDS for region in ("lidar_fov", "above lidar_fov")
@@ -843,23 +853,19 @@ def _top_point_anatomy(run: str, pretrained: str | None = None) -> dict | None:
                     continue
                 above = point_rows[0] - row  # rows above the object's highest point (<= 0 at or below it)
                 on = (instance == i) & valid
-                for band, (low, high) in TOP_POINT_BANDS.items():
-                    for region, inside in (("lidar_fov", fov), ("above lidar_fov", ~fov)):
-                        if (band, region) not in sse:
-                            continue
-                        selected = on & inside & (above >= low) & (above <= high)
-                        sse[(band, region)] += float(squared[selected].sum())
-                        count[(band, region)] += int(selected.sum())
-                        prob[(band, region)] += float(moving_prob[selected].sum())
+                for band, region in keys:
+                    low, high = TOP_POINT_BANDS[band]
+                    selected = on & (fov if region == "lidar_fov" else ~fov) & (above >= low) & (above <= high)
+                    sse[(band, region)] += float(squared[selected].sum())
+                    count[(band, region)] += int(selected.sum())
+                    prob[(band, region)] += float(moving_prob[selected].sum())
     totals = {region: sum(v for (_, r), v in sse.items() if r == region) for region in ("lidar_fov", "above lidar_fov")}
-    result = {"sha256": sha256_file(ckpt), "bands": {
+    return {"sha256": sha256_file(ckpt), "bands": {
         f"{band}, {region}": {"pixels": count[(band, region)],
                                "rmse_mm": (sse[(band, region)] / max(count[(band, region)], 1)) ** 0.5,
                                "sse_share": sse[(band, region)] / max(totals[region], 1e-12),
                                "mean_moving_probability": prob[(band, region)] / max(count[(band, region)], 1)}
         for band, region in keys}}
-    write_json(cached, result)
-    return result
 
 
 def _top_point_lines() -> list[str]:
@@ -982,24 +988,15 @@ def _displaced(model, mode: str):
 
 
 def _val3_diagnosis(run: str, kind: str, compute) -> dict | None:
-    """``compute(method, items)`` of a finished run on val3 decoded with ``lidar_motion``, cached as
+    """``compute(method, items)`` of a finished deskew run on val3 decoded with ``lidar_motion``, cached as
     ``RESULTS/RUN.KIND.json`` (``_diagnosis`` on the larger design split); None while it trains, without the
-    data, or where ``compute`` does not apply."""
-    from eventdc.metrics import write_json
-    from eventdc.runtime.scoring import load_method
+    data, or for a model without the deskew."""
+    def deskew_only(method, ckpt: Path) -> dict | None:
+        if not getattr(method.model.config, "deskew_max_px", 0):
+            return None
+        return compute(method, _decoded_val3_with_motion(json.dumps(method.data_config, sort_keys=True)))
 
-    cached = RESULTS / f"{run}.{kind}.json"
-    if cached.is_file():
-        return json.loads(cached.read_text())
-    ckpt = _checkpoint(run)
-    if ckpt is None or not VAL3_DATA.is_dir():
-        return None
-    method = load_method(str(ckpt))
-    if not getattr(method.model.config, "deskew_max_px", 0):
-        return None
-    result = compute(method, _decoded_val3_with_motion(json.dumps(method.data_config, sort_keys=True)))
-    write_json(cached, result)
-    return result
+    return _val3_cached(run, kind, deskew_only)
 
 
 def _displaced_scores(method, items: list[dict], modes) -> dict:

@@ -370,9 +370,9 @@ def _channels_first_rows(parts, dst, lo, hi):
 def _channels_last_rows(src, dst, lo, hi):
     """dst[b, y + 1, x + 1, :] = src[b, :, y, x] for rows y in lo..hi of every image b: the input
     (N, C, H, W) into the zero-bordered table (N, H+2, W+2, C). Channel by channel along a row: the
-    reads are contiguous and the row's writes (W·C values) stay in L2. Thread for thread it is faster
-    than torch's permuted copy_, which the workers used before; on the calling thread alone it is about
-    as fast as that copy_ on all of torch's threads (benchmarks/deform_conv.py's third table)."""
+    reads are contiguous and the row's writes (W·C values) stay in L2. It replaces torch's permuted
+    copy_; on the calling thread alone it is about as fast as that copy_ on all of torch's threads
+    (benchmarks/deform_conv.py's third table)."""
     images, channels, width = src.shape[0], src.shape[1], src.shape[3]
     for b in range(images):
         for y in range(lo, hi):
