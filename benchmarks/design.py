@@ -768,10 +768,10 @@ def _decoded_val3(data_config: str) -> list[dict]:
     return [dataset[i] for i in range(len(dataset))]
 
 
-def _val3_cached(run: str, kind: str, compute, pretrained: str | None = None) -> dict | None:
+def _val3_cached(run: str, kind: str, compute, pretrained: str | None = None, use_ema: bool = True) -> dict | None:
     """``compute(method, checkpoint)`` of a finished run (or of the shipped model ``pretrained``) on the larger design
     split, cached as ``RESULTS/RUN.KIND.json``; None while it trains, without the data, or where ``compute``
-    returns None."""
+    returns None. ``use_ema=False`` loads a weight-averaged run's raw weights."""
     from eventdc.metrics import write_json
     from eventdc.pretrained import pretrained_path
     from eventdc.runtime.scoring import load_method
@@ -782,15 +782,16 @@ def _val3_cached(run: str, kind: str, compute, pretrained: str | None = None) ->
     ckpt = pretrained_path(pretrained) if pretrained else _checkpoint(run)
     if ckpt is None or not VAL3_DATA.is_dir():
         return None
-    result = compute(load_method(str(ckpt)), ckpt)
+    result = compute(load_method(str(ckpt), use_ema=use_ema), ckpt)
     if result is not None:
         write_json(cached, result)
     return result
 
 
-def _val3_score(run: str, pretrained: str | None = None) -> dict | None:
+def _val3_score(run: str, pretrained: str | None = None, use_ema: bool = True) -> dict | None:
     """A finished run's (or a shipped model's) RMSE by region on the larger design split, GT to 80 m, cached
-    as ``RESULTS/RUN.val3.json``; None while it trains or without the data."""
+    as ``RESULTS/RUN.val3.json`` (``RUN.val3-raw.json`` for a weight-averaged run's raw weights, ``use_ema=False``);
+    None while it trains or without the data."""
     from eventdc.pretrained import sha256_file
     from eventdc.runtime.scoring import evaluate
 
@@ -800,7 +801,50 @@ def _val3_score(run: str, pretrained: str | None = None) -> dict | None:
                            event_channels=method.event_channels, progress=False)
         return {"sha256": sha256_file(ckpt), "samples": len(items), **{r: results[r]["rmse_mm"] for r in REGIONS}}
 
-    return _val3_cached(run, "val3", score, pretrained)
+    return _val3_cached(run, "val3" if use_ema else "val3-raw", score, pretrained, use_ema)
+
+
+# Round 23: a debiased average of the weights (train.ema_decay, no latency), for eventdc-tiny (round 17's preset) and
+# for OGNI-DC, so that its gain is judged against the best RGB-D baseline's. Each run's raw final weights are its own
+# control (the average does not change the training); the references' runs check that today's code trains as theirs.
+WEIGHT_AVERAGE_RUNS = {"eventdc-tiny": ("eventdc-tiny-deskew-rays-event-time-wavg", ROUND17_RUNS),
+                       "ognidc-cpu": ("ognidc-cpu-wavg", ("ognidc-cpu", "ognidc-cpu.seed1"))}
+
+
+def weight_average_verdict(tiny: dict[str, float], ognidc: dict[str, float]) -> str:
+    """Round 23's rule on the paired changes (two-seed means of average / raw - 1, + = worse): worth proposing as a
+    protocol change iff eventdc-tiny gains at least 1 point more than OGNI-DC on lidar_fov and loses at most 1 % on
+    each moving region."""
+    gap = round(tiny["lidar_fov"] - ognidc["lidar_fov"], 12)  # so that exactly one point is one point
+    if gap <= -0.01 and max(tiny["lidar_fov_dynamic"], tiny["dynamic"]) <= 0.01:
+        return "propose the protocol change"
+    return "no"
+
+
+def _weight_average_lines() -> list[str]:
+    rows, changes = [], {}
+    for model, (name, references) in WEIGHT_AVERAGE_RUNS.items():
+        runs = (name, f"{name}.seed1")
+        averaged, raw = [_val3_score(r) for r in runs], [_val3_score(r, use_ema=False) for r in runs]
+        reference = [_val3_score(r) for r in references]
+        if None in averaged + raw + reference:
+            return []
+        mean = lambda scores, r: sum(s[r] for s in scores) / len(scores)
+        changes[model] = {r: mean(averaged, r) / mean(raw, r) - 1 for r in JUDGED}
+        drift = " / ".join(f"{(mean(raw, r) / mean(reference, r) - 1) * 100:+.1f} %" for r in JUDGED)
+        rows.append(f"| {model} | {name} | " + " | ".join(
+            " / ".join(f"{s[r]:.0f}" for s in raw) + " → " + " / ".join(f"{s[r]:.0f}" for s in averaged)
+            for r in JUDGED) + " | " + " / ".join(f"{changes[model][r] * 100:+.1f} %" for r in JUDGED)
+            + f" | {drift} |")
+    gap = (changes["eventdc-tiny"]["lidar_fov"] - changes["ognidc-cpu"]["lidar_fov"]) * 100
+    return ["", "Round 23 (val3, 2000 steps, seeds 0 / 1): the debiased weight average (`train.ema_decay: 0.998`) against "
+            "each run's own raw final weights (`--no-ema`), RMSE in mm raw → averaged; the change of the two-seed "
+            "mean; and the raw weights' change against the references' runs trained without it (round 17's, "
+            "OGNI-DC's), a check that today's code trains as theirs did.", "",
+            "| model | run | " + " | ".join(JUDGED) + " | average against raw (" + " / ".join(JUDGED)
+            + ") | raw against the references |", "|" + "---|" * (5 + len(JUDGED)), *rows, "",
+            f"eventdc-tiny's gain minus OGNI-DC's on lidar_fov: {gap:+.1f} points; rule: "
+            f"{weight_average_verdict(changes['eventdc-tiny'], changes['ognidc-cpu'])}."]
 
 
 # Round 19's probe: each moving-object pixel by how many rows it lies above its object's highest LiDAR point (the
@@ -1254,7 +1298,7 @@ def _rounds_lines() -> list[str]:
                   "| round | run | " + " | ".join(JUDGED)
                   + " | against round 5's shipped eventdc-tiny | rule | against OGNI-DC |",
                   "|" + "---|" * (5 + len(JUDGED)), *confirmations]
-    return lines + _probe_lines() + _top_point_lines() + _speed_lines()
+    return lines + _probe_lines() + _top_point_lines() + _speed_lines() + _weight_average_lines()
 
 
 def cmd_report(args) -> None:

@@ -78,6 +78,23 @@ def test_the_rounds_rule_on_its_edges(design):
     assert set(design.CANDIDATES) <= set(design.variants())  # every candidate has its config
 
 
+def test_round_23s_rule_on_its_edges(design):
+    """The weight average is worth proposing iff eventdc-tiny gains at least 1 point more than OGNI-DC on lidar_fov
+    and loses at most 1 % on each moving region."""
+    def change(fov, lfd=0.0, dyn=0.0):
+        return {"lidar_fov": fov, "lidar_fov_dynamic": lfd, "dynamic": dyn}
+
+    propose = "propose the protocol change"
+    assert design.weight_average_verdict(change(-0.03), change(-0.02)) == propose
+    assert design.weight_average_verdict(change(-0.03), change(-0.0201)) == "no"  # 0.99 points more
+    assert design.weight_average_verdict(change(0.0), change(0.01)) == propose  # OGNI-DC worse with it
+    assert design.weight_average_verdict(change(-0.05, 0.01, 0.01), change(0.0)) == propose
+    assert design.weight_average_verdict(change(-0.05, 0.0101, 0.0), change(0.0)) == "no"
+    assert design.weight_average_verdict(change(-0.05, 0.0, 0.0101), change(0.0)) == "no"
+    for name, _ in design.WEIGHT_AVERAGE_RUNS.values():
+        assert name in design.variants()  # each candidate has its config
+
+
 def test_the_larger_design_split_judges_each_candidate_by_the_same_rule(design, tmp_path, monkeypatch):
     """The val3 table's change is the two-seed mean against the preset's, and its verdict is the rule's."""
     import json

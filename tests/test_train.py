@@ -91,6 +91,21 @@ def test_a_few_steps_lower_the_loss(toy, tmp_path):
     assert [e.step for e in tb.Images("panel")] == [3, 6, 8]
 
 
+def test_weight_ema_is_the_debiased_average_of_the_trained_weights():
+    """Closed form: after n updates, sum_k d^(n-k) (1-d) w_k / (1 - d^n); the initial weights drop out."""
+    from eventdc.train import ModelEMA
+
+    model, decay = torch.nn.Linear(1, 1, bias=False), 0.9
+    model.weight.data.fill_(1000.0)  # the initial weights, which must not leak into the average
+    ema = ModelEMA(model, decay)
+    values = [3.0, -1.0, 4.0, 1.5, 9.0]
+    for n, w in enumerate(values, 1):
+        model.weight.data.fill_(w)
+        ema.update(model, n)
+        expected = sum(decay ** (n - k) * (1 - decay) * v for k, v in enumerate(values[:n], 1)) / (1 - decay ** n)
+        assert ema.state["weight"].item() == pytest.approx(expected, rel=1e-6)
+
+
 def test_kill_and_resume_give_the_same_weights_bit_for_bit(toy, tmp_path):
     extra = {"train.steps": 7, "train.ema_decay": 0.9, "model.overrides": "{batch_norm: true}"}
     straight = Trainer(trainkit.tiny_config(toy, tmp_path / "a", **extra), progress=False).run()

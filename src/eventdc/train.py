@@ -61,17 +61,26 @@ def build_scheduler(optimizer: torch.optim.Optimizer, cfg: dict) -> torch.optim.
 
 # -- EMA ----------------------------------------------------------------------------------------
 class ModelEMA:
-    """Exponential moving average of a model's floating-point state (parameters and BN statistics)."""
+    """Exponential moving average of a model's floating-point state (parameters and BN statistics).
+
+    Debiased as Adam's moments are: after n updates it is ``sum_k d^(n-k) (1-d) w_k / (1 - d^n)``, the
+    average of the trained weights alone. Without that, the initial (random) weights keep a share
+    ``d^n`` of it: 13 % after 2000 steps at d = 0.999."""
 
     def __init__(self, model: nn.Module, decay: float):
         self.decay = decay
         self.state = {k: v.detach().clone() for k, v in model.state_dict().items()}
 
     @torch.no_grad()
-    def update(self, model: nn.Module) -> None:
+    def update(self, model: nn.Module, updates: int) -> None:
+        """Fold in ``model``'s state as the ``updates``-th update (1 for the first)."""
+        d = self.decay
+        # The debiased recursion: the weight of the average so far. 0 at the first update (the initial
+        # state drops out); d as updates grow.
+        keep = d * (1.0 - d ** (updates - 1)) / (1.0 - d ** updates)
         for k, v in model.state_dict().items():
             if v.dtype.is_floating_point:
-                self.state[k].mul_(self.decay).add_(v.detach(), alpha=1.0 - self.decay)
+                self.state[k].mul_(keep).add_(v.detach(), alpha=1.0 - keep)
             else:
                 self.state[k].copy_(v)
 
@@ -344,7 +353,7 @@ class Trainer:
         self.scaler.update()
         self.scheduler.step()
         if self.ema is not None:
-            self.ema.update(self.model)
+            self.ema.update(self.model, self.step + 1)  # self.step counts the steps before this one
         return total.item(), {k: v.item() for k, v in terms.items()}, float(grad_norm)
 
     def run(self) -> dict:
