@@ -9,7 +9,7 @@ design.
                                             # the larger design split (80 val sequences of seed 3)
     python benchmarks/design.py train --only eventdc-tiny-gate eventdc-tiny-sweep [--seed 0] [--jobs 2]
     python benchmarks/design.py report      # -> runs/design/report.md
-    python benchmarks/design.py report --rounds-only   # rounds 6 to 22's tables alone -> runs/design/rounds.md
+    python benchmarks/design.py report --rounds-only   # rounds 6 to 23's tables alone -> runs/design/rounds.md
 
 Runs are configs/design/NAME.yaml at a seed: ``runs/design/NAME`` (seed 0) or ``NAME.seedS``. The
 report's tables: the val RMSE of every design run beside cpu-bench's eventdc-tiny before round 3, its
@@ -25,6 +25,7 @@ eventdc-tiny and its twin by lighting and with the LiDAR deskewed by the engine'
 deskew oracle), a night-only pilot, and the learned deskew (``deskew_max_px``); rounds 6 to 22: the candidates
 against round 5's preset (rounds 18 to 22: against round 17's, the preset since), by a rule fixed before each
 round, on the val split and on the larger design split; round 19's probe of the moving objects' top rows;
+round 23: a weight average for eventdc-tiny and OGNI-DC, each run against its own raw weights;
 rounds 14 to 17's probe there: each deskew model with its points moved by zero, its learned and the engine's
 exact displacement, and each model's events' share against its twin. Scores are cached in
 benchmarks/results/design/, so the report rebuilds on a clone.
@@ -842,7 +843,7 @@ def _weight_average_lines() -> list[str]:
             "mean; and the raw weights' change against the references' runs trained without it (round 17's, "
             "OGNI-DC's), a check that today's code trains as theirs did.", "",
             "| model | run | " + " | ".join(JUDGED) + " | average against raw (" + " / ".join(JUDGED)
-            + ") | raw against the references |", "|" + "---|" * (5 + len(JUDGED)), *rows, "",
+            + ") | raw against the references |", "|" + "---|" * (4 + len(JUDGED)), *rows, "",
             f"eventdc-tiny's gain minus OGNI-DC's on lidar_fov: {gap:+.1f} points; rule: "
             f"{weight_average_verdict(changes['eventdc-tiny'], changes['ognidc-cpu'])}."]
 
@@ -1309,7 +1310,7 @@ def cmd_report(args) -> None:
     torch.set_num_threads(1)
     stamp = f"{platform.machine()} CPU ({os.cpu_count()} cores), {datetime.date.today().isoformat()}"
     if args.rounds_only:  # the rounds' tables alone, without the diagnoses of new runs
-        text = "\n".join([f"Design rounds 6 to 22: `python benchmarks/design.py report --rounds-only`, {stamp}.",
+        text = "\n".join([f"Design rounds 6 to 23: `python benchmarks/design.py report --rounds-only`, {stamp}.",
                           *_rounds_lines()]) + "\n"
         write_text(RUNS / "rounds.md", text)
         print(text)

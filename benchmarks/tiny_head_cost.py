@@ -1,6 +1,6 @@
 """What eventdc-tiny's full-resolution residual head costs (docs/model.md), side by side in one process.
 
-    python benchmarks/tiny_head_cost.py [--size 320x256] [--rounds 20] [--threads 2]
+    python benchmarks/tiny_head_cost.py [--size 320x256] [--rounds 20] [--threads 2] [--profile]
 
 Times, round-robin in one process, ONNX Runtime and PyTorch eager (batch 1, synthetic input):
 cpu-bench v1's eventdc-tiny (the paper's head at 1/4 resolution, ``TINY_V1``), today's eventdc-tiny (design
@@ -74,8 +74,8 @@ def main(argv: list[str] | None = None) -> None:
     p.add_argument("--size", default="320x256", help="WIDTHxHEIGHT")
     p.add_argument("--rounds", type=int, default=7, help=f"rounds of {BLOCK} calls per model")
     p.add_argument("--threads", type=int, default=2)
-    p.add_argument("--profile", action="store_true", help="also print ONNX Runtime's time per operator type "
-                   "for eventdc-tiny (10 calls)")
+    p.add_argument("--profile", action="store_true", help="also print ONNX Runtime's and PyTorch eager's time per "
+                   "operator type for eventdc-tiny (10 calls each)")
     args = p.parse_args(argv)
     width, height = parse_size(args.size)
     torch.set_num_threads(args.threads)
@@ -125,6 +125,7 @@ def main(argv: list[str] | None = None) -> None:
 
     if args.profile:
         profile(files["eventdc-tiny"], x, args.threads)
+        profile_eager(build_model("eventdc-tiny").eval(), x)
 
 
 def profile(path: Path, x: dict, threads: int, calls: int = 10) -> None:
@@ -152,6 +153,25 @@ def profile(path: Path, x: dict, threads: int, calls: int = 10) -> None:
     print("\n| operator (eventdc-tiny, ONNX Runtime) | ms per call | nodes |\n|---|---|---|")
     for op, us in per_op.most_common(12):
         print(f"| {op} | {us / calls / 1000:.2f} | {nodes[op] // calls} |")
+
+
+def profile_eager(model: torch.nn.Module, x: dict, calls: int = 10) -> None:
+    """torch.profiler's self time of ``model``'s eager forward: milliseconds per call by operator. Self times
+    leave out the Python between operators, so their sum can fall short of the median above."""
+    from torch.profiler import ProfilerActivity
+    from torch.profiler import profile as torch_profile
+
+    with torch.no_grad():
+        model(x)
+        with torch_profile(activities=[ProfilerActivity.CPU]) as prof:
+            for _ in range(calls):
+                model(x)
+    events = sorted(prof.key_averages(), key=lambda e: -e.self_cpu_time_total)
+    total = sum(e.self_cpu_time_total for e in events)
+    print(f"\n| operator (eventdc-tiny, PyTorch eager) | ms per call | calls per forward |\n|---|---|---|")
+    for e in events[:12]:
+        print(f"| {e.key} | {e.self_cpu_time_total / calls / 1000:.2f} | {e.count // calls} |")
+    print(f"| all operators | {total / calls / 1000:.2f} | - |")
 
 
 if __name__ == "__main__":
