@@ -9,7 +9,7 @@ design.
                                             # the larger design split (80 val sequences of seed 3)
     python benchmarks/design.py train --only eventdc-tiny-gate eventdc-tiny-sweep [--seed 0] [--jobs 2]
     python benchmarks/design.py report      # -> runs/design/report.md
-    python benchmarks/design.py report --rounds-only   # rounds 6 to 23's tables alone -> runs/design/rounds.md
+    python benchmarks/design.py report --rounds-only   # rounds 6 to 24's tables alone -> runs/design/rounds.md
 
 Runs are configs/design/NAME.yaml at a seed: ``runs/design/NAME`` (seed 0) or ``NAME.seedS``. The
 report's tables: the val RMSE of every design run beside cpu-bench's eventdc-tiny before round 3, its
@@ -25,7 +25,7 @@ eventdc-tiny and its twin by lighting and with the LiDAR deskewed by the engine'
 deskew oracle), a night-only pilot, and the learned deskew (``deskew_max_px``); rounds 6 to 22: the candidates
 against round 5's preset (rounds 18 to 22: against round 17's, the preset since), by a rule fixed before each
 round, on the val split and on the larger design split; round 19's probe of the moving objects' top rows;
-round 23: a weight average for eventdc-tiny and OGNI-DC, each run against its own raw weights;
+rounds 23 and 24: a weight average for eventdc-tiny and OGNI-DC, each run against its own raw weights;
 rounds 14 to 17's probe there: each deskew model with its points moved by zero, its learned and the engine's
 exact displacement, and each model's events' share against its twin. Scores are cached in
 benchmarks/results/design/, so the report rebuilds on a clone.
@@ -808,8 +808,11 @@ def _val3_score(run: str, pretrained: str | None = None, use_ema: bool = True) -
 # Round 23: a debiased average of the weights (train.ema_decay, no latency), for eventdc-tiny (round 17's preset) and
 # for OGNI-DC, so that its gain is judged against the best RGB-D baseline's. Each run's raw final weights are its own
 # control (the average does not change the training); the references' runs check that today's code trains as theirs.
-WEIGHT_AVERAGE_RUNS = {"eventdc-tiny": ("eventdc-tiny-deskew-rays-event-time-wavg", ROUND17_RUNS),
-                       "ognidc-cpu": ("ognidc-cpu-wavg", ("ognidc-cpu", "ognidc-cpu.seed1"))}
+# Round 24: eventdc-tiny's at the shipped pair's 8000 steps (references: the shipped pair's runs).
+WEIGHT_AVERAGE_RUNS = {23: {"eventdc-tiny": ("eventdc-tiny-deskew-rays-event-time-wavg", ROUND17_RUNS),
+                            "ognidc-cpu": ("ognidc-cpu-wavg", ("ognidc-cpu", "ognidc-cpu.seed1"))},
+                       24: {"eventdc-tiny": ("eventdc-tiny-deskew-rays-event-time-wavg-8k",
+                                             ("eventdc-tiny.steps8000", "eventdc-tiny.steps8000.seed1"))}}
 
 
 def weight_average_verdict(tiny: dict[str, float], ognidc: dict[str, float]) -> str:
@@ -822,14 +825,26 @@ def weight_average_verdict(tiny: dict[str, float], ognidc: dict[str, float]) -> 
     return "no"
 
 
-def _weight_average_lines() -> list[str]:
+def weight_average_8k_verdict(tiny: dict[str, float]) -> str:
+    """Round 24's rule on eventdc-tiny's paired change at 8000 steps: OGNI-DC's 8000-step runs with the same average
+    come next (under round 23's rule) iff the average gains at least 1 % on lidar_fov and loses at most 1 % on each
+    moving region."""
+    if round(tiny["lidar_fov"], 12) <= -0.01 and max(tiny["lidar_fov_dynamic"], tiny["dynamic"]) <= 0.01:
+        return "OGNI-DC at 8000 steps with the average next"
+    return "no: the weight average is closed as a lever for lidar_fov"
+
+
+def _weight_average_rows(runs_by_model: dict[str, tuple[str, tuple[str, str]]]) -> tuple[list[str], dict] | None:
+    """The table rows of one round (None until every run and reference is scored) and each model's paired change."""
     rows, changes = [], {}
-    for model, (name, references) in WEIGHT_AVERAGE_RUNS.items():
+    for model, (name, references) in runs_by_model.items():
         runs = (name, f"{name}.seed1")
         averaged, raw = [_val3_score(r) for r in runs], [_val3_score(r, use_ema=False) for r in runs]
+        if None in averaged + raw:  # (before scoring the references: none while a run trains)
+            return None
         reference = [_val3_score(r) for r in references]
-        if None in averaged + raw + reference:
-            return []
+        if None in reference:
+            return None
         mean = lambda scores, r: sum(s[r] for s in scores) / len(scores)
         changes[model] = {r: mean(averaged, r) / mean(raw, r) - 1 for r in JUDGED}
         drift = " / ".join(f"{(mean(raw, r) / mean(reference, r) - 1) * 100:+.1f} %" for r in JUDGED)
@@ -837,15 +852,31 @@ def _weight_average_lines() -> list[str]:
             " / ".join(f"{s[r]:.0f}" for s in raw) + " → " + " / ".join(f"{s[r]:.0f}" for s in averaged)
             for r in JUDGED) + " | " + " / ".join(f"{changes[model][r] * 100:+.1f} %" for r in JUDGED)
             + f" | {drift} |")
-    gap = (changes["eventdc-tiny"]["lidar_fov"] - changes["ognidc-cpu"]["lidar_fov"]) * 100
-    return ["", "Round 23 (val3, 2000 steps, seeds 0 / 1): the debiased weight average (`train.ema_decay: 0.998`) against "
-            "each run's own raw final weights (`--no-ema`), RMSE in mm raw → averaged; the change of the two-seed "
-            "mean; and the raw weights' change against the references' runs trained without it (round 17's, "
-            "OGNI-DC's), a check that today's code trains as theirs did.", "",
-            "| model | run | " + " | ".join(JUDGED) + " | average against raw (" + " / ".join(JUDGED)
-            + ") | raw against the references |", "|" + "---|" * (4 + len(JUDGED)), *rows, "",
-            f"eventdc-tiny's gain minus OGNI-DC's on lidar_fov: {gap:+.1f} points; rule: "
-            f"{weight_average_verdict(changes['eventdc-tiny'], changes['ognidc-cpu'])}."]
+    return rows, changes
+
+
+def _weight_average_lines() -> list[str]:
+    header = ["| model | run | " + " | ".join(JUDGED) + " | average against raw (" + " / ".join(JUDGED)
+              + ") | raw against the references |", "|" + "---|" * (4 + len(JUDGED))]
+    lines = []
+    round23 = _weight_average_rows(WEIGHT_AVERAGE_RUNS[23])
+    if round23:
+        rows, changes = round23
+        gap = (changes["eventdc-tiny"]["lidar_fov"] - changes["ognidc-cpu"]["lidar_fov"]) * 100
+        lines += ["", "Round 23 (val3, 2000 steps, seeds 0 / 1): the debiased weight average (`train.ema_decay: 0.998`) "
+                  "against each run's own raw final weights (`--no-ema`), RMSE in mm raw → averaged; the change of the "
+                  "two-seed mean; and the raw weights' change against the references' runs trained without it (round "
+                  "17's, OGNI-DC's), a check that today's code trains as theirs did.", "", *header, *rows, "",
+                  f"eventdc-tiny's gain minus OGNI-DC's on lidar_fov: {gap:+.1f} points; rule: "
+                  f"{weight_average_verdict(changes['eventdc-tiny'], changes['ognidc-cpu'])}."]
+    round24 = _weight_average_rows(WEIGHT_AVERAGE_RUNS[24])
+    if round24:
+        rows, changes = round24
+        lines += ["", "Round 24 (val3, 8000 steps, seeds 0 / 1): the same at the shipped pair's budget "
+                  "(`train.ema_decay: 0.9995`), against each run's raw final weights, and the raw weights against the "
+                  "shipped pair's runs.", "", *header, *rows, "",
+                  f"Rule: {weight_average_8k_verdict(changes['eventdc-tiny'])}."]
+    return lines
 
 
 # Round 19's probe: each moving-object pixel by how many rows it lies above its object's highest LiDAR point (the
@@ -1310,7 +1341,7 @@ def cmd_report(args) -> None:
     torch.set_num_threads(1)
     stamp = f"{platform.machine()} CPU ({os.cpu_count()} cores), {datetime.date.today().isoformat()}"
     if args.rounds_only:  # the rounds' tables alone, without the diagnoses of new runs
-        text = "\n".join([f"Design rounds 6 to 23: `python benchmarks/design.py report --rounds-only`, {stamp}.",
+        text = "\n".join([f"Design rounds 6 to 24: `python benchmarks/design.py report --rounds-only`, {stamp}.",
                           *_rounds_lines()]) + "\n"
         write_text(RUNS / "rounds.md", text)
         print(text)

@@ -91,8 +91,15 @@ def test_round_23s_rule_on_its_edges(design):
     assert design.weight_average_verdict(change(-0.05, 0.01, 0.01), change(0.0)) == propose
     assert design.weight_average_verdict(change(-0.05, 0.0101, 0.0), change(0.0)) == "no"
     assert design.weight_average_verdict(change(-0.05, 0.0, 0.0101), change(0.0)) == "no"
-    for name, _ in design.WEIGHT_AVERAGE_RUNS.values():
-        assert name in design.variants()  # each candidate has its config
+    # Round 24's: eventdc-tiny alone at 8000 steps, at least 1 % better on lidar_fov, moving regions at most 1 % worse.
+    closed = "no: the weight average is closed as a lever for lidar_fov"
+    assert design.weight_average_8k_verdict(change(-0.01, 0.01, 0.01)) != closed
+    assert design.weight_average_8k_verdict(change(-0.0099)) == closed
+    assert design.weight_average_8k_verdict(change(-0.05, 0.0101, 0.0)) == closed
+    assert design.weight_average_8k_verdict(change(-0.05, 0.0, 0.0101)) == closed
+    for runs in design.WEIGHT_AVERAGE_RUNS.values():
+        for name, _ in runs.values():
+            assert name in design.variants()  # each candidate has its config
 
 
 def test_the_larger_design_split_judges_each_candidate_by_the_same_rule(design, tmp_path, monkeypatch):
