@@ -78,9 +78,9 @@ def test_the_rounds_rule_on_its_edges(design):
     assert set(design.CANDIDATES) <= set(design.variants())  # every candidate has its config
 
 
-def test_round_23s_rule_on_its_edges(design):
-    """The weight average is worth proposing iff eventdc-tiny gains at least 1 point more than OGNI-DC on lidar_fov
-    and loses at most 1 % on each moving region."""
+def test_the_weight_average_rounds_rules_on_their_edges(design):
+    """Round 23: the weight average is worth proposing iff eventdc-tiny gains at least 1 point more than OGNI-DC on
+    lidar_fov and loses at most 1 % on each moving region."""
     def change(fov, lfd=0.0, dyn=0.0):
         return {"lidar_fov": fov, "lidar_fov_dynamic": lfd, "dynamic": dyn}
 
