@@ -25,9 +25,9 @@ eventdc-tiny and its twin by lighting and with the LiDAR deskewed by the engine'
 deskew oracle), a night-only pilot, and the learned deskew (``deskew_max_px``); rounds 6 to 22: the candidates
 against round 5's preset (rounds 18 to 22: against round 17's, the preset since), by a rule fixed before each
 round, on the val split and on the larger design split; round 19's probe of the moving objects' top rows;
-rounds 23 and 24: a weight average for eventdc-tiny and OGNI-DC, each run against its own raw weights;
 rounds 14 to 17's probe there: each deskew model with its points moved by zero, its learned and the engine's
-exact displacement, and each model's events' share against its twin. Scores are cached in
+exact displacement, and each model's events' share against its twin; rounds 23 and 24 there: a weight average
+for eventdc-tiny and OGNI-DC, each run against its own raw weights. Scores are cached in
 benchmarks/results/design/, so the report rebuilds on a clone.
 """
 

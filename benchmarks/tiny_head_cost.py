@@ -168,7 +168,7 @@ def profile_eager(model: torch.nn.Module, x: dict, calls: int = 10) -> None:
                 model(x)
     events = sorted(prof.key_averages(), key=lambda e: -e.self_cpu_time_total)
     total = sum(e.self_cpu_time_total for e in events)
-    print(f"\n| operator (eventdc-tiny, PyTorch eager) | ms per call | calls per forward |\n|---|---|---|")
+    print("\n| operator (eventdc-tiny, PyTorch eager) | ms per call | calls per forward |\n|---|---|---|")
     for e in events[:12]:
         print(f"| {e.key} | {e.self_cpu_time_total / calls / 1000:.2f} | {e.count // calls} |")
     print(f"| all operators | {total / calls / 1000:.2f} | - |")
