@@ -25,7 +25,8 @@ conv's time.
 
 A third table splits the numba forward as its serial schedule runs it (:func:`forward_parts`): the
 channels-last table (the numba kernel, and torch's permuted ``copy_`` it replaced, side by side), the
-im2col columns, and their matmul with its GFLOP/s, next to the conv.
+im2col columns, and their product with the weights, both as the backend runs it (oneDNN's convolution
+of the columns) and as ``torch.mm`` (MKL's sgemm, which it replaced), with GFLOP/s, next to the conv.
 """
 
 from __future__ import annotations
@@ -44,6 +45,17 @@ import torchvision.ops
 from eventdc.ops import deform_conv2d
 
 SHAPES = [(1, 64, 64, 192), (1, 128, 32, 96), (1, 64, 128, 384), (1, 32, 256, 512)]
+
+
+def cpu_model() -> str:
+    """The CPU's model name (timings differ between machines of one architecture: MKL's sgemm, for
+    one, runs several times slower than oneDNN's convolutions on some AMD CPUs)."""
+    try:
+        with open("/proc/cpuinfo") as cpuinfo:
+            names = [line.split(":", 1)[1].strip() for line in cpuinfo if line.startswith("model name")]
+    except OSError:
+        names = []
+    return f"{names[0]} ({platform.machine()})" if names else (platform.processor() or platform.machine())
 
 
 def _once(fn) -> float:
@@ -130,9 +142,10 @@ def copy_bandwidth_gbs(mib: int = 256, repeats: int = 5) -> float:
 
 
 def forward_parts(shape: tuple[int, int, int, int], repeats: int) -> dict[str, float]:
-    """The numba forward's parts on the calling thread (torch's threads for the matmul), median ms of
-    ``repeats`` round-robin rounds: the channels-last table by the numba kernel and by torch's permuted
-    ``copy_`` (what it replaced), the im2col columns of every tile, and the columns' matmul."""
+    """The numba forward's parts on the calling thread (torch's threads for the products), median ms
+    of ``repeats`` round-robin rounds: the channels-last table by the numba kernel and by torch's
+    permuted ``copy_`` (what it replaced), the im2col columns of every tile, and the columns' product
+    with the weights as the backend forms it and as the ``torch.mm`` it replaced."""
     from eventdc.ops import deform_conv_numba as kernels
 
     n, c, h, w = shape
@@ -150,13 +163,17 @@ def forward_parts(shape: tuple[int, int, int, int], repeats: int) -> dict[str, f
         for b, lo, hi in tiles:
             kernels._columns_kernel(table[b], *plan.geometry(b), lo, hi, plan.limits, plan.one, cols.numpy())
 
+    def product():
+        for b, lo, hi in tiles:
+            plan.columns_times_weight(cols[:hi - lo], None, out[b, :, lo:hi])
+
     def matmul():
         for b, lo, hi in tiles:
             torch.mm(plan.weight_kc, cols[:hi - lo].t(), out=out[b, :, lo:hi])
 
     parts = {"table": lambda: plan.table(x, parallel=False),
              "torch copy_": lambda: border[:, 1:-1, 1:-1].copy_(x.permute(0, 2, 3, 1)),
-             "columns": columns, "matmul": matmul}
+             "columns": columns, "product": product, "matmul": matmul}
     samples: dict[str, list[float]] = {name: [] for name in parts}
     for round_index in range(repeats + 1):
         for name, fn in parts.items():
@@ -177,7 +194,7 @@ def main() -> None:
     openmp = ", ".join(f"{name}={os.environ[name]}" for name in ("OMP_WAIT_POLICY", "GOMP_SPINCOUNT")
                        if name in os.environ) or "OpenMP wait policy: default"
     print(f"# torch {torch.__version__}, numba {numba.__version__}, {args.threads} threads (torch's and the numba "
-          f"backend's), {platform.processor() or platform.machine()}, {openmp}")
+          f"backend's), {cpu_model()}, {openmp}")
     bandwidth = copy_bandwidth_gbs()
     print(f"# copy bandwidth (read + write): {bandwidth:.1f} GB/s")
     print("| N,C,H,W | conv fwd ms | tv fwd ms | torch fwd ms | numba fwd ms | tv/conv | torch/conv | numba/conv | "
@@ -201,15 +218,16 @@ def main() -> None:
         print(f"| {','.join(map(str, shape))} | {t['flops']:.0f} | {t['fwd_bytes']:.0f} | "
               f"{t['flops'] / t['fwd_bytes']:.0f} | {at_bw[0]:.1f} | {conv_ms[shape][0]:.1f} | {t['bwd_bytes']:.0f} | "
               f"{at_bw[1]:.1f} | {conv_ms[shape][1]:.1f} |")
-    print("\n| N,C,H,W | table ms (numba) | table ms (torch copy_) | copy_/numba | columns ms | matmul ms | "
-          "matmul GFLOP/s | conv fwd ms |")
-    print("|---" * 8 + "|")
+    print("\n| N,C,H,W | table ms (numba) | table ms (torch copy_) | copy_/numba | columns ms | product ms (oneDNN) "
+          "| GFLOP/s | product ms (torch.mm) | GFLOP/s | mm/oneDNN | conv fwd ms |")
+    print("|---" * 11 + "|")
     for shape in SHAPES:
         r, pixels = forward_parts(shape, args.repeats), shape[0] * shape[2] * shape[3]
-        gflops = traffic(shape, args.threads)["flops"] * pixels / (r["matmul"] / 1e3) / 1e9
+        flop = traffic(shape, args.threads)["flops"] * pixels
         print(f"| {','.join(map(str, shape))} | {r['table']:.2f} | {r['torch copy_']:.2f} | "
-              f"{r['torch copy_'] / r['table']:.1f}x | {r['columns']:.1f} | {r['matmul']:.1f} | {gflops:.0f} | "
-              f"{conv_ms[shape][0]:.1f} |")
+              f"{r['torch copy_'] / r['table']:.1f}x | {r['columns']:.1f} | {r['product']:.1f} | "
+              f"{flop / r['product'] / 1e6:.0f} | {r['matmul']:.1f} | {flop / r['matmul'] / 1e6:.0f} | "
+              f"{r['matmul'] / r['product']:.1f}x | {conv_ms[shape][0]:.1f} |")
 
 
 if __name__ == "__main__":

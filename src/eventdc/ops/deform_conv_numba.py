@@ -4,8 +4,8 @@ Why: the pure-PyTorch tiled path (``deform_conv_tiled.py``) spends most of its t
 memory passes (index arithmetic, gather, weighting, and above all PyTorch's row scatter in the
 backward). Here each of those is one numba loop over the samples of a tile of output pixels:
 - forward: ``_columns_kernel`` writes the tile's bilinear × mask im2col columns, a (tile, K·C)
-  matrix sized for L2, pixel by pixel, and one matmul with the (C_out, K·C) weights writes the
-  tile's output (+ bias) into the NCHW output;
+  matrix, pixel by pixel; their product with the (C_out, K·C) weights (+ bias) is a convolution
+  (:meth:`_Plan.columns_times_weight`), copied into the NCHW output;
 - backward: ``grad_cols = grad_out_tile @ W`` (matmul), then ONE ``_tile_kernel`` pass per tile
   that reads the 4 corners of every sample once and from them scatters the input gradient, forms
   the offset and mask gradients (dot products of ``grad_cols`` with the corner differences) and
@@ -45,26 +45,29 @@ from contextlib import contextmanager
 import numba
 import numpy as np
 import torch
+import torch.nn.functional as F
 from torch import Tensor
 from torch.autograd.function import once_differentiable
 
 from eventdc.ops.deform_conv_tiled import Shapes
 
 # Bytes of im2col columns per tile: the tile's columns, its grad_cols and a core's share of the
-# input stay in L2 (2 MiB per core on the reference machine) while the matmul reads them.
+# input stay in L2 (1-2 MiB per core on the machines measured) while the matmuls read them.
 TILE_BYTES = 1 << 20
-# The forward's tiles: its columns are written once and read once by the matmul, whose efficiency grows
-# with the tile. Side by side (1, 2 and 4 MiB in one process), 2 and 4 MiB made the forward a little
-# faster than 1 MiB at benchmarks/deform_conv.py's shapes and neither helped nor hurt at eventdc-tiny's.
-FORWARD_TILE_BYTES = 2 << 20
+# The forward's tiles: its columns are written once and read once by the product with the weights,
+# whose efficiency grows with the tile (they then sit in L3, not L2). With that product as oneDNN's
+# convolution, 4 MiB made the forward 5-15 % faster than 2 MiB at three of benchmarks/deform_conv.py's
+# shapes on a 2-core AMD EPYC, and 8 MiB no faster than 4 (side by side in one process).
+FORWARD_TILE_BYTES = 4 << 20
 
 # A forward whose columns would save the workers less than this many values (N·L·K·C·(1 - 1/T)
 # with T threads) runs without them: the calling thread writes the columns, torch's own threads
-# run the matmuls. Why: after any parallel torch op, torch's OpenMP threads spin-wait (libgomp's
-# default), so for that long the workers share the cores with them. benchmarks/deform_conv_schedules.py
-# measures both schedules right after a conv; on the 2-core reference machine (BENCHMARKS.md):
-# (1, 64, 64, 192) [3.5 M values] 18.1 ms on the calling thread vs 20.2 ms with workers,
-# (1, 128, 32, 96) [1.8 M] 15.2 vs 18.1, but (1, 64, 128, 384) [14 M] 78.9 vs 58.1.
+# run the products with the weights. Why: after any parallel torch op, torch's OpenMP threads
+# spin-wait (libgomp's default), so for that long the workers share the cores with them.
+# benchmarks/deform_conv_schedules.py measures both schedules right after a conv; on the 2-core
+# x86_64 VM of sessions before 2026-12-24 evening (BENCHMARKS.md): (1, 64, 64, 192) [3.5 M values] 18.1 ms on the calling thread vs 20.2 ms with
+# workers, (1, 128, 32, 96) [1.8 M] 15.2 vs 18.1, but (1, 64, 128, 384) [14 M] 78.9 vs 58.1; on a
+# 2-core AMD EPYC, with the products as convolutions, 9.0 vs 11.5, 5.5 vs 9.3 and 36.6 vs 33.5.
 SERIAL_COLUMN_VALUES = 8 << 20
 
 # Scratch buffers up to this size are kept (per thread) for the next call; larger ones are freed.
@@ -84,7 +87,7 @@ class _Workers:
     Why not ``prange`` + torch's own parallel matmul: numba's and torch's OpenMP runtimes are two
     separate thread pools, and each spins a few ms after every parallel region; alternating them
     per tile left both fighting for the cores. Here each worker takes whole tiles (numba kernel with
-    the GIL released, then a single-threaded matmul on its own, L2-resident tile): no barriers and no
+    the GIL released, then a single-threaded product with the weights on its own tile): no barriers and no
     spinning between tiles.
     """
 
@@ -402,7 +405,21 @@ class _Plan(Shapes):
         self.mask = (mask.detach().reshape(self.n, self.g * self.k, self.l).numpy() if self.has_mask
                      else np.zeros((self.n, 1, 1), self.one.dtype))
         self.weight_kc = weight.detach().permute(0, 2, 3, 1).reshape(self.c_out, self.k * self.c)
+        self.weight_rows = weight.detach().reshape(self.c_out, self.c, 1, self.k)
         self._images: dict[int, tuple] = {}
+
+    def columns_times_weight(self, cols: Tensor, bias: Tensor | None, out: Tensor) -> None:
+        """out (C_out, t) = weight_kc @ cols (t, K·C)ᵀ + bias, as a convolution: the columns are a
+        channels-last (1, C, 1, t·K) image, and a (1, K) kernel of stride K takes one pixel's K taps.
+
+        Why not ``torch.mm``: it is MKL's sgemm, which ran this product at 75-113 GFLOP/s where the
+        conv it stands in for ran at 130-340 (two 2-core x86_64 VMs; benchmarks/deform_conv.py's
+        third table); oneDNN's convolution ran it 1.7-2.1x faster than that on the AMD one (at
+        130-210 GFLOP/s, still short of the 3x3 conv's own rate). The copy transposes the (t, C_out)
+        channels-last result into the output's rows."""
+        image = cols.view(1, 1, cols.shape[0] * self.k, self.c).permute(0, 3, 1, 2)
+        result = F.conv2d(image, self.weight_rows, None if bias is None else bias.detach(), stride=(1, self.k))
+        out.copy_(result[0, :, 0])
 
     def serial_forward(self, threads: int) -> bool:
         """Whether the forward writes the columns on the calling thread (see SERIAL_COLUMN_VALUES)."""
@@ -455,11 +472,10 @@ class NumbaDeformConv2d(torch.autograd.Function):
     @staticmethod
     def _forward(plan: _Plan, x: Tensor, bias: Tensor | None, parallel: bool) -> Tensor:
         """``parallel``: the worker threads take whole tiles (inside ``_workers.active()``); else this
-        thread writes every tile's columns and torch's own threads run the matmuls."""
+        thread writes every tile's columns and torch's own threads run the products with the weights."""
         table = plan.table(x, parallel)
         out = x.new_empty(plan.n, plan.c_out, plan.ho, plan.wo)
         out_rows = out.view(plan.n, plan.c_out, plan.l)
-        bias_column = None if bias is None else bias.detach().view(-1, 1)
         tiles = iter([(b, lo, hi) for b in range(plan.n) for lo, hi in plan.tiles(plan.forward_tile)])
 
         def job(_):
@@ -468,11 +484,7 @@ class NumbaDeformConv2d(torch.autograd.Function):
             cols_np = cols.numpy()
             for b, lo, hi in tiles:
                 _columns_kernel(table[b], *plan.geometry(b), lo, hi, plan.limits, plan.one, cols_np)
-                # (C_out, tile) straight into the NCHW output (rows of stride L): no copy, no channels-last.
-                tile_out = out_rows[b, :, lo:hi]
-                torch.mm(plan.weight_kc, cols[:hi - lo].t(), out=tile_out)
-                if bias_column is not None:
-                    tile_out += bias_column  # while the tile is in cache
+                plan.columns_times_weight(cols[:hi - lo], bias, out_rows[b, :, lo:hi])
 
         if parallel:
             _workers.run(job, min(_workers.threads, plan.n * plan.n_tiles(plan.forward_tile)))
