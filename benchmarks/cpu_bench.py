@@ -22,7 +22,6 @@ import argparse
 import datetime
 import json
 import os
-import platform
 import subprocess
 import sys
 import time
@@ -400,9 +399,11 @@ def _paired(run_a: str, run_b: str, region: str, test_set: str) -> str:
 
 
 def cmd_report(args) -> None:
+    from eventdc.runtime.device import cpu_name
+
     methods = [*EVENTDC, *[m for m in TRAINED if m not in ABLATIONS and m not in EVENTDC], *NON_LEARNED]
     lines = [f"cpu-bench v2 results: `python benchmarks/cpu_bench.py report{' --latency' if args.latency else ''}`, "
-             f"{platform.machine()} CPU ({os.cpu_count()} cores), no GPU, {datetime.date.today().isoformat()}. "
+             f"{cpu_name()}, no GPU, {datetime.date.today().isoformat()}. "
              "RMSE/MAE in mm; `80 m`: GT to 80 m (the headline), `full`: the whole frame to 200 m.", ""]
     lat = {}
     if args.latency:

@@ -15,7 +15,6 @@ hits both. ``--threads`` sets torch's thread count (the numba backend uses as ma
 from __future__ import annotations
 
 import argparse
-import platform
 import statistics
 import time
 
@@ -24,6 +23,7 @@ import torch
 from eventdc.bench import parse_size, synthetic_batch
 from eventdc.models import build_model
 from eventdc.ops import get_default_backend, set_default_backend
+from eventdc.runtime.device import cpu_name
 
 BACKENDS = ("torch", "numba")
 WARMUP_ROUNDS = 2
@@ -83,7 +83,7 @@ def main() -> None:
     crop, size = parse_size(args.crop), parse_size(args.size)
     result = run(args.model, crop, args.batch, size, args.rounds)
     print(f"# {args.model}, torch {torch.__version__}, torch threads: {args.threads}, "
-          f"{platform.processor() or platform.machine()}; median of {args.rounds} rounds after {WARMUP_ROUNDS}")
+          f"{cpu_name()}; median of {args.rounds} rounds after {WARMUP_ROUNDS}")
     print(f"| DCN backend | train step ms (batch {args.batch}, {args.crop}) | × torch | "
           f"inference ms (batch 1, {args.size}) | × torch |")
     print("|---|---|---|---|---|")

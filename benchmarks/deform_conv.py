@@ -33,7 +33,6 @@ from __future__ import annotations
 
 import argparse
 import os
-import platform
 import statistics
 import time
 
@@ -43,19 +42,9 @@ import torch.nn.functional as F
 import torchvision.ops
 
 from eventdc.ops import deform_conv2d
+from eventdc.runtime.device import cpu_name
 
 SHAPES = [(1, 64, 64, 192), (1, 128, 32, 96), (1, 64, 128, 384), (1, 32, 256, 512)]
-
-
-def cpu_model() -> str:
-    """The CPU's model name (timings differ between machines of one architecture: MKL's sgemm, for
-    one, runs several times slower than oneDNN's convolutions on some AMD CPUs)."""
-    try:
-        with open("/proc/cpuinfo") as cpuinfo:
-            names = [line.split(":", 1)[1].strip() for line in cpuinfo if line.startswith("model name")]
-    except OSError:
-        names = []
-    return f"{names[0]} ({platform.machine()})" if names else (platform.processor() or platform.machine())
 
 
 def _once(fn) -> float:
@@ -194,7 +183,7 @@ def main() -> None:
     openmp = ", ".join(f"{name}={os.environ[name]}" for name in ("OMP_WAIT_POLICY", "GOMP_SPINCOUNT")
                        if name in os.environ) or "OpenMP wait policy: default"
     print(f"# torch {torch.__version__}, numba {numba.__version__}, {args.threads} threads (torch's and the numba "
-          f"backend's), {cpu_model()}, {openmp}")
+          f"backend's), {cpu_name()}, {openmp}")
     bandwidth = copy_bandwidth_gbs()
     print(f"# copy bandwidth (read + write): {bandwidth:.1f} GB/s")
     print("| N,C,H,W | conv fwd ms | tv fwd ms | torch fwd ms | numba fwd ms | tv/conv | torch/conv | numba/conv | "

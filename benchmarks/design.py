@@ -36,8 +36,6 @@ from __future__ import annotations
 import datetime
 import functools
 import json
-import os
-import platform
 import subprocess
 import sys
 from pathlib import Path
@@ -1240,8 +1238,6 @@ def _val3_rows(references: dict[str, tuple[str, str]]) -> list[str]:
 def _fill_quality() -> dict:
     """Round 6: val RMSE by region of the residual head's weight-free fills themselves (no network), cached
     as ``RESULTS/fills.json``: how far each start is from the GT before any correction."""
-    import torch
-
     from eventdc.metrics import MetricAccumulator, write_json
     from eventdc.models.propagation import FILLS, depth_fill
     from eventdc.runtime.scoring import quantize_depth
@@ -1337,9 +1333,10 @@ def cmd_report(args) -> None:
     import torch
 
     from eventdc.io import write_text
+    from eventdc.runtime.device import cpu_name
 
     torch.set_num_threads(1)
-    stamp = f"{platform.machine()} CPU ({os.cpu_count()} cores), {datetime.date.today().isoformat()}"
+    stamp = f"{cpu_name()}, {datetime.date.today().isoformat()}"
     if args.rounds_only:  # the rounds' tables alone, without the diagnoses of new runs
         text = "\n".join([f"Design rounds 6 to 24: `python benchmarks/design.py report --rounds-only`, {stamp}.",
                           *_rounds_lines()]) + "\n"

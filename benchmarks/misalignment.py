@@ -17,14 +17,12 @@ from __future__ import annotations
 
 import argparse
 import datetime
-import os
-import platform
 from pathlib import Path
 
-import numpy as np
 import torch
 
 from eventdc.losses import misaligned_points
+from eventdc.runtime.device import cpu_name
 
 ROOT = Path(__file__).resolve().parents[1]
 RUNS = ROOT / "runs" / "cpu-bench"
@@ -106,7 +104,7 @@ def main(argv: list[str] | None = None) -> None:
             rows.append(f"| {run} | {variant} | " + " | ".join(f"{res[r]['rmse_mm']:.0f}" for r in REGIONS) + " |")
             print(rows[-1], flush=True)
     print(f"\n`python benchmarks/misalignment.py --runs {' '.join(args.runs)} --split {args.split}`, "
-          f"{platform.machine()} CPU ({os.cpu_count()} cores), {datetime.date.today().isoformat()}; "
+          f"{cpu_name()}, {datetime.date.today().isoformat()}; "
           f"{len(next(iter(cache.values()))[0])} {args.split} samples of {args.data}, GT to {MAX_DEPTH_M:.0f} m, "
           "RMSE in mm.\n")
     print(f"Misaligned sparse points (off the GT by more than max(0.5 m, 5 %)): {shares['moving']:.1f} % of those "

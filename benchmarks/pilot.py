@@ -18,8 +18,6 @@ from __future__ import annotations
 import argparse
 import datetime
 import json
-import os
-import platform
 import subprocess
 import sys
 import time
@@ -133,10 +131,12 @@ def _term_ratio(run: str) -> str:
 def cmd_report(args) -> None:
     import torch
 
+    from eventdc.runtime.device import cpu_name
+
     torch.set_num_threads(1)
     runs = sorted(p.name for p in RUNS.iterdir() if (p / "val_history.json").is_file()) if RUNS.is_dir() else []
     lines = [f"Pilot (val split of data/pilot, GT to 80 m, final weights): `python benchmarks/pilot.py report`, "
-             f"{platform.machine()} CPU ({os.cpu_count()} cores), {datetime.date.today().isoformat()}. RMSE in mm.", "",
+             f"{cpu_name()}, {datetime.date.today().isoformat()}. RMSE in mm.", "",
              "| run | steps | " + " | ".join(REGIONS) + " |", "|" + "---|" * (2 + len(REGIONS))]
     for run in [*runs, *NON_LEARNED]:
         res = _score(run)

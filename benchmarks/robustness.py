@@ -26,7 +26,6 @@ import json
 import math
 import multiprocessing
 import os
-import platform
 import re
 import shlex
 import sys
@@ -39,6 +38,7 @@ from typing import Any, Iterator
 import numpy as np
 
 from eventdc.errors import EventDCError
+from eventdc.runtime.device import cpu_name
 
 DEFAULT_OUT = Path("outputs/robustness")
 SEED = 7  # training data uses seed 0: other scenes
@@ -423,14 +423,14 @@ def header(argv: list[str]) -> dict:
     else:
         python = Path("python")
     return {"command": f"{python} benchmarks/robustness.py " + " ".join(shlex.quote(a) for a in argv),
-            "machine": f"{os.cpu_count()}-core {platform.machine()} CPU, {gpu} (torch {torch.__version__}, "
+            "machine": f"{cpu_name()}, {gpu} (torch {torch.__version__}, "
                        f"torch threads: {torch.get_num_threads()})",
             "date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()), "git": git_hash()}
 
 
 def render_markdown(report: dict) -> str:
     h = report["header"]
-    out = [f"# Robustness benchmark", "",
+    out = ["# Robustness benchmark", "",
            f"Command: `{h['command']}`  ", f"Machine: {h['machine']}  ", f"Date: {h['date']}, git {h['git']}  ",
            f"Data: preset `{report['data']['preset']}`, seed {report['data']['seed']}, sequences "
            f"{report['data']['first_sequence']}..{report['data']['first_sequence'] + report['data']['sequences'] - 1} "

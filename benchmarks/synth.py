@@ -27,7 +27,6 @@ and the wall and CPU time per sample (``SequenceEngine.sample``, after a warm-up
 from __future__ import annotations
 
 import argparse
-import platform
 import shutil
 import tempfile
 import time
@@ -41,12 +40,13 @@ from eventdc.synth import render as R
 from eventdc.synth.config import PRESETS, event_window_offsets, make_config
 from eventdc.synth.dataset import generate_dataset
 from eventdc.synth.engine import SequenceEngine, event_coverage
+from eventdc.runtime.device import cpu_name
 
 TARGETS = {"fullsyn-cpu": 60.0, "fullsyn": 15.0}
 
 
 def machine() -> str:
-    return f"{platform.machine()}, {numba.config.NUMBA_NUM_THREADS} cores visible, numba {numba.__version__}"
+    return f"{cpu_name()}, {numba.config.NUMBA_NUM_THREADS} cores visible, numba {numba.__version__}"
 
 
 def bench_preset(preset: str, samples: int, workers: int, frames: int) -> float:

@@ -22,8 +22,6 @@ from __future__ import annotations
 import argparse
 import contextlib
 import datetime
-import os
-import platform
 import tempfile
 import time
 from pathlib import Path
@@ -65,6 +63,7 @@ BLOCK = 4
 
 def main(argv: list[str] | None = None) -> None:
     from eventdc.bench import parse_size, synthetic_batch
+    from eventdc.runtime.device import cpu_name
     from eventdc.runtime.onnx import model_to_onnx, ort_feeds, ort_session
     from eventdc.models import build_model
     from eventdc.models.eventdc import TINY_V1
@@ -113,7 +112,7 @@ def main(argv: list[str] | None = None) -> None:
                 if i:
                     times[k].append(time.perf_counter() - t)
     print(f"`python benchmarks/tiny_head_cost.py --size {args.size} --rounds {args.rounds} --threads {args.threads}`, "
-          f"{platform.machine()} CPU ({os.cpu_count()} cores), {datetime.datetime.now(datetime.timezone.utc):%Y-%m-%d %H:%M} UTC")
+          f"{cpu_name()}, {datetime.datetime.now(datetime.timezone.utc):%Y-%m-%d %H:%M} UTC")
     print("\n| model | backend | params (M) | median latency (ms) | × v1 (same backend) | × eventdc-tiny (same backend) |"
           "\n|---|---|---|---|---|---|")
     for k, t in times.items():

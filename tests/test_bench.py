@@ -67,3 +67,20 @@ def test_dcn_backend_option_selects_the_kernel(capsys, monkeypatch):
     assert calls and "| eventdc-tiny | 64x64 | torch |" in printed  # the default kernel goes unnamed
     assert '"dcn_backend": "numba"' in json.dumps(run_all(["eventdc-tiny"], [(64, 64)], ["torch"], isolate=False,
                                                          progress=False, runs=1, warmup=0))
+
+
+def test_cpu_name_reads_the_model_and_falls_back(tmp_path, monkeypatch):
+    import os
+    import platform
+
+    from eventdc.runtime.device import cpu_name
+
+    cpuinfo = tmp_path / "cpuinfo"
+    cpuinfo.write_text("processor\t: 0\nvendor_id\t: AuthenticAMD\nmodel name\t: AMD EPYC 9R45\nflags\t: fpu\n\n"
+                       "processor\t: 1\nmodel name\t: AMD EPYC 9R45\n")
+    suffix = f" ({platform.machine()}, {os.cpu_count()} cores)"
+    assert cpu_name(cpuinfo) == "AMD EPYC 9R45" + suffix
+    monkeypatch.setattr(platform, "processor", lambda: "")
+    assert cpu_name(tmp_path / "missing") == "CPU" + suffix
+    (tmp_path / "blank").write_text("model name\t:\n")
+    assert cpu_name(tmp_path / "blank") == "CPU" + suffix

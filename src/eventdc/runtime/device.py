@@ -2,8 +2,11 @@
 
 from __future__ import annotations
 
+import os
+import platform
 import statistics
 import time
+from pathlib import Path
 from typing import Callable
 
 import torch
@@ -39,6 +42,19 @@ def set_threads(n: int) -> None:
     if n > 0:
         torch.set_num_threads(n)
         numba.set_num_threads(min(n, numba.config.NUMBA_NUM_THREADS))
+
+
+def cpu_name(cpuinfo: str | Path = "/proc/cpuinfo") -> str:
+    """The CPU for a benchmark's header, e.g. "AMD EPYC (x86_64, 2 cores)": timings and even their
+    ratios differ between machines of one architecture (MKL's sgemm, for one, runs far below oneDNN's
+    convolutions on some AMD CPUs), and a VM's model can change between runs of the same command."""
+    try:
+        lines = Path(cpuinfo).read_text(errors="replace").splitlines()
+    except OSError:
+        lines = []
+    names = [line.split(":", 1)[1].strip() for line in lines if line.startswith("model name") and ":" in line]
+    name = names[0] if names and names[0] else (platform.processor() or "CPU")
+    return f"{name} ({platform.machine()}, {os.cpu_count()} cores)"
 
 
 def median_latency_ms(fn: Callable[[], object], runs: int = 20, warmup: int = 3) -> float:

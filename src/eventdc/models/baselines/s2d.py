@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from typing import Sequence
 
-from torch import Tensor, nn
+from torch import nn
 
 from eventdc.models.baselines.common import RGBDUNet, check_rgbd, register_sizes, scaled
 
