@@ -35,7 +35,9 @@ def _propagate_kernel(initial, base, weights, iterations, out):
     current = np.empty((h + 2, w + 2), initial.dtype)  # replicate-padded by one pixel
     following = np.empty((h + 2, w + 2), initial.dtype)
     for b in range(n):
-        current[1:h + 1, 1:w + 1] = initial[b]
+        for y in range(h):
+            for x in range(w):
+                current[y + 1, x + 1] = initial[b, y, x]
         _replicate_border(current)
         for _ in range(iterations):
             for y in range(h):
@@ -56,16 +58,22 @@ def _propagate_kernel(initial, base, weights, iterations, out):
                     result[x + 1] = acc
             _replicate_border(following)
             current, following = following, current
-        out[b] = current[1:h + 1, 1:w + 1]
+        for y in range(h):
+            for x in range(w):
+                out[b, y, x] = current[y + 1, x + 1]
 
 
+# Element loops, not slice assignments, here and above: an array assignment makes numba compile its
+# shape-mismatch error message (string formatting), ~4 s of the kernel's ~7 s first compile.
 @numba.njit(cache=True, nogil=True, inline="always")
 def _replicate_border(padded):
     h, w = padded.shape
-    padded[0, 1:w - 1] = padded[1, 1:w - 1]
-    padded[h - 1, 1:w - 1] = padded[h - 2, 1:w - 1]
-    padded[:, 0] = padded[:, 1]
-    padded[:, w - 1] = padded[:, w - 2]
+    for x in range(1, w - 1):
+        padded[0, x] = padded[1, x]
+        padded[h - 1, x] = padded[h - 2, x]
+    for y in range(h):
+        padded[y, 0] = padded[y, 1]
+        padded[y, w - 1] = padded[y, w - 2]
 
 
 def propagate(initial: Tensor, base: Tensor, neighbour_weights: Tensor, iterations: int) -> Tensor:

@@ -738,7 +738,9 @@ def shade_camera(origin, R_wc, Kinv, t_img, prim_img, prim_type, prim_obj, prim_
             t = t_img[v, u]
             dist = t * norm
             hx, hy, hz = origin[0] + t * dx, origin[1] + t * dy, origin[2] + t * dz
-            nx, ny, nz, r, g, b, er, eg, eb = _surface(p, 0, hx, hy, hz, dist, dist * light[17] * 1.0,
+            # np.int64(0), not 0: a literal argument would make numba compile _surface a second time
+            # (for Literal[int](0)) beside lidar_surface's, ~6 s more of a machine's first run.
+            nx, ny, nz, r, g, b, er, eg, eb = _surface(p, np.int64(0), hx, hy, hz, dist, dist * light[17] * 1.0,
                                                        prim_type, prim_obj, prim_off, prim_size, prim_mat,
                                                        prim_colour, prim_seed, poses, road, light[16], texture)
             cos_view = -(nx * ex + ny * ey + nz * ez)
