@@ -138,7 +138,7 @@ def run_demo(out: str | Path = "demo_out", seed: int = DEFAULT_SEED, frames: int
     print(f"[1/3] rendering a dynamic scene ({PRESET}, seed {seed}, {frames} frames) into {out}")
     # Numba caches compiled kernels on disk, so only a machine's first run waits for them.
     print("      (on a machine's first run, the data engine's and the models' numba kernels compile first: "
-          "about 75 s on 2 cores)")
+          "about 50 s on 2 cores)")
     root = render_scene(out, seed, frames, size, progress)
     methods, eventdc_names = demo_methods(weights_dir, use_ema)
     if eventdc_names:
