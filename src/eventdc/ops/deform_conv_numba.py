@@ -45,11 +45,10 @@ from contextlib import contextmanager
 import numba
 import numpy as np
 import torch
-import torch.nn.functional as F
 from torch import Tensor
 from torch.autograd.function import once_differentiable
 
-from eventdc.ops.deform_conv_tiled import Shapes
+from eventdc.ops.deform_conv_tiled import Shapes, columns_times_weight
 
 # Bytes of im2col columns per tile: the tile's columns, its grad_cols and a core's share of the
 # input stay in L2 (1-2 MiB per core on the machines measured) while the matmuls read them.
@@ -405,21 +404,12 @@ class _Plan(Shapes):
         self.mask = (mask.detach().reshape(self.n, self.g * self.k, self.l).numpy() if self.has_mask
                      else np.zeros((self.n, 1, 1), self.one.dtype))
         self.weight_kc = weight.detach().permute(0, 2, 3, 1).reshape(self.c_out, self.k * self.c)
-        self.weight_rows = weight.detach().reshape(self.c_out, self.c, 1, self.k)
+        self.weight = weight.detach()
         self._images: dict[int, tuple] = {}
 
     def columns_times_weight(self, cols: Tensor, bias: Tensor | None, out: Tensor) -> None:
-        """out (C_out, t) = weight_kc @ cols (t, K·C)ᵀ + bias, as a convolution: the columns are a
-        channels-last (1, C, 1, t·K) image, and a (1, K) kernel of stride K takes one pixel's K taps.
-
-        Why not ``torch.mm``: it is MKL's sgemm, which ran this product at 75-113 GFLOP/s where the
-        conv it stands in for ran at 130-340 (two 2-core x86_64 VMs; benchmarks/deform_conv.py's
-        third table); oneDNN's convolution ran it 1.7-2.1x faster than that on the AMD one (at
-        130-210 GFLOP/s, still short of the 3x3 conv's own rate). The copy transposes the (t, C_out)
-        channels-last result into the output's rows."""
-        image = cols.view(1, 1, cols.shape[0] * self.k, self.c).permute(0, 3, 1, 2)
-        result = F.conv2d(image, self.weight_rows, None if bias is None else bias.detach(), stride=(1, self.k))
-        out.copy_(result[0, :, 0])
+        """out (C_out, t) = weight_kc @ cols (t, K·C)ᵀ + bias (see :func:`columns_times_weight`)."""
+        columns_times_weight(cols, self.weight, None if bias is None else bias.detach(), out)
 
     def serial_forward(self, threads: int) -> bool:
         """Whether the forward writes the columns on the calling thread (see SERIAL_COLUMN_VALUES)."""

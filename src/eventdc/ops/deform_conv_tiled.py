@@ -38,6 +38,24 @@ def supports(x: Tensor, offset_groups: int) -> bool:
             and x.shape[1] // offset_groups >= MIN_CHANNELS)
 
 
+def columns_times_weight(cols: Tensor, weight: Tensor, bias: Tensor | None, out: Tensor) -> None:
+    """out (C_out, t) = weight_kc @ cols (t, K·C)ᵀ + bias, where weight_kc is the (C_out, C, kh, kw)
+    ``weight`` laid out as (C_out, K·C), (tap, channel) order, and the columns' rows are taps × channels.
+    Formed as a convolution: the columns are a channels-last (1, C, 1, t·K) image, and a (1, K)
+    kernel of stride K takes one pixel's K taps.
+
+    Why not ``torch.mm``: it is MKL's sgemm, which ran this product at 75-113 GFLOP/s where the 3x3
+    conv it stands in for ran at 130-340 (two 2-core x86_64 VMs; benchmarks/deform_conv.py's third
+    table); oneDNN's convolution ran it 1.7-2.1x faster than that on the AMD one (at 130-210
+    GFLOP/s, still short of the conv's own rate). The copy transposes the (t, C_out) channels-last
+    result into the output's rows."""
+    c_out, c, kh, kw = weight.shape
+    k = kh * kw
+    image = cols.view(1, 1, cols.shape[0] * k, c).permute(0, 3, 1, 2)
+    result = F.conv2d(image, weight.reshape(c_out, c, 1, k), bias, stride=(1, k))
+    out.copy_(result[0, :, 0])
+
+
 class Shapes:
     """The sizes of one deformable conv: input N, C, H, W; C_out and K taps (kh, kw); output Ho, Wo
     and L = Ho·Wo pixels; G offset groups."""
@@ -119,15 +137,13 @@ class TiledDeformConv2d(torch.autograd.Function):
     def forward(ctx, x, offset, mask, weight, stride, padding, dilation):
         plan = _Plan(x, offset, mask, weight, stride, padding, dilation)
         table = plan.table(x)
-        weight_kc = weight.permute(0, 2, 3, 1).reshape(plan.c_out, plan.k * plan.c)
         out = x.new_empty(plan.n, plan.c_out, plan.ho, plan.wo)
         out_rows = out.view(plan.n, plan.c_out, plan.l)
         for b in range(plan.n):
             for lo, hi, rows in plan.tiles():
                 index, _, weights, _ = plan.sampling(b, rows)
                 cols = F.embedding_bag(index, table[b], mode="sum", per_sample_weights=weights)
-                # (C_out, tile) straight into the NCHW output: no channels-last output to permute.
-                torch.mm(weight_kc, cols.view(hi - lo, -1).t(), out=out_rows[b, :, lo:hi])
+                columns_times_weight(cols.view(hi - lo, -1), weight, None, out_rows[b, :, lo:hi])
         ctx.save_for_backward(x, offset, mask, weight)
         ctx.conv_args = (stride, padding, dilation)
         return out
