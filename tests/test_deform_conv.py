@@ -513,3 +513,23 @@ def test_default_module_exports_to_onnx_through_grid_sample(tmp_path, numba_call
     with torch.no_grad():
         y = layer(x)
     assert numba_calls and np.abs(y_ort - y.numpy()).max() < 1e-4
+
+
+@pytest.mark.parametrize("dtype", [torch.float32, torch.float64])
+def test_columns_times_weight_is_the_tap_major_matmul(dtype):
+    # The columns' rows are (tap, channel) with the channel fastest, as both CPU paths write them;
+    # the product must equal the plain matmul with the weights laid out the same way, written into
+    # strided rows of a larger output (as the tiles of an NCHW output are), bias included.
+    gen = torch.Generator().manual_seed(3)
+    c_out, c, kh, kw, t, rows = 5, 3, 3, 2, 7, 11
+    weight = torch.randn(c_out, c, kh, kw, generator=gen, dtype=dtype)
+    bias = torch.randn(c_out, generator=gen, dtype=dtype)
+    cols = torch.randn(t, kh * kw * c, generator=gen, dtype=dtype)
+    out = torch.full((c_out, rows), float("nan"), dtype=dtype)
+    tiled.columns_times_weight(cols, weight, bias, out[:, 2:2 + t])
+    taps = cols.view(t, kh, kw, c)
+    expected = torch.einsum("ocyx,tyxc->ot", weight, taps) + bias[:, None]
+    torch.testing.assert_close(out[:, 2:2 + t], expected, rtol=1e-5, atol=1e-5)
+    assert out[:, :2].isnan().all() and out[:, 2 + t:].isnan().all()  # nothing outside the tile written
+    tiled.columns_times_weight(cols, weight, None, out[:, :t])
+    torch.testing.assert_close(out[:, :t], expected - bias[:, None], rtol=1e-5, atol=1e-5)
