@@ -9,7 +9,7 @@ design.
                                             # the larger design split (80 val sequences of seed 3)
     python benchmarks/design.py train --only eventdc-tiny-gate eventdc-tiny-sweep [--seed 0] [--jobs 2]
     python benchmarks/design.py report      # -> runs/design/report.md
-    python benchmarks/design.py report --rounds-only   # rounds 6 to 24's tables alone -> runs/design/rounds.md
+    python benchmarks/design.py report --rounds-only   # rounds 6 to 25's tables alone -> runs/design/rounds.md
 
 Runs are configs/design/NAME.yaml at a seed: ``runs/design/NAME`` (seed 0) or ``NAME.seedS``. The
 report's tables: the val RMSE of every design run beside cpu-bench's eventdc-tiny before round 3, its
@@ -676,6 +676,10 @@ PRESET_RUNS = ("eventdc-tiny-deskew-rays", "eventdc-tiny-deskew-rays.seed1")
 RERUN_RUNS = ("eventdc-tiny-deskew-rays-rerun", "eventdc-tiny-deskew-rays-rerun.seed1")
 # Round 17's runs: eventdc-tiny's preset since 2026-12-24, so the reference of the rounds after it.
 ROUND17_RUNS = ("eventdc-tiny-deskew-rays-event-time", "eventdc-tiny-deskew-rays-event-time.seed1")
+# Round 17's config trained again on round 25's machine (a 2-core AMD EPYC) and code: round 25's reference.
+ROUND17_RERUN_RUNS = ("eventdc-tiny-deskew-rays-event-time-rerun", "eventdc-tiny-deskew-rays-event-time-rerun.seed1")
+# The round a reference that is not itself a candidate is listed under.
+REFERENCE_ROUNDS = {ROUND17_RERUN_RUNS[0]: 25}
 CANDIDATES = {"eventdc-tiny-deskew-rays-mean-fill": 6, "eventdc-tiny-deskew-rays-no-ldf": 6,
               "eventdc-tiny-deskew-rays-w03": 6, "eventdc-tiny-deskew-rays-reach": 7,
               "eventdc-tiny-deskew-rays-fill-level": 8, "eventdc-tiny-deskew-rays-body": 9,
@@ -685,7 +689,8 @@ CANDIDATES = {"eventdc-tiny-deskew-rays-mean-fill": 6, "eventdc-tiny-deskew-rays
               "eventdc-tiny-deskew-rays-corr": 16, "eventdc-tiny-deskew-rays-event-time": 17,
               "eventdc-tiny-deskew-rays-event-time-pool": 18, "eventdc-tiny-deskew-rays-event-time-ema2": 19,
               "eventdc-tiny-deskew-rays-event-time-no-ema": 19, "eventdc-tiny-deskew-rays-event-time-ema-depth": 20,
-              "eventdc-tiny-deskew-rays-event-time-ema2-integrate4": 21, "eventdc-tiny-deskew-rays-event-time-ema1": 22}
+              "eventdc-tiny-deskew-rays-event-time-ema2-integrate4": 21, "eventdc-tiny-deskew-rays-event-time-ema1": 22,
+              "eventdc-tiny-deskew-rays-event-time-integrate4": 25}
 JUDGED = ("lidar_fov", "lidar_fov_dynamic", "dynamic")
 # Rounds whose candidates are for the latency: judged by non-inferiority (at most 1 % worse on each judged
 # region), their cost by benchmarks/tiny_head_cost.py.
@@ -712,25 +717,27 @@ def early_stop(seed0: dict[str, float], preset: list[dict[str, float]]) -> bool:
     return all(seed0[r] > max(p[r] for p in preset) for r in ("lidar_fov", "lidar_fov_dynamic"))
 
 
-def _rounds_rows(score, references: dict[str, tuple[str, str]],
-                 first_rounds: dict[str, int] | None = None) -> list[str]:
+def _rounds_rows(score, references: dict[str, tuple[str, str]], first_rounds: dict[str, int] | None = None,
+                 last_rounds: dict[str, int] | None = None) -> list[str]:
     """The candidates table: each seed's RMSE (``score(run)``, by region) and, against each reference (a label
     and the preset's two runs), the change of the two-seed mean and the rule's verdict, for the rounds from the
-    reference's first round on (``first_rounds``, default all); a seed 0 alone gets the early stop's verdict. No
-    table without a reference's scores."""
+    reference's first round (``first_rounds``) to its last (``last_rounds``; default all); a seed 0 alone gets
+    the early stop's verdict. No table without a reference's scores."""
     presets = {label: [score(run) for run in runs] for label, runs in references.items()}
     presets = {label: runs for label, runs in presets.items() if None not in runs}
     if not presets:
         return []
     rows = []
-    preset_rows = [(runs[0], 5) for runs in references.values() if runs[0] not in CANDIDATES]  # a candidate's own round
+    preset_rows = [(runs[0], REFERENCE_ROUNDS.get(runs[0], 5))  # (a candidate's own round)
+                   for runs in references.values() if runs[0] not in CANDIDATES]
     for name, round_ in [*preset_rows, *CANDIDATES.items()]:
         seeds = [s for s in (score(name), score(f"{name}.seed1")) if s]
         if not seeds:
             continue
         cells = [" / ".join(f"{s[r]:.0f}" for s in seeds) for r in REGIONS]
         for label, preset in presets.items():
-            if name == references[label][0] or round_ < (first_rounds or {}).get(label, 0):
+            if (name == references[label][0] or round_ < (first_rounds or {}).get(label, 0)
+                    or round_ > (last_rounds or {}).get(label, round_)):
                 cells += ["-", "-"]
             elif len(seeds) == 1:
                 cells += ["seed 0 only", "no (seed 0 worse than both preset seeds)" if early_stop(seeds[0], preset)
@@ -1206,9 +1213,11 @@ def _probe_lines() -> list[str]:
     return lines
 
 
-# The references on the larger design split: round 5's preset retrained (rounds 6 to 17), round 17 (round 18 on).
-VAL3_PRESETS = {"the rerun": RERUN_RUNS, "round 17": ROUND17_RUNS}
-VAL3_FIRST_ROUNDS = {"round 17": 18}
+# The references on the larger design split: round 5's preset retrained (rounds 6 to 17), round 17 (rounds 18 to
+# 24, on the machine of those rounds), round 17 retrained on round 25's machine and code (round 25).
+VAL3_PRESETS = {"the rerun": RERUN_RUNS, "round 17": ROUND17_RUNS, "round 17's rerun": ROUND17_RERUN_RUNS}
+VAL3_FIRST_ROUNDS = {"round 17": 18, "round 17's rerun": 25}
+VAL3_LAST_ROUNDS = {"the rerun": 24, "round 17": 24}
 
 
 def _val3_presets() -> dict[str, tuple[str, str]]:
@@ -1217,11 +1226,11 @@ def _val3_presets() -> dict[str, tuple[str, str]]:
 
 
 def _val3_rows(references: dict[str, tuple[str, str]]) -> list[str]:
-    """Rounds 6 to 22 on the larger design split against each scored reference (``_val3_presets()``), then
+    """Rounds 6 to 25 on the larger design split against each scored reference (``_val3_presets()``), then
     OGNI-DC's seeds and the shipped models against the rerun's two-seed mean."""
     if "the rerun" not in references:
         return []
-    rows = _rounds_rows(_val3_score, references, VAL3_FIRST_ROUNDS)
+    rows = _rounds_rows(_val3_score, references, VAL3_FIRST_ROUNDS, VAL3_LAST_ROUNDS)
     if not rows:
         return []
     preset = [_val3_score(run) for run in RERUN_RUNS]
@@ -1295,11 +1304,12 @@ def _anatomy(method, items) -> dict:
 
 
 def _rounds_lines() -> list[str]:
-    """The rounds 6 to 22 tables: the candidates against round 5's references on the val split, then on val3."""
+    """The rounds 6 to 25 tables: the candidates against round 5's references on the val split, then on val3."""
     against = lambda label: f" against {label} (" + " / ".join(JUDGED) + ") | rule"
     references = {"the 2026-12-17 runs": PRESET_RUNS, "the rerun": RERUN_RUNS}
-    lines = ["", "Rounds 6 to 22: candidates (one change each; round 11 is rounds 9 and 10 together, round 15 is "
-             "round 14 with one more, rounds 18 to 20 and 22 are round 17 with one change, round 21 is round 19's first with round 13's) against round 5's preset, val RMSE in mm "
+    lines = ["", "Rounds 6 to 25: candidates (one change each; round 11 is rounds 9 and 10 together, round 15 is "
+             "round 14 with one more, rounds 18 to 20 and 22 are round 17 with one change, round 21 is round 19's "
+             "first with round 13's, round 25 is round 17 with round 13's) against round 5's preset, val RMSE in mm "
              "of seeds 0 / 1 (2000 steps) and the change of their mean against the preset's "
              "two runs: those of 2026-12-17 (the rule's reference when rounds 6 to 11 were judged) and the rerun of "
              "the same config and seeds on the candidates' code (2026-12-23). The rule: adopt if (a) better on "
@@ -1310,10 +1320,12 @@ def _rounds_lines() -> list[str]:
     val3_references = _val3_presets()
     val3 = _val3_rows(val3_references)
     if val3:
-        lines += ["", f"Rounds 6 to 22 on the larger design split ({VAL3_DATA.name}: `python benchmarks/design.py data`, "
+        lines += ["", f"Rounds 6 to 25 on the larger design split ({VAL3_DATA.name}: `python benchmarks/design.py data`, "
                   f"80 sequences x 10 frames of seed 3, all val; GT to 80 m, final weights): RMSE in mm of each "
-                  f"seed, the mean's change against the rerun preset's (the reference of rounds 6 to 17) and round "
-                  f"17's (the preset since 2026-12-24, the reference of rounds 18 to 22) and the same rule (rounds 19, 20 "
+                  f"seed, the mean's change against the rerun preset's (the reference of rounds 6 to 17), round "
+                  f"17's (the preset since 2026-12-24, the reference of rounds 18 to 22) and round 17's rerun (its "
+                  f"config again on round 25's machine, a 2-core AMD EPYC, and code: round 25's reference), and the "
+                  f"same rule (rounds 19, 20 "
                   f"and 22, for the latency: at most 1 % worse on each of the three); the last rows, "
                   f"each a single run, against the rerun preset's two-seed mean.", "",
                   "| round | run | " + " | ".join(REGIONS) + " |" + " |".join(map(against, val3_references)) + " |",
@@ -1338,7 +1350,7 @@ def cmd_report(args) -> None:
     torch.set_num_threads(1)
     stamp = f"{cpu_name()}, {datetime.date.today().isoformat()}"
     if args.rounds_only:  # the rounds' tables alone, without the diagnoses of new runs
-        text = "\n".join([f"Design rounds 6 to 24: `python benchmarks/design.py report --rounds-only`, {stamp}.",
+        text = "\n".join([f"Design rounds 6 to 25: `python benchmarks/design.py report --rounds-only`, {stamp}.",
                           *_rounds_lines()]) + "\n"
         write_text(RUNS / "rounds.md", text)
         print(text)
