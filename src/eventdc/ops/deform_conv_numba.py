@@ -63,10 +63,11 @@ FORWARD_TILE_BYTES = 4 << 20
 # with T threads) runs without them: the calling thread writes the columns, torch's own threads
 # run the products with the weights. Why: after any parallel torch op, torch's OpenMP threads
 # spin-wait (libgomp's default), so for that long the workers share the cores with them.
-# benchmarks/deform_conv_schedules.py measures both schedules right after a conv; on the 2-core
-# x86_64 VM of sessions before 2026-12-24 evening (BENCHMARKS.md): (1, 64, 64, 192) [3.5 M values] 18.1 ms on the calling thread vs 20.2 ms with
-# workers, (1, 128, 32, 96) [1.8 M] 15.2 vs 18.1, but (1, 64, 128, 384) [14 M] 78.9 vs 58.1; on a
-# 2-core AMD EPYC, with the products as convolutions, 9.0 vs 11.5, 5.5 vs 9.3 and 36.6 vs 33.5.
+# benchmarks/deform_conv_schedules.py measures both schedules right after a conv. On the 2-core
+# x86_64 VM of the sessions before 2026-12-24 evening (BENCHMARKS.md): (1, 64, 64, 192) [3.5 M
+# values] 18.1 ms on the calling thread vs 20.2 ms with workers, (1, 128, 32, 96) [1.8 M] 15.2 vs
+# 18.1, but (1, 64, 128, 384) [14 M] 78.9 vs 58.1; on a 2-core AMD EPYC, with the products as
+# convolutions, 9.0 vs 11.5, 5.5 vs 9.3 and 36.6 vs 33.5.
 SERIAL_COLUMN_VALUES = 8 << 20
 
 # Scratch buffers up to this size are kept (per thread) for the next call; larger ones are freed.
@@ -86,8 +87,8 @@ class _Workers:
     Why not ``prange`` + torch's own parallel matmul: numba's and torch's OpenMP runtimes are two
     separate thread pools, and each spins a few ms after every parallel region; alternating them
     per tile left both fighting for the cores. Here each worker takes whole tiles (numba kernel with
-    the GIL released, then a single-threaded product with the weights on its own tile): no barriers and no
-    spinning between tiles.
+    the GIL released, then a single-threaded product with the weights on its own tile): no barriers
+    and no spinning between tiles.
     """
 
     def __init__(self) -> None:
