@@ -22,8 +22,9 @@ the motion-fill models find the moving objects; round 4: that probability's AUC 
 and without blur, by class of road user on scenes where some stand still, and the window oracle
 (what choosing the motion fill's window per pixel or per object would be worth); round 5: round 3's shipped
 eventdc-tiny and its twin by lighting and with the LiDAR deskewed by the engine's ground truth (the
-deskew oracle), a night-only pilot, and the learned deskew (``deskew_max_px``); rounds 6 to 22: the candidates
-against round 5's preset (rounds 18 to 22: against round 17's, the preset since), by a rule fixed before each
+deskew oracle), a night-only pilot, and the learned deskew (``deskew_max_px``); rounds 6 to 22 and 25: the candidates
+against round 5's preset (rounds 18 to 22: against round 17's, the preset since; round 25: against round 17's
+config retrained on that round's machine), by a rule fixed before each
 round, on the val split and on the larger design split; round 19's probe of the moving objects' top rows;
 rounds 14 to 17's probe there: each deskew model with its points moved by zero, its learned and the engine's
 exact displacement, and each model's events' share against its twin; rounds 23 and 24 there: a weight average
