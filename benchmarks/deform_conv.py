@@ -154,7 +154,7 @@ def forward_parts(shape: tuple[int, int, int, int], repeats: int) -> dict[str, f
 
     def product():
         for b, lo, hi in tiles:
-            plan.columns_times_weight(cols[:hi - lo], None, out[b, :, lo:hi])
+            kernels.columns_times_weight(cols[:hi - lo], plan.weight, None, out[b, :, lo:hi])
 
     def matmul():
         for b, lo, hi in tiles:

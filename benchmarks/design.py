@@ -679,8 +679,6 @@ RERUN_RUNS = ("eventdc-tiny-deskew-rays-rerun", "eventdc-tiny-deskew-rays-rerun.
 ROUND17_RUNS = ("eventdc-tiny-deskew-rays-event-time", "eventdc-tiny-deskew-rays-event-time.seed1")
 # Round 17's config trained again on round 25's machine (a 2-core AMD EPYC) and code: round 25's reference.
 ROUND17_RERUN_RUNS = ("eventdc-tiny-deskew-rays-event-time-rerun", "eventdc-tiny-deskew-rays-event-time-rerun.seed1")
-# The round a reference that is not itself a candidate is listed under.
-REFERENCE_ROUNDS = {ROUND17_RERUN_RUNS[0]: 25}
 CANDIDATES = {"eventdc-tiny-deskew-rays-mean-fill": 6, "eventdc-tiny-deskew-rays-no-ldf": 6,
               "eventdc-tiny-deskew-rays-w03": 6, "eventdc-tiny-deskew-rays-reach": 7,
               "eventdc-tiny-deskew-rays-fill-level": 8, "eventdc-tiny-deskew-rays-body": 9,
@@ -723,14 +721,15 @@ def _rounds_rows(score, references: dict[str, tuple[str, str]], first_rounds: di
     """The candidates table: each seed's RMSE (``score(run)``, by region) and, against each reference (a label
     and the preset's two runs), the change of the two-seed mean and the rule's verdict, for the rounds from the
     reference's first round (``first_rounds``) to its last (``last_rounds``; default all); a seed 0 alone gets
-    the early stop's verdict. No table without a reference's scores."""
+    the early stop's verdict. A reference that is not itself a candidate is listed under its first round (round 5
+    without one). No table without a reference's scores."""
     presets = {label: [score(run) for run in runs] for label, runs in references.items()}
     presets = {label: runs for label, runs in presets.items() if None not in runs}
     if not presets:
         return []
     rows = []
-    preset_rows = [(runs[0], REFERENCE_ROUNDS.get(runs[0], 5))  # (a candidate's own round)
-                   for runs in references.values() if runs[0] not in CANDIDATES]
+    preset_rows = [(runs[0], (first_rounds or {}).get(label, 5))
+                   for label, runs in references.items() if runs[0] not in CANDIDATES]
     for name, round_ in [*preset_rows, *CANDIDATES.items()]:
         seeds = [s for s in (score(name), score(f"{name}.seed1")) if s]
         if not seeds:

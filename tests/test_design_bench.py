@@ -139,6 +139,18 @@ def test_the_larger_design_split_judges_each_candidate_by_the_same_rule(design, 
     assert rows[pool].endswith("| +2.1 % / +0.0 % / +0.0 % | no |")
     assert rows[body].endswith("| adopt (a) | - | - |")  # round 9 was never judged against round 17
     assert rows["ognidc-cpu (abababab)"].endswith("| - | - | - |")
+    # Round 25 is judged against round 17 retrained on its machine only; that rerun is listed under round 25.
+    write(design.ROUND17_RERUN_RUNS[0], 2400, 3000, 3100)
+    write(design.ROUND17_RERUN_RUNS[1], 2400, 3000, 3100)
+    integrate4 = "eventdc-tiny-deskew-rays-event-time-integrate4"
+    write(integrate4, 2400, 2880, 2976)
+    write(f"{integrate4}.seed1", 2424, 2880, 2976)  # lidar_fov +0.5 %, both moving regions -4.0 %
+    rows = {row.split(" | ")[1]: row for row in design._val3_rows(design._val3_presets())}
+    assert rows[design.ROUND17_RERUN_RUNS[0]].startswith("| 25 |")
+    assert rows[design.ROUND17_RERUN_RUNS[0]].endswith("| - | - | - | - | - | - |")
+    assert rows[integrate4].startswith("| 25 |")
+    assert rows[integrate4].endswith("| - | - | - | - | +0.5 % / -4.0 % / -4.0 % | adopt (b) |")
+    assert rows[pool].endswith("| +2.1 % / +0.0 % / +0.0 % | no | - | - |")  # round 18: not against the rerun
 
 
 def test_the_rounds_only_report_writes_both_tables(design, tmp_path, monkeypatch, capsys):

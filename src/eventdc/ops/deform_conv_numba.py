@@ -5,7 +5,7 @@ memory passes (index arithmetic, gather, weighting, and above all PyTorch's row 
 backward). Here each of those is one numba loop over the samples of a tile of output pixels:
 - forward: ``_columns_kernel`` writes the tile's bilinear × mask im2col columns, a (tile, K·C)
   matrix, pixel by pixel; their product with the (C_out, K·C) weights (+ bias) is a convolution
-  (:meth:`_Plan.columns_times_weight`), copied into the NCHW output;
+  (``deform_conv_tiled.columns_times_weight``), copied into the NCHW output;
 - backward: ``grad_cols = grad_out_tile @ W`` (matmul), then ONE ``_tile_kernel`` pass per tile
   that reads the 4 corners of every sample once and from them scatters the input gradient, forms
   the offset and mask gradients (dot products of ``grad_cols`` with the corner differences) and
@@ -55,8 +55,8 @@ from eventdc.ops.deform_conv_tiled import Shapes, columns_times_weight
 TILE_BYTES = 1 << 20
 # The forward's tiles: its columns are written once and read once by the product with the weights,
 # whose efficiency grows with the tile (they then sit in L3, not L2). With that product as oneDNN's
-# convolution, 4 MiB made the forward 5-15 % faster than 2 MiB at three of benchmarks/deform_conv.py's
-# shapes on a 2-core AMD EPYC, and 8 MiB no faster than 4 (side by side in one process).
+# convolution, 4 MiB made the forward 5-16 % faster than 2 MiB at benchmarks/deform_conv.py's four
+# shapes on a 2-core AMD EPYC, and 8 MiB no faster than 4 (a throwaway timing, side by side in one process).
 FORWARD_TILE_BYTES = 4 << 20
 
 # A forward whose columns would save the workers less than this many values (N·L·K·C·(1 - 1/T)
@@ -408,10 +408,6 @@ class _Plan(Shapes):
         self.weight = weight.detach()
         self._images: dict[int, tuple] = {}
 
-    def columns_times_weight(self, cols: Tensor, bias: Tensor | None, out: Tensor) -> None:
-        """out (C_out, t) = weight_kc @ cols (t, K·C)ᵀ + bias (see :func:`columns_times_weight`)."""
-        columns_times_weight(cols, self.weight, None if bias is None else bias.detach(), out)
-
     def serial_forward(self, threads: int) -> bool:
         """Whether the forward writes the columns on the calling thread (see SERIAL_COLUMN_VALUES)."""
         return threads == 1 or self.n * self.l * self.k * self.c * (1 - 1 / threads) < SERIAL_COLUMN_VALUES
@@ -468,6 +464,9 @@ class NumbaDeformConv2d(torch.autograd.Function):
         out = x.new_empty(plan.n, plan.c_out, plan.ho, plan.wo)
         out_rows = out.view(plan.n, plan.c_out, plan.l)
         tiles = iter([(b, lo, hi) for b in range(plan.n) for lo, hi in plan.tiles(plan.forward_tile)])
+        # Detached: grad mode is per thread, and on the workers it is on, so a bias that requires grad would
+        # make the product track it (as plan.weight is detached for the same reason).
+        bias = None if bias is None else bias.detach()
 
         def job(_):
             # Tiles are taken in turn (list iterators are thread-safe): no reductions, any order.
@@ -475,7 +474,7 @@ class NumbaDeformConv2d(torch.autograd.Function):
             cols_np = cols.numpy()
             for b, lo, hi in tiles:
                 _columns_kernel(table[b], *plan.geometry(b), lo, hi, plan.limits, plan.one, cols_np)
-                plan.columns_times_weight(cols[:hi - lo], bias, out_rows[b, :, lo:hi])
+                columns_times_weight(cols[:hi - lo], plan.weight, bias, out_rows[b, :, lo:hi])
 
         if parallel:
             _workers.run(job, min(_workers.threads, plan.n * plan.n_tiles(plan.forward_tile)))

@@ -44,7 +44,7 @@ def columns_times_weight(cols: Tensor, weight: Tensor, bias: Tensor | None, out:
     Formed as a convolution: the columns are a channels-last (1, C, 1, t·K) image, and a (1, K)
     kernel of stride K takes one pixel's K taps.
 
-    Why not ``torch.mm``: it is MKL's sgemm, which ran this product at 75-113 GFLOP/s where the 3x3
+    Why not ``torch.mm``: it is MKL's sgemm, which ran this product at 60-113 GFLOP/s where the 3x3
     conv it stands in for ran at 130-340 (two 2-core x86_64 VMs; benchmarks/deform_conv.py's third
     table); oneDNN's convolution ran it 1.7-2.1x faster than that on the AMD one (at 130-210
     GFLOP/s, still short of the conv's own rate). The copy transposes the (t, C_out) channels-last
