@@ -9,11 +9,13 @@ round 17's), today's without the mean event time (round 5's), without the deskew
 propagation steps, and today's with design rounds 9, 10, 13, 15, 16 and 18's additions (a deeper head, the depth
 integration in 10 and in 4 steps, the deskew's velocity from layers of its own, the event correlation feature,
 the velocity pooling) and design rounds 19 to 22's (EMA at the two deepest encoder stages only, no EMA, EMA
-aligning the depth only, the first with 4 integration steps, EMA from stage 1); and what two fast paths
+aligning the depth only, the first with 4 integration steps, EMA from stage 1); and what three fast paths
 buy: today's exported at opset 17 (deformable convs as GridSample + MatMul instead of ONNX's
-DeformConv) and today's in eager with the pure-PyTorch propagation instead of the numba kernel.
+DeformConv), today's in eager with the pure-PyTorch propagation instead of the numba kernel, and today's in
+eager with its weights (and so its activations) in NCHW instead of channels-last.
 Prints the median per model (over rounds x 3 timed calls), its ratio to v1's (whose eager row is
-untouched by either fast path: a yardstick of the machine's speed at that moment) and to today's eventdc-tiny's.
+untouched by every fast path, its weights kept in NCHW: a yardstick of the machine's speed at that
+moment) and to today's eventdc-tiny's.
 Run it on a machine with nothing else running.
 """
 
@@ -56,6 +58,7 @@ VARIANTS = {"eventdc-tiny": {}, "without the mean event time (round 5)": NO_EVEN
             "with EMA from stage 1 (round 22)": {"ema_first_stage": 1}}  # and V1: eventdc.models.eventdc.TINY_V1
 OPSET_17 = "eventdc-tiny, DCNs as GridSample (opset 17)"  # ONNX Runtime only
 TORCH_PROPAGATION = "eventdc-tiny, propagation in PyTorch (no numba)"  # eager only
+NCHW = "eventdc-tiny, NCHW weights (not channels-last)"  # eager only
 
 
 BLOCK = 4
@@ -81,10 +84,14 @@ def main(argv: list[str] | None = None) -> None:
     x = synthetic_batch(width, height)  # with K and each point's instant, which the deskew reads
     runners, params, files = {}, {}, {}
     tmp = Path(tempfile.mkdtemp())
-    for name, overrides in {V1: {**TINY_V1, **NO_DESKEW}, **VARIANTS, OPSET_17: {}, TORCH_PROPAGATION: {}}.items():
+    eager_only = (TORCH_PROPAGATION, NCHW)
+    models = {V1: {**TINY_V1, **NO_DESKEW}, **VARIANTS, OPSET_17: {}, **dict.fromkeys(eager_only, {})}
+    for name, overrides in models.items():
         model = build_model("eventdc-tiny", **overrides).eval()
+        if name in (NCHW, V1):  # (v1 as timed before EventDC's weights became channels-last)
+            model.to(memory_format=torch.contiguous_format)
         params[name] = sum(p.numel() for p in model.parameters())
-        if name != TORCH_PROPAGATION:
+        if name not in eager_only:
             path = files[name] = tmp / f"{len(files)}.onnx"
             model_to_onnx(model, x, path, **({"opset": 17} if name == OPSET_17 else {}))
             session = ort_session(path, threads=args.threads)

@@ -307,6 +307,27 @@ def test_numba_backend_large_offsets_and_batch(serial_forward, numba_calls, monk
     assert len(numba_calls) == 1
 
 
+@pytest.mark.parametrize("serial_forward", [False, True])
+def test_numba_backend_channels_last_matches_torchvision(serial_forward, numba_calls, monkeypatch):
+    """Channels-last input, offsets, mask and weight (EventDC's layout): the table is a row copy and the
+    output is written channels-last, with the values and gradients of torchvision's NCHW call."""
+    import eventdc.ops.deform_conv_numba as numba_path
+
+    monkeypatch.setattr(numba_path, "SERIAL_COLUMN_VALUES", 1 << 62 if serial_forward else 0)
+    monkeypatch.setattr(numba_path, "FORWARD_TILE_BYTES", 4096)  # several tiles per image
+    gen = torch.Generator().manual_seed(9)
+    x = torch.randn(2, 24, 11, 13, generator=gen)
+    offset, mask = 3 * torch.randn(2, 18, 11, 13, generator=gen), torch.rand(2, 9, 11, 13, generator=gen)
+    weight, bias = torch.randn(16, 24, 3, 3, generator=gen), torch.randn(16, generator=gen)
+    tensors, kwargs = (x, offset, weight, bias, mask), dict(stride=1, padding=1, dilation=1)
+    ref = _outputs_and_grads(torchvision.ops.deform_conv2d, tensors, kwargs)
+    last = [t.contiguous(memory_format=torch.channels_last) if t.dim() == 4 else t for t in tensors]
+    ours = _outputs_and_grads(_numba, last, kwargs)
+    assert ours[0].is_contiguous(memory_format=torch.channels_last)
+    _assert_close_relative(ours, ref, 1e-5)
+    assert len(numba_calls) == 1
+
+
 @pytest.mark.parametrize("keep_scratch", [True, False])
 def test_numba_backend_reuses_scratch_buffers_across_shapes(keep_scratch, numba_calls, monkeypatch):
     """Scratch buffers (table, gradient tables, columns) outlive a call: a larger case, then a
@@ -369,16 +390,20 @@ def test_numba_backend_thread_counts_agree(threads, serial_forward, numba_calls,
     assert numba_calls
 
 
+@pytest.mark.parametrize("layout", ["strided", "channels_last"])
 @pytest.mark.parametrize("parallel", [False, True])
-def test_numba_table_is_the_zero_bordered_channels_last_input(parallel):
-    """The kernels' table (N, H+2, W+2, C) from a non-contiguous input, on the calling thread and
-    split among the workers, against numpy's transpose and pad."""
+def test_numba_table_is_the_zero_bordered_channels_last_input(parallel, layout):
+    """The kernels' table (N, H+2, W+2, C) from a non-contiguous input (the numba kernel's transpose) and
+    from a channels-last one (a row copy), on the calling thread and split among the workers, against
+    numpy's transpose and pad."""
     import numpy as np
 
     import eventdc.ops.deform_conv_numba as numba_path
 
     gen = torch.Generator().manual_seed(3)
     x = torch.randn(2, 13, 18, 20, generator=gen)[:, :, :, ::2]  # strided: 2×13×18×10 (two row ranges)
+    if layout == "channels_last":
+        x = x.contiguous(memory_format=torch.channels_last)
     offset, weight = torch.zeros(2, 18, 18, 10), torch.zeros(4, 13, 3, 3)
     plan = numba_path._Plan(x, offset, None, weight, (1, 1), (1, 1), (1, 1))
     previous = torch.get_num_threads()

@@ -189,6 +189,31 @@ def test_seeded_forward_is_deterministic():
     assert torch.equal(outs[0], outs[1])
 
 
+def test_channels_last_weights_change_no_value():
+    """EventDC keeps its conv weights channels-last (oneDNN's fast layout on a CPU) and its inputs follow
+    them: its prediction and gradients equal those of the same weights and inputs in NCHW, to float rounding."""
+    import copy
+
+    torch.manual_seed(0)
+    model = build_model("eventdc-tiny")
+    convs = [p for p in model.parameters() if p.dim() == 4]
+    assert convs and all(p.is_contiguous(memory_format=torch.channels_last) for p in convs)
+    plain = copy.deepcopy(model).to(memory_format=torch.contiguous_format)
+    assert not all(p.is_contiguous(memory_format=torch.channels_last) for p in plain.parameters() if p.dim() == 4)
+    assert (model.memory_format, plain.memory_format) == (torch.channels_last, torch.contiguous_format)
+    sample = _sample(64, 96, batch=2, seed=3)
+    results = []
+    for net in (model, plain):
+        pred = net(sample)["pred"]
+        grads = torch.autograd.grad((pred * sample["gt"]).mean(), list(net.parameters()))
+        results.append((pred.detach(), grads))
+    (pred, grads), (pred_plain, grads_plain) = results
+    assert torch.allclose(pred, pred_plain, rtol=1e-5, atol=1e-5)
+    for (name, _), g, g_plain in zip(model.named_parameters(), grads, grads_plain):
+        scale = g_plain.abs().max().clamp_min(1e-12)
+        assert float((g - g_plain).abs().max() / scale) <= 1e-4, name
+
+
 def test_no_points_and_no_events_give_finite_depth():
     model = build_model("eventdc-tiny").eval()
     sample = _sample(32, 64)

@@ -22,6 +22,7 @@ from eventdc.models.fusion import EMA, LDF
 from eventdc.models.heads import GuideStem, ResidualHead, fill_inputs
 from eventdc.models.propagation import FILL_LEVELS, FILLS, fill_level
 from eventdc.models.registry import register_model
+from eventdc.ops.dispatch import tracing
 
 BACKBONES = ("resnet", "effb0")
 EVENT_FUSIONS = ("modulate", "early")
@@ -254,11 +255,24 @@ class EventDC(nn.Module):
             self.to_full = nn.ModuleList(_upsample(chans[0], chans[0], norm, 2) for _ in range(n_up))
             self.head = nn.Sequential(*(BasicBlock(chans[0], chans[0], 1, norm) for _ in range(cfg.head_blocks)),
                                       nn.Conv2d(chans[0], 1, 3, padding=1))
+        # Channels-last weights make every conv's output channels-last (PyTorch follows the weight), so
+        # oneDNN runs its NHWC kernels instead of reordering each NCHW input and output: eventdc-tiny's eager
+        # forward 1.11-1.15x faster at 320x256 on a 2-core CPU (BENCHMARKS.md, "Channels-last weights").
+        # The same sums; model.to(memory_format=torch.contiguous_format) undoes it, and the inputs follow.
+        self.to(memory_format=torch.channels_last)
 
     @property
     def resolved_options(self) -> dict:
         """Every option of the config (build_model records them, so a checkpoint outlives preset changes)."""
         return dataclasses.asdict(self.config)
+
+    @property
+    def memory_format(self) -> torch.memory_format:
+        """The conv weights' layout (channels-last unless ``model.to(memory_format=...)`` changed it)."""
+        # The first weight whose two layouts differ (a 1x1 kernel's or a single channel's do not).
+        weight = next(p for p in self.parameters() if p.dim() == 4 and p.shape[1] > 1 and p.shape[2] * p.shape[3] > 1)
+        last = weight.is_contiguous(memory_format=torch.channels_last)
+        return torch.channels_last if last else torch.contiguous_format
 
     def _check(self, sample: dict) -> tuple[Tensor, Tensor, Tensor | None]:
         needed = ("rgb", "sparse") + (("events",) if self.config.use_events else ()) + (
@@ -287,6 +301,10 @@ class EventDC(nn.Module):
         if h % multiple or w % multiple:
             raise EventDCError(f"EventDC needs H and W to be multiples of {multiple}, got {h}x{w}; pad the input "
                                f"(eventdc.infer pads and crops back automatically)")
+        if not tracing():  # in the weights' layout, so the stems' convs read their input as is
+            layout = self.memory_format
+            rgb = rgb.contiguous(memory_format=layout)
+            events = None if events is None else events.contiguous(memory_format=layout)
         return rgb, sparse, events
 
     def forward(self, sample: dict) -> dict:

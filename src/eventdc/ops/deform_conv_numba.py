@@ -418,7 +418,11 @@ class _Plan(Shapes):
         table = _scratch.get("table", (self.n, self.h + 2, self.w + 2, self.c), x.dtype)
         for border in (table[:, 0], table[:, -1], table[:, :, 0], table[:, :, -1]):
             border.zero_()
-        source, table_np = x.detach().contiguous().numpy(), table.numpy()
+        table_np = table.numpy()
+        if x.is_contiguous(memory_format=torch.channels_last):  # already the table's layout: a row copy
+            table[:, 1:-1, 1:-1].copy_(x.detach().permute(0, 2, 3, 1))
+            return table_np
+        source = x.detach().contiguous().numpy()
         if parallel:
             _by_rows(self.h, lambda lo, hi: _channels_last_rows(source, table_np, lo, hi))
         else:
@@ -461,8 +465,11 @@ class NumbaDeformConv2d(torch.autograd.Function):
         """``parallel``: the worker threads take whole tiles (inside ``_workers.active()``); else this
         thread writes every tile's columns and torch's own threads run the products with the weights."""
         table = plan.table(x, parallel)
-        out = x.new_empty(plan.n, plan.c_out, plan.ho, plan.wo)
-        out_rows = out.view(plan.n, plan.c_out, plan.l)
+        if x.is_contiguous(memory_format=torch.channels_last):  # then so is the output: no transposing copy
+            out = x.new_empty(plan.n, plan.ho, plan.wo, plan.c_out).permute(0, 3, 1, 2)
+        else:
+            out = x.new_empty(plan.n, plan.c_out, plan.ho, plan.wo)
+        out_rows = out.flatten(2)  # (N, C_out, L), a view in either layout
         tiles = iter([(b, lo, hi) for b in range(plan.n) for lo, hi in plan.tiles(plan.forward_tile)])
         # Detached: grad mode is per thread, and on the workers it is on, so a bias that requires grad would
         # make the product track it (as plan.weight is detached for the same reason).
