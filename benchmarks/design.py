@@ -9,7 +9,7 @@ design.
                                             # the larger design split (80 val sequences of seed 3)
     python benchmarks/design.py train --only eventdc-tiny-gate eventdc-tiny-sweep [--seed 0] [--jobs 2]
     python benchmarks/design.py report      # -> runs/design/report.md
-    python benchmarks/design.py report --rounds-only   # rounds 6 to 25's tables alone -> runs/design/rounds.md
+    python benchmarks/design.py report --rounds-only   # rounds 6 to 26's tables alone -> runs/design/rounds.md
 
 Runs are configs/design/NAME.yaml at a seed: ``runs/design/NAME`` (seed 0) or ``NAME.seedS``. The
 report's tables: the val RMSE of every design run beside cpu-bench's eventdc-tiny before round 3, its
@@ -22,9 +22,9 @@ the motion-fill models find the moving objects; round 4: that probability's AUC 
 and without blur, by class of road user on scenes where some stand still, and the window oracle
 (what choosing the motion fill's window per pixel or per object would be worth); round 5: round 3's shipped
 eventdc-tiny and its twin by lighting and with the LiDAR deskewed by the engine's ground truth (the
-deskew oracle), a night-only pilot, and the learned deskew (``deskew_max_px``); rounds 6 to 22 and 25: the candidates
-against round 5's preset (rounds 18 to 22: against round 17's, the preset since; round 25: against round 17's
-config retrained on that round's machine), by a rule fixed before each
+deskew oracle), a night-only pilot, and the learned deskew (``deskew_max_px``); rounds 6 to 22, 25 and 26: the
+candidates against round 5's preset (rounds 18 to 22: against round 17's, the preset since; rounds 25 and 26:
+against round 17's config retrained on round 25's machine and code), by a rule fixed before each
 round, on the val split and on the larger design split; round 19's probe of the moving objects' top rows;
 rounds 14 to 17's probe there: each deskew model with its points moved by zero, its learned and the engine's
 exact displacement, and each model's events' share against its twin; rounds 23 and 24 there: a weight average
@@ -689,7 +689,9 @@ CANDIDATES = {"eventdc-tiny-deskew-rays-mean-fill": 6, "eventdc-tiny-deskew-rays
               "eventdc-tiny-deskew-rays-event-time-pool": 18, "eventdc-tiny-deskew-rays-event-time-ema2": 19,
               "eventdc-tiny-deskew-rays-event-time-no-ema": 19, "eventdc-tiny-deskew-rays-event-time-ema-depth": 20,
               "eventdc-tiny-deskew-rays-event-time-ema2-integrate4": 21, "eventdc-tiny-deskew-rays-event-time-ema1": 22,
-              "eventdc-tiny-deskew-rays-event-time-integrate4": 25}
+              "eventdc-tiny-deskew-rays-event-time-integrate4": 25,
+              "eventdc-tiny-deskew-rays-event-time-integrate4-w03": 26}
+LAST_ROUND = max(CANDIDATES.values())
 JUDGED = ("lidar_fov", "lidar_fov_dynamic", "dynamic")
 # Rounds whose candidates are for the latency: judged by non-inferiority (at most 1 % worse on each judged
 # region), their cost by benchmarks/tiny_head_cost.py.
@@ -1214,7 +1216,9 @@ def _probe_lines() -> list[str]:
 
 
 # The references on the larger design split: round 5's preset retrained (rounds 6 to 17), round 17 (rounds 18 to
-# 24, on the machine of those rounds), round 17 retrained on round 25's machine and code (round 25).
+# 24, on the machine of those rounds), round 17 retrained on round 25's machine and code (rounds 25 and 26; round
+# 26's candidate was trained at that code's commit, a06910e, so that the channels-last weights' float rounding stays
+# out of the comparison).
 VAL3_PRESETS = {"the rerun": RERUN_RUNS, "round 17": ROUND17_RUNS, "round 17's rerun": ROUND17_RERUN_RUNS}
 VAL3_FIRST_ROUNDS = {"round 17": 18, "round 17's rerun": 25}
 VAL3_LAST_ROUNDS = {"the rerun": 24, "round 17": 24}
@@ -1226,7 +1230,7 @@ def _val3_presets() -> dict[str, tuple[str, str]]:
 
 
 def _val3_rows(references: dict[str, tuple[str, str]]) -> list[str]:
-    """Rounds 6 to 25 on the larger design split against each scored reference (``_val3_presets()``), then
+    """Rounds 6 to LAST_ROUND on the larger design split against each scored reference (``_val3_presets()``), then
     OGNI-DC's seeds and the shipped models against the rerun's two-seed mean."""
     if "the rerun" not in references:
         return []
@@ -1304,12 +1308,14 @@ def _anatomy(method, items) -> dict:
 
 
 def _rounds_lines() -> list[str]:
-    """The rounds 6 to 25 tables: the candidates against round 5's references on the val split, then on val3."""
+    """The rounds 6 to LAST_ROUND tables: the candidates against round 5's references on the val split, then on
+    val3."""
     against = lambda label: f" against {label} (" + " / ".join(JUDGED) + ") | rule"
     references = {"the 2026-12-17 runs": PRESET_RUNS, "the rerun": RERUN_RUNS}
-    lines = ["", "Rounds 6 to 25: candidates (one change each; round 11 is rounds 9 and 10 together, round 15 is "
-             "round 14 with one more, rounds 18 to 20 and 22 are round 17 with one change, round 21 is round 19's "
-             "first with round 13's, round 25 is round 17 with round 13's) against round 5's preset, val RMSE in mm "
+    lines = ["", f"Rounds 6 to {LAST_ROUND}: candidates (one change each; round 11 is rounds 9 and 10 together, round "
+             "15 is round 14 with one more, rounds 18 to 20 and 22 are round 17 with one change, round 21 is round 19's "
+             "first with round 13's, round 25 is round 17 with round 13's, round 26 is round 25 with round 6's "
+             "lighter deskew loss) against round 5's preset, val RMSE in mm "
              "of seeds 0 / 1 (2000 steps) and the change of their mean against the preset's "
              "two runs: those of 2026-12-17 (the rule's reference when rounds 6 to 11 were judged) and the rerun of "
              "the same config and seeds on the candidates' code (2026-12-23). The rule: adopt if (a) better on "
@@ -1320,11 +1326,11 @@ def _rounds_lines() -> list[str]:
     val3_references = _val3_presets()
     val3 = _val3_rows(val3_references)
     if val3:
-        lines += ["", f"Rounds 6 to 25 on the larger design split ({VAL3_DATA.name}: `python benchmarks/design.py data`, "
+        lines += ["", f"Rounds 6 to {LAST_ROUND} on the larger design split ({VAL3_DATA.name}: `python benchmarks/design.py data`, "
                   f"80 sequences x 10 frames of seed 3, all val; GT to 80 m, final weights): RMSE in mm of each "
                   f"seed, the mean's change against the rerun preset's (the reference of rounds 6 to 17), round "
                   f"17's (the preset since 2026-12-24, the reference of rounds 18 to 22) and round 17's rerun (its "
-                  f"config again on round 25's machine, a 2-core AMD EPYC, and code: round 25's reference), and the "
+                  f"config again on round 25's machine, a 2-core AMD EPYC, and code: rounds 25 and 26's reference), and the "
                   f"same rule (rounds 19, 20 "
                   f"and 22, for the latency: at most 1 % worse on each of the three); the last rows, "
                   f"each a single run, against the rerun preset's two-seed mean.", "",
@@ -1350,7 +1356,7 @@ def cmd_report(args) -> None:
     torch.set_num_threads(1)
     stamp = f"{cpu_name()}, {datetime.date.today().isoformat()}"
     if args.rounds_only:  # the rounds' tables alone, without the diagnoses of new runs
-        text = "\n".join([f"Design rounds 6 to 25: `python benchmarks/design.py report --rounds-only`, {stamp}.",
+        text = "\n".join([f"Design rounds 6 to {LAST_ROUND}: `python benchmarks/design.py report --rounds-only`, {stamp}.",
                           *_rounds_lines()]) + "\n"
         write_text(RUNS / "rounds.md", text)
         print(text)
