@@ -27,6 +27,10 @@ A third table splits the numba forward as its serial schedule runs it (:func:`fo
 channels-last table (the numba kernel, and torch's permuted ``copy_`` it replaced, side by side), the
 im2col columns, and their product with the weights, both as the backend runs it (oneDNN's convolution
 of the columns) and as ``torch.mm`` (MKL's sgemm, which it replaced), with GFLOP/s, next to the conv.
+
+A fourth table times the numba backward's two products per tile on one thread, as each of its workers
+runs them (:func:`backward_products`): through oneDNN's matmul, as the backend forms them, and as the
+``torch.mm`` / ``addmm_`` they replaced, with GFLOP/s.
 """
 
 from __future__ import annotations
@@ -172,6 +176,47 @@ def forward_parts(shape: tuple[int, int, int, int], repeats: int) -> dict[str, f
     return {name: statistics.median(times) for name, times in samples.items()}
 
 
+def backward_products(shape: tuple[int, int, int, int], repeats: int) -> dict[str, float]:
+    """The numba backward's two products per tile, over every tile of one image, on one thread (as each
+    worker runs them), median ms of ``repeats`` round-robin rounds: the columns' gradient
+    (output gradientᵀ times the weights) and the weight gradient (output gradient times the columns),
+    each through :func:`eventdc.ops.deform_conv_tiled.matmul` (oneDNN's matmul) and as ``torch.mm`` /
+    ``addmm_`` (MKL's sgemm, which it replaced)."""
+    from eventdc.ops import deform_conv_numba as kernels
+    from eventdc.ops.deform_conv_tiled import matmul
+
+    n, c, h, w = shape
+    gen = torch.Generator().manual_seed(0)
+    x, weight = torch.randn(n, c, h, w, generator=gen), torch.randn(c, c, 3, 3, generator=gen) * 0.05
+    offset = torch.randn(n, 18, h, w, generator=gen)
+    plan = kernels._Plan(x, offset, None, weight, (1, 1), (1, 1), (1, 1))
+    grad_rows = torch.randn(c, plan.l, generator=gen)
+    cols = torch.randn(plan.tile, plan.k * plan.c, generator=gen)
+    grad_cols = torch.empty_like(cols)
+    grad_weight = torch.zeros_like(plan.weight_kc)
+    tiles = list(plan.tiles(plan.tile))
+
+    def each_tile(product):
+        return lambda: [product(grad_rows[:, lo:hi], hi - lo) for lo, hi in tiles]
+
+    parts = {"cols oneDNN": each_tile(lambda g, t: matmul(g.t(), plan.weight_kc)),
+             "cols mm": each_tile(lambda g, t: torch.mm(g.t(), plan.weight_kc, out=grad_cols[:t])),
+             "weight oneDNN": each_tile(lambda g, t: grad_weight.add_(matmul(g, cols[:t]))),
+             "weight mm": each_tile(lambda g, t: grad_weight.addmm_(g, cols[:t]))}
+    samples: dict[str, list[float]] = {name: [] for name in parts}
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    try:
+        for round_index in range(repeats + 1):
+            for name, fn in parts.items():
+                elapsed = _once(fn)
+                if round_index:
+                    samples[name].append(elapsed)
+    finally:
+        torch.set_num_threads(threads)
+    return {name: statistics.median(times) for name, times in samples.items()}
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--repeats", type=int, default=5)
@@ -217,6 +262,17 @@ def main() -> None:
               f"{r['torch copy_'] / r['table']:.1f}x | {r['columns']:.1f} | {r['product']:.1f} | "
               f"{flop / r['product'] / 1e6:.0f} | {r['matmul']:.1f} | {flop / r['matmul'] / 1e6:.0f} | "
               f"{r['matmul'] / r['product']:.1f}x | {conv_ms[shape][0]:.1f} |")
+    print("\n| N,C,H,W | column gradient ms (oneDNN) | GFLOP/s | (torch.mm) | GFLOP/s | mm/oneDNN | weight gradient ms "
+          "(oneDNN) | GFLOP/s | (addmm_) | GFLOP/s | addmm_/oneDNN |")
+    print("|---" * 11 + "|")
+    for shape in SHAPES:
+        r, pixels = backward_products(shape, args.repeats), shape[2] * shape[3]  # one image
+        flop = traffic(shape, args.threads)["flops"] * pixels
+        cells = []
+        for ours, theirs in (("cols oneDNN", "cols mm"), ("weight oneDNN", "weight mm")):
+            cells += [f"{r[ours]:.1f}", f"{flop / r[ours] / 1e6:.0f}", f"{r[theirs]:.1f}",
+                      f"{flop / r[theirs] / 1e6:.0f}", f"{r[theirs] / r[ours]:.1f}x"]
+        print(f"| {','.join(map(str, shape))} | " + " | ".join(cells) + " |", flush=True)
 
 
 if __name__ == "__main__":

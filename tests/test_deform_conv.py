@@ -558,3 +558,25 @@ def test_columns_times_weight_is_the_tap_major_matmul(dtype):
     assert out[:, :2].isnan().all() and out[:, 2 + t:].isnan().all()  # nothing outside the tile written
     tiled.columns_times_weight(cols, weight, None, out[:, :t])
     torch.testing.assert_close(out[:, :t], expected - bias[:, None], rtol=1e-5, atol=1e-5)
+
+
+@pytest.mark.parametrize("dtype", [torch.float32, torch.float64])
+def test_matmul_is_the_plain_product(dtype):
+    # The backward's two products per tile, with their operands' layouts: a tile of the output gradient's
+    # rows (strided), transposed, times the weights; and that tile times the columns. float32 goes through
+    # oneDNN where torch has it (so a torch build that drops the op still passes, on torch.mm), float64 is
+    # torch.mm itself.
+    gen = torch.Generator().manual_seed(4)
+    c_out, kc, length, lo, hi = 24, 9 * 16, 300, 40, 177
+    grad_rows = torch.randn(c_out, length, generator=gen, dtype=dtype)
+    weight_kc = torch.randn(c_out, kc, generator=gen, dtype=dtype)
+    cols = torch.randn(hi - lo, kc, generator=gen, dtype=dtype)
+    g_out = grad_rows[:, lo:hi]
+    for a, b in ((g_out.t(), weight_kc), (g_out, cols)):
+        ours, expected = tiled.matmul(a, b), a.double() @ b.double()
+        assert ours.dtype == dtype and ours.shape == expected.shape and ours.is_contiguous()
+        torch.testing.assert_close(ours.double(), expected, rtol=1e-5, atol=1e-5)
+        if dtype == torch.float64:
+            assert torch.equal(ours, torch.mm(a, b))
+    if torch.backends.mkldnn.is_available():
+        assert tiled._LINEAR is not None, "this torch has oneDNN but not its linear op: the fast path is untested"

@@ -48,7 +48,7 @@ import torch
 from torch import Tensor
 from torch.autograd.function import once_differentiable
 
-from eventdc.ops.deform_conv_tiled import Shapes, columns_times_weight
+from eventdc.ops.deform_conv_tiled import Shapes, columns_times_weight, matmul
 
 # Bytes of im2col columns per tile: the tile's columns, its grad_cols and a core's share of the
 # input stay in L2 (1-2 MiB per core on the machines measured) while the matmuls read them.
@@ -518,7 +518,6 @@ class NumbaDeformConv2d(torch.autograd.Function):
         def job(worker: int, b: int):
             # Tiles worker, worker + workers, ... of image b: a fixed split, so that the per-worker
             # sums (input and weight gradients) and hence the result do not depend on timing.
-            grad_cols = _scratch.get("grad_cols", (plan.tile, kc), x.dtype)
             cols = _scratch.get("cols", (plan.tile, kc), x.dtype)  # written even when grad_weight is not needed
             grad_table = grad_tables[worker]
             if need_x:
@@ -528,12 +527,12 @@ class NumbaDeformConv2d(torch.autograd.Function):
             g_mask = grad_mask_np[b if need_mask else 0]
             for lo, hi in list(plan.tiles(plan.tile))[worker::workers]:
                 g_out = grad_rows[b, :, lo:hi]
-                torch.mm(g_out.t(), plan.weight_kc, out=grad_cols[:hi - lo])
+                grad_cols = matmul(g_out.t(), plan.weight_kc)  # (tile, K·C)
                 _tile_kernel(table[b], *plan.geometry(b), lo, hi, plan.limits, plan.one,
                              grad_cols.numpy(), cols.numpy(), grad_table.numpy(), need_x,
                              g_offset, need_offset, g_mask, need_mask)
                 if need_weight:
-                    grad_weight_kc.addmm_(g_out, cols[:hi - lo])
+                    grad_weight_kc += matmul(g_out, cols[:hi - lo])
             return grad_weight_kc
 
         grad_tables = _scratch.get("grad_tables", (workers, *table.shape[1:]) if need_x else (workers, 1, 1, 1),

@@ -56,6 +56,30 @@ def columns_times_weight(cols: Tensor, weight: Tensor, bias: Tensor | None, out:
     out.copy_(result[0, :, 0])
 
 
+def _onednn_linear():
+    """torch's own ``mkldnn::_linear_pointwise`` (oneDNN's matmul; the kernel torch.compile's CPU backend
+    calls for a linear layer), or None where this torch build lacks it."""
+    try:
+        return torch.ops.mkldnn._linear_pointwise.default
+    except (AttributeError, RuntimeError):
+        return None
+
+
+_LINEAR = _onednn_linear()
+
+
+def matmul(a: Tensor, b: Tensor) -> Tensor:
+    """``a @ b`` (2-D), through oneDNN's matmul for CPU float32 where torch has it, else ``torch.mm``.
+
+    Why: ``torch.mm`` is MKL's sgemm, which on the AMD VM ran the deform conv backward's two products
+    per tile at 75-94 GFLOP/s on one thread, against oneDNN's 79-185, 1.1-2.0x slower
+    (benchmarks/deform_conv.py's fourth table; BENCHMARKS.md, "The backward's products through oneDNN's
+    matmul"). Sums in another order: equal to ``torch.mm`` to float rounding."""
+    if _LINEAR is not None and a.dtype == torch.float32 and a.device.type == "cpu" and b.dtype == torch.float32:
+        return _LINEAR(a, b.t(), None, "none", [], "")
+    return torch.mm(a, b)
+
+
 class Shapes:
     """The sizes of one deformable conv: input N, C, H, W; C_out and K taps (kh, kw); output Ho, Wo
     and L = Ho·Wo pixels; G offset groups."""
@@ -172,8 +196,8 @@ class TiledDeformConv2d(torch.autograd.Function):
                 g_out = grad_rows[b, lo:hi]
                 if need_weight:
                     cols = F.embedding_bag(index, table[b], mode="sum", per_sample_weights=weights)
-                    grad_weight_kc.addmm_(g_out.t(), cols.view(hi - lo, -1))
-                grad_cols = (g_out @ weight_kc).view(-1, plan.cg)  # (R, C/G)
+                    grad_weight_kc += matmul(g_out.t(), cols.view(hi - lo, -1))
+                grad_cols = matmul(g_out, weight_kc).view(-1, plan.cg)  # (R, C/G)
                 if need_x:
                     spread = torch.empty(grad_cols.shape[0], 4, plan.cg, dtype=x.dtype, device=x.device)
                     for j in range(4):
