@@ -8,6 +8,8 @@
     python benchmarks/cpu_bench.py report            # tables (+ latency) -> runs/cpu-bench/report.md
     python benchmarks/cpu_bench.py figure            # moving objects panel -> docs/img/cpu_bench_dynamic.png
     python benchmarks/cpu_bench.py ship              # eventdc-tiny, its no-events twin, the best baselines
+    python benchmarks/cpu_bench.py paired --a eventdc-tiny --b ognidc-cpu.steps8000   # a change, with its
+                                                     # 95 % interval over the test sets' sequences
 
 A run is a method at a budget: ``--steps`` (default: the protocol's) and ``--seed`` (default 0) name
 its folder, ``runs/cpu-bench/METHOD[.stepsN][.seedS]``. Methods are scored with their final
@@ -541,6 +543,86 @@ def cmd_ship(args) -> None:
         subprocess.run(cmd, cwd=ROOT, check=True)
 
 
+def paired_bootstrap(a: dict[str, list[float]], b: dict[str, list[float]], draws: int = 2000,
+                     seed: int = 0) -> tuple[float, float, float]:
+    """``mean(a) / mean(b) - 1`` of two methods' per-image values over the same images, grouped by
+    sequence (``{sequence: [value per image]}``, NaN where an image lacks the region), and its 95 %
+    interval from a bootstrap that resamples whole sequences (a sequence's frames are not independent)."""
+    import numpy as np
+
+    sequences = sorted(a)
+    if sorted(b) != sequences or any(len(a[s]) != len(b[s]) for s in sequences):
+        raise ValueError("paired_bootstrap needs both methods' values on the same images")
+    values_a = [np.asarray(a[s], float) for s in sequences]
+    values_b = [np.asarray(b[s], float) for s in sequences]
+
+    def change(picks) -> float:
+        return float(np.nanmean(np.concatenate([values_a[i] for i in picks]))
+                     / np.nanmean(np.concatenate([values_b[i] for i in picks])) - 1)
+
+    rng = np.random.default_rng(seed)
+    draws_ = [change(rng.integers(0, len(sequences), len(sequences))) for _ in range(draws)]
+    low, high = np.nanpercentile(draws_, [2.5, 97.5])
+    return change(range(len(sequences))), float(low), float(high)
+
+
+def _per_image_rmse(name: str, test_set: str, regions: tuple[str, ...]) -> dict[str, dict[str, list[float]]]:
+    """``{region: {sequence: [RMSE in mm per image]}}`` of a run (``runs/cpu-bench/RUN``), a shipped model
+    (``eventdc pretrained list``) or a non-learned method on ``test_set``'s test split, GT to 80 m: the
+    per-image values whose mean ``eventdc eval --max-depth 80`` prints."""
+    import numpy as np
+    import torch
+
+    from eventdc.metrics import MetricAccumulator
+    from eventdc.runtime.batch import predict
+    from eventdc.runtime.data import build_eval_dataset, make_loader
+    from eventdc.runtime.scoring import _motion_is_real, load_method, quantize_depth
+
+    if name in NON_LEARNED:
+        method = load_method(model=name)
+    else:
+        method = load_method(checkpoint=str(checkpoint_of(name)) if (RUNS / name).is_dir() else name)
+    dataset = build_eval_dataset(str(DATA[test_set]), "test", method.data_config)
+    out: dict[str, dict[str, list[float]]] = {r: {} for r in regions}
+    method.model.eval()
+    for batch in make_loader(dataset, 4):
+        pred = predict(method.model, batch).numpy()
+        for i in range(len(pred)):
+            sequence, index = batch["meta"]["sequence"][i], int(batch["meta"]["index"][i])
+            motion = batch["motion"][i, 0].numpy() > 0 if _motion_is_real(dataset, sequence, index) else None
+            metrics = MetricAccumulator(max_depth=CAPS["80m"]).add(
+                quantize_depth(pred[i, 0]), batch["gt"][i, 0].numpy(), motion,
+                quantize_depth(batch["sparse"][i, 0].numpy()))
+            for r in regions:
+                out[r].setdefault(sequence, []).append(metrics[r]["rmse_mm"] if metrics.get(r) else np.nan)
+    return out
+
+
+def cmd_paired(args) -> None:
+    """How sure a comparison of two methods is: the change of ``--a``'s mean RMSE against ``--b``'s on each
+    test set and region, with a 95 % interval from resampling the test set's sequences."""
+    import numpy as np
+    import torch
+
+    from eventdc.runtime.device import cpu_name
+
+    torch.set_num_threads(args.threads)
+    print(f"`python benchmarks/cpu_bench.py paired --a {args.a} --b {args.b} --sets {' '.join(args.sets)}`, "
+          f"{cpu_name()}, {datetime.datetime.now(datetime.timezone.utc):%Y-%m-%d %H:%M} UTC; RMSE in mm, GT to 80 m, "
+          f"{args.draws} bootstrap draws of whole sequences\n")
+    print(f"| test set | region | {args.a} | {args.b} | change | 95 % interval |\n|---|---|---|---|---|---|")
+    for test_set in args.sets:
+        a, b = (_per_image_rmse(name, test_set, PAIRED_REGIONS) for name in (args.a, args.b))
+        for r in PAIRED_REGIONS:
+            change, low, high = paired_bootstrap(a[r], b[r], args.draws)
+            mean = [np.nanmean([v for values in x[r].values() for v in values]) for x in (a, b)]
+            print(f"| {test_set} | {r} | {mean[0]:.0f} | {mean[1]:.0f} | {change * 100:+.1f} % | "
+                  f"{low * 100:+.1f} to {high * 100:+.1f} % |", flush=True)
+
+
+PAIRED_REGIONS = ("lidar_fov", "lidar_fov_dynamic", "dynamic")
+
+
 def main(argv: list[str] | None = None) -> None:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = p.add_subparsers(dest="command", required=True)
@@ -568,9 +650,16 @@ def main(argv: list[str] | None = None) -> None:
                    "learned baseline and the best non-learned method on the blur test set")
     f.add_argument("--rows", type=int, default=3)
     f.add_argument("--out", default=str(ROOT / "docs" / "img" / "cpu_bench_dynamic.png"))
+    q = sub.add_parser("paired", help="two methods' RMSE change on each test set, with a 95 %% interval over "
+                       "its sequences (a paired bootstrap)")
+    q.add_argument("--a", required=True, help="a run (runs/cpu-bench/RUN), a shipped model or a non-learned method")
+    q.add_argument("--b", required=True, help="the same, to compare against")
+    q.add_argument("--sets", nargs="+", choices=list(DATA), default=["blur", "fresh-13"])
+    q.add_argument("--draws", type=_positive, default=2000)
+    q.add_argument("--threads", type=int, default=2)
     args = p.parse_args(argv)
     commands = {"data": cmd_data, "train": cmd_train, "eval": cmd_eval, "eval-worker": cmd_eval_worker,
-                "report": cmd_report, "figure": cmd_figure, "ship": cmd_ship}
+                "report": cmd_report, "figure": cmd_figure, "ship": cmd_ship, "paired": cmd_paired}
     commands[args.command](args)
 
 

@@ -151,3 +151,42 @@ def test_every_test_set_has_a_command_a_title_and_the_fresh_ones_unused_seeds(cp
     assert fresh and len(fresh) == len(set(fresh)) and not used & set(fresh)
     assert all(cpu_bench.SYNTH[name][cpu_bench.SYNTH[name].index("--val-sequences") + 1] == "0"
                for name in cpu_bench.SYNTH if name.startswith("fresh"))  # test sequences only
+
+
+def test_paired_bootstrap_closed_forms(cpu_bench):
+    a = {"s0": [1.0, 2.0], "s1": [3.0, float("nan")], "s2": [4.0, 6.0]}
+    assert cpu_bench.paired_bootstrap(a, a, draws=200) == (0.0, 0.0, 0.0)
+    # b twice a on every image: a change of exactly -50 % whatever sequences a draw picks
+    doubled = {s: [2 * v for v in values] for s, values in a.items()}
+    change, low, high = cpu_bench.paired_bootstrap(a, doubled, draws=200)
+    assert change == pytest.approx(-0.5) and low == pytest.approx(-0.5) and high == pytest.approx(-0.5)
+    # the point estimate is the ratio of the means over images (NaN skipped): 16 / 5 against 3 on every image
+    flat = {s: [3.0] * len(values) for s, values in a.items()}
+    change, low, high = cpu_bench.paired_bootstrap(a, flat, draws=500)
+    assert change == pytest.approx(16 / 5 / 3 - 1)
+    assert low < change < high  # the sequences differ, so the draws do
+    with pytest.raises(ValueError, match="same images"):
+        cpu_bench.paired_bootstrap(a, {"s0": [1.0, 2.0]})
+
+
+def test_paired_per_image_values_average_to_eventdc_eval(cpu_bench, tmp_path, monkeypatch):
+    from eventdc.runtime.scoring import evaluate_method, load_method
+
+    ckpt = tiny_checkpoint(tmp_path, model="eventdc-tiny")
+    monkeypatch.setattr(cpu_bench, "RUNS", tmp_path / "runs")
+    (tmp_path / "runs" / "eventdc-tiny.steps8000").mkdir(parents=True)
+    monkeypatch.setattr(cpu_bench, "checkpoint_of", lambda run: ckpt)
+    for name, source in (("eventdc-tiny.steps8000", {"checkpoint": str(ckpt)}), ("nearest", {"model": "nearest"})):
+        per_image = cpu_bench._per_image_rmse(name, "blur", ("lidar_fov", "all"))
+        want = evaluate_method(load_method(**source), cpu_bench.DATA["blur"], "test", progress=False, max_depth=80.0)
+        for region in ("lidar_fov", "all"):
+            values = [v for values in per_image[region].values() for v in values if v == v]
+            assert sum(values) / len(values) == pytest.approx(want[region]["rmse_mm"], rel=1e-9), (name, region)
+            assert len(values) == want[region]["num_images"]
+
+
+def test_paired_command_prints_a_row_per_set_and_region(cpu_bench, capsys):
+    cpu_bench.main(["paired", "--a", "nearest", "--b", "nearest", "--sets", "blur", "--draws", "20", "--threads", "1"])
+    rows = [line for line in capsys.readouterr().out.splitlines() if line.startswith("| blur |")]
+    assert [row.split(" | ")[1] for row in rows] == list(cpu_bench.PAIRED_REGIONS)
+    assert all(row.endswith("| +0.0 % | +0.0 to +0.0 % |") for row in rows)  # a method against itself
