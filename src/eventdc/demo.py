@@ -23,7 +23,7 @@ from tqdm import tqdm
 from eventdc.errors import EventDCError
 
 DEFAULT_SEED = 12  # a street with several moving vehicles: they cover 8.5-12 % of each frame (dynamic_fraction)
-DEFAULT_FRAMES = 24  # 2.4 s of driving: a 6-frame table ranked the methods on a few hundred moving pixels
+DEFAULT_FRAMES = 6
 PRESET = "fullsyn-cpu"
 NON_LEARNED = ("ipbasic-extrapolate", "linear", "nearest")
 
