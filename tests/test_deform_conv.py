@@ -580,3 +580,19 @@ def test_matmul_is_the_plain_product(dtype):
             assert torch.equal(ours, torch.mm(a, b))
     if torch.backends.mkldnn.is_available():
         assert tiled._LINEAR is not None, "this torch has oneDNN but not its linear op: the fast path is untested"
+
+
+def test_numba_input_gradient_reduction_is_the_summed_cropped_transpose():
+    # The per-worker input-gradient tables (P, H+2, W+2, C) summed in order, cropped and laid out as (C, H, W),
+    # over two row ranges and a width that is not a multiple of the 16-pixel block.
+    import numpy as np
+
+    import eventdc.ops.deform_conv_numba as numba_path
+
+    rng = np.random.default_rng(5)
+    parts = rng.standard_normal((3, 9 + 2, 37 + 2, 24)).astype(np.float32)
+    dst = np.full((24, 9, 37), np.nan, np.float32)
+    numba_path._channels_first_rows(parts, dst, 0, 4)
+    numba_path._channels_first_rows(parts, dst, 4, 9)
+    expected = ((parts[0] + parts[1]) + parts[2])[1:-1, 1:-1].transpose(2, 0, 1)
+    np.testing.assert_array_equal(dst, expected)

@@ -355,18 +355,24 @@ def _tile_kernel(table, offset, mask, has_mask, geometry, lo, hi, limits, one, g
 def _channels_first_rows(parts, dst, lo, hi):
     """dst[:, y, x] = sum over parts p of parts[p, y + 1, x + 1, :] for rows y in lo..hi: the
     per-worker input gradients (H+2, W+2, C), summed, cropped and permuted to (C, H, W) in one pass,
-    in blocks of 16 pixels so that the strided side stays in L1 (torch's permuted copy in this
-    direction runs ~3x slower)."""
+    in blocks of 16 pixels: first the block's sums along the channels (contiguous reads, vector
+    adds) into a small buffer, then its transpose into 16-pixel runs of each channel plane. The same
+    sums in the same order as one pixel at a time, and 1.8-4x faster than that at C = 32-64 (an ad-hoc
+    timing, 2026-12-24; torch's permuted copy in this direction is slower still)."""
     channels, width = dst.shape[0], dst.shape[2]
+    block = np.empty((16, channels), dst.dtype)
     for y in range(lo, hi):
         for x0 in range(0, width, 16):
-            x1 = min(width, x0 + 16)
+            n = min(width, x0 + 16) - x0
+            for i in range(n):
+                for c in range(channels):
+                    block[i, c] = parts[0, y + 1, x0 + i + 1, c]
+                for p in range(1, parts.shape[0]):
+                    for c in range(channels):
+                        block[i, c] += parts[p, y + 1, x0 + i + 1, c]
             for c in range(channels):
-                for x in range(x0, x1):
-                    total = parts[0, y + 1, x + 1, c]
-                    for p in range(1, parts.shape[0]):
-                        total += parts[p, y + 1, x + 1, c]
-                    dst[c, y, x] = total
+                for i in range(n):
+                    dst[c, y, x0 + i] = block[i, c]
 
 
 @numba.njit(cache=True, nogil=True)
