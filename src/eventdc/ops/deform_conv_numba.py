@@ -357,9 +357,8 @@ def _channels_first_rows(parts, dst, lo, hi):
     per-worker input gradients (H+2, W+2, C), summed, cropped and permuted to (C, H, W) in one pass,
     in blocks of 16 pixels: first the block's sums along the channels (contiguous reads, vector
     adds) into a small buffer, then its transpose into 16-pixel runs of each channel plane: the same
-    sums in the same order as one pixel at a time, and several times faster than that was at C = 64
-    (BENCHMARKS.md, "Then the input gradient's reduction in blocks"; torch's permuted copy in this
-    direction is slower still)."""
+    sums in the same order as one pixel at a time, without that loop's strided reads (BENCHMARKS.md,
+    "Then the input gradient's reduction in blocks", for the backward's time)."""
     channels, width = dst.shape[0], dst.shape[2]
     block = np.empty((16, channels), dst.dtype)
     for y in range(lo, hi):
