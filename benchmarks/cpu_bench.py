@@ -571,12 +571,10 @@ def _per_image_rmse(name: str, test_set: str, regions: tuple[str, ...]) -> dict[
     (``eventdc pretrained list``) or a non-learned method on ``test_set``'s test split, GT to 80 m: the
     per-image values whose mean ``eventdc eval --max-depth 80`` prints."""
     import numpy as np
-    import torch
 
     from eventdc.metrics import MetricAccumulator
-    from eventdc.runtime.batch import predict
-    from eventdc.runtime.data import build_eval_dataset, make_loader
-    from eventdc.runtime.scoring import _motion_is_real, load_method, quantize_depth
+    from eventdc.runtime.data import build_eval_dataset
+    from eventdc.runtime.scoring import load_method, scored_images
 
     if name in NON_LEARNED:
         method = load_method(model=name)
@@ -584,17 +582,10 @@ def _per_image_rmse(name: str, test_set: str, regions: tuple[str, ...]) -> dict[
         method = load_method(checkpoint=str(checkpoint_of(name)) if (RUNS / name).is_dir() else name)
     dataset = build_eval_dataset(str(DATA[test_set]), "test", method.data_config)
     out: dict[str, dict[str, list[float]]] = {r: {} for r in regions}
-    method.model.eval()
-    for batch in make_loader(dataset, 4):
-        pred = predict(method.model, batch).numpy()
-        for i in range(len(pred)):
-            sequence, index = batch["meta"]["sequence"][i], int(batch["meta"]["index"][i])
-            motion = batch["motion"][i, 0].numpy() > 0 if _motion_is_real(dataset, sequence, index) else None
-            metrics = MetricAccumulator(max_depth=CAPS["80m"]).add(
-                quantize_depth(pred[i, 0]), batch["gt"][i, 0].numpy(), motion,
-                quantize_depth(batch["sparse"][i, 0].numpy()))
-            for r in regions:
-                out[r].setdefault(sequence, []).append(metrics[r]["rmse_mm"] if metrics.get(r) else np.nan)
+    for image in scored_images(method.model, dataset, batch_size=4, event_channels=method.event_channels):
+        metrics = MetricAccumulator(max_depth=CAPS["80m"]).add(image.depth, image.gt, image.motion, image.sparse)
+        for r in regions:
+            out[r].setdefault(image.sequence, []).append(metrics[r]["rmse_mm"] if metrics.get(r) else np.nan)
     return out
 
 

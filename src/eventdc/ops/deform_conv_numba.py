@@ -5,8 +5,8 @@ memory passes (index arithmetic, gather, weighting, and above all PyTorch's row 
 backward). Here each of those is one numba loop over the samples of a tile of output pixels:
 - forward: ``_columns_kernel`` writes the tile's bilinear × mask im2col columns, a (tile, K·C)
   matrix, pixel by pixel; their product with the (C_out, K·C) weights (+ bias) is a convolution
-  (``deform_conv_tiled.columns_times_weight``), copied into the NCHW output;
-- backward: ``grad_cols = grad_out_tile @ W`` (matmul), then ONE ``_tile_kernel`` pass per tile
+  (``deform_conv_tiled.columns_times_weight``), copied into the output (NCHW, or channels-last like the input);
+- backward: ``grad_cols = grad_out_tile @ W`` (``deform_conv_tiled.matmul``), then ONE ``_tile_kernel`` pass per tile
   that reads the 4 corners of every sample once and from them scatters the input gradient, forms
   the offset and mask gradients (dot products of ``grad_cols`` with the corner differences) and
   recomputes the tile's columns for ``grad_weight += grad_out_tileᵀ @ cols``.

@@ -47,8 +47,8 @@ def columns_times_weight(cols: Tensor, weight: Tensor, bias: Tensor | None, out:
     Why not ``torch.mm``: it is MKL's sgemm, which ran this product at 60-113 GFLOP/s where the 3x3
     conv it stands in for ran at 130-340 (two 2-core x86_64 VMs; benchmarks/deform_conv.py's third
     table); oneDNN's convolution ran it 1.7-2.1x faster than that on the AMD one (at 130-210
-    GFLOP/s, still short of the conv's own rate). The copy transposes the (t, C_out) channels-last
-    result into the output's rows."""
+    GFLOP/s, still short of the conv's own rate). The copy puts the (t, C_out) channels-last result
+    into the output's rows (a transpose when the output is NCHW)."""
     c_out, c, kh, kw = weight.shape
     k = kh * kw
     image = cols.view(1, 1, cols.shape[0] * k, c).permute(0, 3, 1, 2)

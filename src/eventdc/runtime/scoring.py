@@ -60,8 +60,6 @@ def evaluate_at_caps(model: nn.Module, dataset, caps: dict[str, float | None], *
                      event_channels: int | None = None) -> dict[str, dict]:
     """``evaluate`` at each ``max_depth`` of ``caps`` (name -> cap in m, ``None``: no cap), from one
     inference pass: ``{name: results}``, each equal to ``evaluate(..., max_depth=cap)``."""
-    from tqdm import tqdm
-
     from eventdc.datasets.layout import frame_name
     from eventdc.io import write_depth, write_mask
 
@@ -72,30 +70,54 @@ def evaluate_at_caps(model: nn.Module, dataset, caps: dict[str, float | None], *
         raise EventDCError(f"empty selection: --max-samples must be 0 (the whole split) or more, got {max_samples}")
     # A bad range fails before any inference.
     accumulators = {name: MetricAccumulator(min_depth=min_depth, max_depth=cap) for name, cap in caps.items()}
-    subset = Subset(dataset, range(min(max_samples, len(dataset)))) if max_samples else dataset
-    loader = make_loader(subset, batch_size, num_workers)
     save_dir = Path(save_dir) if save_dir else None
+    images = scored_images(model, dataset, device=device, batch_size=batch_size, num_workers=num_workers,
+                           max_samples=max_samples, progress=progress, event_channels=event_channels)
+    for image in images:
+        for acc in accumulators.values():
+            acc.add(image.depth, image.gt, image.motion, image.sparse)
+        if save_dir is not None:
+            name = f"{image.sequence}/{frame_name(image.index)}.png"
+            write_depth(save_dir / "pred" / name, image.depth)
+            write_depth(save_dir / "gt" / name, image.gt)
+            write_depth(save_dir / "sparse" / name, image.sparse)
+            if image.motion is not None:
+                write_mask(save_dir / "motion" / name, image.motion)
+    return {name: acc.require_result(root) for name, acc in accumulators.items()}
+
+
+@dataclass
+class ScoredImage:
+    """One test image as it is scored: the prediction and sparse map as stored (``quantize_depth``), the GT,
+    and the motion mask (None where the sample has none on disk), all H×W."""
+
+    sequence: str
+    index: int
+    depth: np.ndarray
+    gt: np.ndarray
+    sparse: np.ndarray
+    motion: np.ndarray | None
+
+
+def scored_images(model: nn.Module, dataset, *, device: torch.device | str = "cpu", batch_size: int = 1,
+                  num_workers: int = 0, max_samples: int = 0, progress: bool = False,
+                  event_channels: int | None = None):
+    """``model``'s prediction of each sample of ``dataset`` (the first ``max_samples``; 0: all), as
+    :class:`ScoredImage`: what ``evaluate`` scores, one image at a time."""
+    from tqdm import tqdm
+
+    subset = Subset(dataset, range(min(max_samples, len(dataset)))) if max_samples else dataset
     model.eval()
-    for batch in tqdm(loader, desc="eval", unit=" batches", disable=not progress, leave=False):
+    for batch in tqdm(make_loader(subset, batch_size, num_workers), desc="eval", unit=" batches",
+                      disable=not progress, leave=False):
         check_inputs(batch, event_channels)
         pred = predict(model, to_device(batch, torch.device(device))).cpu().numpy()
         meta = batch["meta"]
         for b in range(len(pred)):
             seq, idx = meta["sequence"][b], int(meta["index"][b])
-            depth = quantize_depth(pred[b, 0])
-            gt = batch["gt"][b, 0].numpy()
-            sparse = quantize_depth(batch["sparse"][b, 0].numpy())
             motion = batch["motion"][b, 0].numpy() > 0 if _motion_is_real(dataset, seq, idx) else None
-            for acc in accumulators.values():
-                acc.add(depth, gt, motion, sparse)
-            if save_dir is not None:
-                name = f"{seq}/{frame_name(idx)}.png"
-                write_depth(save_dir / "pred" / name, depth)
-                write_depth(save_dir / "gt" / name, gt)
-                write_depth(save_dir / "sparse" / name, sparse)
-                if motion is not None:
-                    write_mask(save_dir / "motion" / name, motion)
-    return {name: acc.require_result(root) for name, acc in accumulators.items()}
+            yield ScoredImage(seq, idx, quantize_depth(pred[b, 0]), batch["gt"][b, 0].numpy(),
+                              quantize_depth(batch["sparse"][b, 0].numpy()), motion)
 
 
 @dataclass
