@@ -38,12 +38,14 @@ RESULTS = ROOT / "benchmarks" / "results" / "cpu-bench"
 DATA = {"blur": ROOT / "data" / "cpu-bench" / "fullsyn-cpu", "no-blur": ROOT / "data" / "cpu-bench" / "fullsyn-cpu-noblur",
         "fresh": ROOT / "data" / "cpu-bench" / "fullsyn-cpu-fresh",
         "fresh-11": ROOT / "data" / "cpu-bench" / "fullsyn-cpu-fresh11",
-        "fresh-13": ROOT / "data" / "cpu-bench" / "fullsyn-cpu-fresh13"}
+        "fresh-13": ROOT / "data" / "cpu-bench" / "fullsyn-cpu-fresh13",
+        "fresh-17": ROOT / "data" / "cpu-bench" / "fullsyn-cpu-fresh17"}
 # The dataset: 300 sequences x 10 frames of seed 0 (240 train, 20 val, the last 40 test), the 40 test
 # sequences rendered again without any blur (same events, LiDAR and GT), 40 test sequences of seed 7,
 # generated after design round 3 froze that eventdc-tiny, 40 of seed 11, generated after design
-# round 5 froze its preset, and 40 of seed 13, generated after design round 17 froze today's
-# (docs/benchmark.md); no fresh set was used to tune anything.
+# round 5 froze its preset, 40 of seed 13, generated after design round 17 froze today's, and 120 of
+# seed 17, generated after design round 26 (three times fresh-13, whose 40 sequences could not decide
+# eventdc-tiny against OGNI-DC on lidar_fov) (docs/benchmark.md); no fresh set was used to tune anything.
 SYNTH = {
     "blur": ["--seed", "0", "--sequences", "300", "--val-sequences", "20", "--test-sequences", "40"],
     "no-blur": ["--seed", "0", "--first-sequence", "260", "--sequences", "40", "--val-sequences", "0",
@@ -51,11 +53,13 @@ SYNTH = {
     "fresh": ["--seed", "7", "--sequences", "40", "--val-sequences", "0", "--test-sequences", "40"],
     "fresh-11": ["--seed", "11", "--sequences", "40", "--val-sequences", "0", "--test-sequences", "40"],
     "fresh-13": ["--seed", "13", "--sequences", "40", "--val-sequences", "0", "--test-sequences", "40"],
+    "fresh-17": ["--seed", "17", "--sequences", "120", "--val-sequences", "0", "--test-sequences", "120"],
 }
 TITLES = {"blur": "motion and zoom blur", "no-blur": "the same scenes without blur",
           "fresh": "a fresh seed of scenes (seed 7, generated after design round 3, never tuned on)",
           "fresh-11": "a fresh seed of scenes (seed 11, generated after design round 5 froze eventdc-tiny)",
-          "fresh-13": "a fresh seed of scenes (seed 13, generated after design round 17 froze eventdc-tiny)"}
+          "fresh-13": "a fresh seed of scenes (seed 13, generated after design round 17 froze eventdc-tiny)",
+          "fresh-17": "a larger fresh seed of scenes (seed 17, 120 sequences, generated after design round 26)"}
 TEST_SETS = tuple(DATA)
 # Evaluation caps: the headline scores depth to KITTI's 80 m; "full" is the whole frame to 200 m.
 CAPS = {"80m": 80.0, "full": None}
@@ -404,15 +408,19 @@ def cmd_report(args) -> None:
     from eventdc.runtime.device import cpu_name
 
     methods = [*EVENTDC, *[m for m in TRAINED if m not in ABLATIONS and m not in EVENTDC], *NON_LEARNED]
-    lines = [f"cpu-bench v2 results: `python benchmarks/cpu_bench.py report{' --latency' if args.latency else ''}`, "
+    test_sets = [t for t in TEST_SETS if t in args.sets]  # in the tables' order, whatever the command's
+    options = (" --latency" if args.latency else "") + \
+        ("" if test_sets == list(TEST_SETS) else " --sets " + " ".join(test_sets))
+    lines = [f"cpu-bench v2 results: `python benchmarks/cpu_bench.py report{options}`, "
              f"{cpu_name()}, no GPU, {datetime.date.today().isoformat()}. "
              "RMSE/MAE in mm; `80 m`: GT to 80 m (the headline), `full`: the whole frame to 200 m.", ""]
     lat = {}
-    if args.latency:
+    if args.latency and "blur" in test_sets:  # the latency column is the blur table's
         for m in [m for m in [*methods, *ABLATIONS[1:]] if _results(m, "blur")]:  # trained and scored
             lat[m] = _latency_ms(m, args.threads)
             _log(f"latency {m}: {lat[m][1]:.1f} ms")
-    for test_set, title in TITLES.items():
+    for test_set in test_sets:
+        title = TITLES[test_set]
         extra = "params (M) | latency (ms) | " if test_set == "blur" and lat else ""
         lines += [f"### Common budget, test set with {title}", "",
                   f"| method | {extra}{_header(MAIN_COLUMNS)} |", "|" + "---|" * (1 + len(MAIN_COLUMNS) + 2 * bool(extra))]
@@ -425,24 +433,24 @@ def cmd_report(args) -> None:
         columns = [("80m", "lidar_fov", "rmse_mm"), ("80m", "lidar_fov_dynamic", "rmse_mm"), ("80m", "dynamic", "rmse_mm")]
         lines += ["### Every trained run, common budget first (convergence: change of the validation lidar_fov "
                   "RMSE over the last quarter of the steps)", "",
-                  "| run | steps | convergence | " + " | ".join(f"{t}: {_header([c])}" for t in TEST_SETS
+                  "| run | steps | convergence | " + " | ".join(f"{t}: {_header([c])}" for t in test_sets
                                                                 for c in columns) + " |",
-                  "|" + "---|" * (3 + len(TEST_SETS) * len(columns))]
+                  "|" + "---|" * (3 + len(test_sets) * len(columns))]
         for r in runs:
             steps, change = convergence(r)
             conv = "-" if change is None else f"{change * 100:+.1f} %"
-            lines.append(f"| {r} | {steps} | {conv} | " + " | ".join(_row(r, t, [c]) for t in TEST_SETS
+            lines.append(f"| {r} | {steps} | {conv} | " + " | ".join(_row(r, t, [c]) for t in test_sets
                                                                    for c in columns) + " |")
         lines.append("")
     pairs = sorted({r[len("eventdc-tiny"):] for r in runs if method_of(r) == "eventdc-tiny"})
     if pairs:
         lines += ["### What the events do: eventdc-tiny-no-events minus eventdc-tiny, same budget and seed "
                   "(RMSE, mm; positive = the events help)", "",
-                  "| budget | " + " | ".join(f"{t}: {reg}" for t in TEST_SETS for reg in ("lidar_fov_dynamic", "dynamic"))
-                  + " |", "|" + "---|" * (1 + 2 * len(TEST_SETS))]
+                  "| budget | " + " | ".join(f"{t}: {reg}" for t in test_sets for reg in ("lidar_fov_dynamic", "dynamic"))
+                  + " |", "|" + "---|" * (1 + 2 * len(test_sets))]
         for suffix in pairs:
             tiny, twin = "eventdc-tiny" + suffix, "eventdc-tiny-no-events" + suffix
-            lines.append(f"| {suffix or 'common'} | " + " | ".join(_paired(tiny, twin, reg, t) for t in TEST_SETS
+            lines.append(f"| {suffix or 'common'} | " + " | ".join(_paired(tiny, twin, reg, t) for t in test_sets
                                                                 for reg in ("lidar_fov_dynamic", "dynamic")) + " |")
         lines += ["", "### eventdc-tiny against the best RGB-D baseline of each region at the same budget "
                   "(RMSE, mm; positive = eventdc-tiny is better; each baseline's run of the same seed where it has "
@@ -450,7 +458,7 @@ def cmd_report(args) -> None:
                   "| budget | test set | " + " | ".join(("lidar_fov", "lidar_fov_dynamic", "dynamic")) + " |", "|---|---|---|---|---|"]
         for suffix in pairs:
             budget = suffix.split(".seed")[0]
-            for t in TEST_SETS:
+            for t in test_sets:
                 cells = []
                 runs_of = {m: baseline_run(m, suffix, t) for m in BASELINES}
                 for reg in ("lidar_fov", "lidar_fov_dynamic", "dynamic"):
@@ -636,6 +644,8 @@ def main(argv: list[str] | None = None) -> None:
     r = sub.add_parser("report")
     r.add_argument("--latency", action="store_true", help="also time every method (run on a quiet machine)")
     r.add_argument("--threads", type=int, default=2)
+    r.add_argument("--sets", nargs="+", choices=list(DATA), default=list(DATA),
+                   help="test sets in the tables (default all)")
     f = sub.add_parser("figure")
     f.add_argument("--methods", nargs="+", help="default: eventdc-tiny, its no-events ablation, the best "
                    "learned baseline and the best non-learned method on the blur test set")

@@ -190,3 +190,21 @@ def test_paired_command_prints_a_row_per_set_and_region(cpu_bench, capsys):
     rows = [line for line in capsys.readouterr().out.splitlines() if line.startswith("| blur |")]
     assert [row.split(" | ")[1] for row in rows] == list(cpu_bench.PAIRED_REGIONS)
     assert all(row.endswith("| +0.0 % | +0.0 to +0.0 % |") for row in rows)  # a method against itself
+
+
+def test_report_shows_only_the_chosen_test_sets(cpu_bench, tmp_path, monkeypatch, capsys):
+    monkeypatch.setattr(cpu_bench, "RUNS", tmp_path / "runs")
+    (tmp_path / "runs").mkdir()
+    for test_set in ("blur", "fresh-13"):
+        cpu_bench.main(["eval-worker", test_set, "nearest"])
+    nearest = json.loads(cpu_bench.result_path("nearest", "fresh-13").read_text())["lidar_fov"]["rmse_mm"]
+    capsys.readouterr()
+    cpu_bench.main(["report", "--sets", "fresh-13", "blur"])
+    out = capsys.readouterr().out
+    assert "`python benchmarks/cpu_bench.py report --sets blur fresh-13`" in out  # the tables' order
+    titles = [line for line in out.splitlines() if line.startswith("### Common budget")]
+    assert titles == [f"### Common budget, test set with {cpu_bench.TITLES[t]}" for t in ("blur", "fresh-13")]
+    assert f"| nearest | {nearest:.0f} |" in out
+    cpu_bench.main(["report"])
+    assert len([line for line in capsys.readouterr().out.splitlines()
+                if line.startswith("### Common budget")]) == len(cpu_bench.TEST_SETS)

@@ -24,6 +24,7 @@ from eventdc.synth.toy import ToyScene, ToySceneConfig
 
 SIZE = (64, 32)  # W, H: EventDC's multiple of 32; the engine scene at a tiny resolution
 FRAMES = 2
+SEQUENCES = 2  # two scenes: the table averages over every frame of both
 
 
 def untrained_checkpoint(path, model_name):
@@ -46,7 +47,7 @@ def demo_run(tmp_path_factory):
     pretrained.add_pretrained("hidden", tmp / "s2d-demo.pt", demo=False, weights_dir=weights)
     out = tmp / "out"
     argv = ["demo", "--out", str(out), "--size", f"{SIZE[0]}x{SIZE[1]}", "--frames", str(FRAMES),
-            "--weights-dir", str(weights), "--no-progress"]
+            "--sequences", str(SEQUENCES), "--weights-dir", str(weights), "--no-progress"]
     printed = io.StringIO()
     with contextlib.redirect_stdout(printed):
         assert main(argv) == 0
@@ -65,9 +66,28 @@ def test_demo_metrics_equal_a_rescore_of_its_predictions(demo_run):
         assert main(["metrics", "--pred", str(d / "pred"), "--gt", str(d / "gt"), "--motion", str(d / "motion"),
                      "--sparse", str(d / "sparse"), "--json", str(rescored)]) == 0
         assert res == json.loads(rescored.read_text()), method  # the same keys and the same numbers
-        assert res["all"]["num_images"] == FRAMES and res["dynamic"]["num_images"] >= 1
-        assert res["lidar_fov"]["num_images"] == FRAMES and "lidar_fov_dynamic" in res
+        assert res["all"]["num_images"] == SEQUENCES * FRAMES and res["dynamic"]["num_images"] >= 1
+        assert res["lidar_fov"]["num_images"] == SEQUENCES * FRAMES and "lidar_fov_dynamic" in res
         assert f"| {method} | {res['all']['rmse_mm']:.1f} |" in printed
+
+
+def test_demo_per_scene_metrics_average_back_to_the_table(demo_run):
+    """Per-image means: the scenes' RMSE, weighted by their image counts, is the whole table's."""
+    out, _, printed = demo_run
+    results = json.loads((out / "metrics.json").read_text())
+    per_scene = json.loads((out / "metrics_per_scene.json").read_text())
+    assert list(per_scene) == list(results)
+    assert "per scene, on moving objects:" in printed
+    for method, by_scene in per_scene.items():
+        assert list(by_scene) == [f"seq_{k:05d}" for k in range(SEQUENCES)]
+        for region in ("all", "dynamic", "lidar_fov"):
+            counts = [m[region]["num_images"] for m in by_scene.values() if region in m]
+            total = sum(n * m[region]["rmse_mm"] for n, m in zip(counts, (m for m in by_scene.values() if region in m)))
+            assert sum(counts) == results[method][region]["num_images"]
+            assert total / sum(counts) == pytest.approx(results[method][region]["rmse_mm"], rel=1e-9), (method, region)
+        row = f"| {method} | " + " | ".join(f"{m['dynamic']['rmse_mm']:.1f}" if "dynamic" in m else "-"
+                                            for m in by_scene.values()) + " |"
+        assert row in printed
 
 
 def test_demo_nearest_equals_an_independent_computation(demo_run):
@@ -75,6 +95,7 @@ def test_demo_nearest_equals_an_independent_computation(demo_run):
     results = json.loads((out / "metrics.json").read_text())
     (scene,) = out.glob("scene-*")
     acc = MetricAccumulator()
+    assert sorted(p.name for p in scene.glob("seq_*")) == [f"seq_{k:05d}" for k in range(SEQUENCES)]
     for sample in EventDCDataset(scene, "test"):
         pred = quantize_depth(nearest_fill(sample["sparse"][0].numpy()))
         acc.add(pred, sample["gt"][0].numpy(), sample["motion"][0].numpy(), sample["sparse"][0].numpy())

@@ -1,14 +1,16 @@
 """``eventdc demo`` (``make demo``): the shipped models and the classical baselines on a fresh dynamic scene.
 
-1. Render a seeded dynamic scene with the data engine (``eventdc.synth``, preset ``fullsyn-cpu``,
-   256x128; one sequence of ``--frames`` frames) into ``OUT/scene-*``. A rerun with the same
-   options reuses it.
+1. Render seeded dynamic scenes with the data engine (``eventdc.synth``, preset ``fullsyn-cpu``,
+   256x128; the first ``--sequences`` sequences of ``--seed``, ``--frames`` frames each) into
+   ``OUT/scene-*``. A rerun with the same options reuses them.
 2. Run every shipped weights entry marked ``demo: true`` in the weights index (``eventdc pretrained
    list``; EventDC models first, then the learned RGB-D baselines) and the non-learned methods,
    each through ``eventdc eval``'s code path (``evaluate_method``), which also saves the predictions
    to ``OUT/predictions/SCENE/METHOD/{pred,gt,motion}``.
-3. Print the metrics per method (overall and on moving objects), write ``OUT/metrics.json``
-   (``{method: the eventdc metrics JSON of that method}``) and ``OUT/panel.png``.
+3. Print the metrics per method (overall and on moving objects; per image, averaged over every
+   frame of every sequence) and, with several scenes, each scene's moving-object RMSE; write
+   ``OUT/metrics.json`` (``{method: the eventdc metrics JSON of that method}``),
+   ``OUT/metrics_per_scene.json`` (``{method: {sequence: its metrics JSON}}``) and ``OUT/panel.png``.
 """
 
 from __future__ import annotations
@@ -22,15 +24,19 @@ from tqdm import tqdm
 
 from eventdc.errors import EventDCError
 
-DEFAULT_SEED = 12  # a street with several moving vehicles: they cover 8.5-12 % of each frame (dynamic_fraction)
+DEFAULT_SEED = 12  # its sequence 0: a street with several moving vehicles, on 8.5-12 % of each frame
 DEFAULT_FRAMES = 6
+# The first sequences of the seed, not picked ones: one 6-frame street ranked eventdc-tiny against its
+# no-events twin on ~280 moving pixels of two frames; four streets cost the time of 24 frames (docs/pretrained.md).
+DEFAULT_SEQUENCES = 4
 PRESET = "fullsyn-cpu"
 NON_LEARNED = ("ipbasic-extrapolate", "linear", "nearest")
 
 
 def render_scene(out: Path, seed: int, frames: int, size: tuple[int, int] | None = None,
-                 progress: bool = True) -> Path:
-    """The demo's dataset folder (one sequence, the test split), generated unless already complete.
+                 progress: bool = True, sequences: int = 1) -> Path:
+    """The demo's dataset folder (sequences 0 .. ``sequences`` - 1 of ``seed``, all in the test split),
+    generated unless already complete.
 
     The name ends in a hash of the generator parameters, so a changed engine or preset renders anew
     instead of meeting a folder of other parameters."""
@@ -42,12 +48,12 @@ def render_scene(out: Path, seed: int, frames: int, size: tuple[int, int] | None
 
     overrides = [f"width={size[0]}", f"height={size[1]}"] if size else []
     cfg = make_config(PRESET, overrides)
-    params = json.dumps(generator_params(PRESET, cfg, seed, 1, frames, val_sequences=0, test_sequences=1),
-                        sort_keys=True, default=str)
+    params = json.dumps(generator_params(PRESET, cfg, seed, sequences, frames, val_sequences=0,
+                                         test_sequences=sequences), sort_keys=True, default=str)
     tag = hashlib.sha256(params.encode()).hexdigest()[:8]
-    root = out / f"scene-seed{seed}-{frames}f-{cfg.width}x{cfg.height}-{tag}"
-    generate_dataset(root, PRESET, overrides, sequences=1, frames_per_seq=frames, seed=seed, progress=progress,
-                     val_sequences=0, test_sequences=1)
+    root = out / f"scene-seed{seed}-{sequences}x{frames}f-{cfg.width}x{cfg.height}-{tag}"
+    generate_dataset(root, PRESET, overrides, sequences=sequences, frames_per_seq=frames, seed=seed,
+                     progress=progress, val_sequences=0, test_sequences=sequences)
     return root
 
 
@@ -65,6 +71,28 @@ def demo_methods(weights_dir: str | Path | None = None, use_ema: bool = True) ->
         methods.append(method)
     methods += [load_method(model=name) for name in NON_LEARNED]
     return methods, [n for n in eventdc_first if entries[n]["model"].startswith("eventdc")]
+
+
+def per_scene_results(pred_root: Path, labels: list[str]) -> dict[str, dict[str, dict]]:
+    """``{method: {sequence: metrics}}``, re-scored from the saved predictions (``eventdc metrics`` on
+    each sequence's folders), so that a reader sees whether one scene carries the averaged table."""
+    from eventdc.metrics import score_folders
+
+    scenes = sorted(p.name for p in (pred_root / labels[0] / "gt").iterdir() if p.is_dir())
+    kinds = ("pred", "gt", "motion", "sparse")
+    return {label: {scene: score_folders(*(pred_root / label / kind / scene for kind in kinds)) for scene in scenes}
+            for label in labels}
+
+
+def scene_table(per_scene: dict[str, dict[str, dict]], region: str = "dynamic") -> str:
+    """One row per method, one column per scene: ``region``'s RMSE (mm); ``-`` where a scene has none."""
+    scenes = list(next(iter(per_scene.values())))
+    rows = ["| method | " + " | ".join(f"{s} {region} RMSE (mm)" for s in scenes) + " |",
+            "|" + "---|" * (1 + len(scenes))]
+    for method, by_scene in per_scene.items():
+        cells = [f"{by_scene[s][region]['rmse_mm']:.1f}" if region in by_scene[s] else "-" for s in scenes]
+        rows.append(f"| {method} | " + " | ".join(cells) + " |")
+    return "\n".join(rows)
 
 
 def most_dynamic_index(dataset) -> int:
@@ -122,7 +150,7 @@ def demo_panel(raw: dict, predictions: dict[str, np.ndarray]) -> np.ndarray:
 
 def run_demo(out: str | Path = "demo_out", seed: int = DEFAULT_SEED, frames: int = DEFAULT_FRAMES,
              size: tuple[int, int] | None = None, weights_dir: str | Path | None = None, use_ema: bool = True,
-             progress: bool = True) -> dict[str, dict]:
+             progress: bool = True, sequences: int = DEFAULT_SEQUENCES) -> dict[str, dict]:
     """Render, complete, score and draw; returns ``{method: eventdc metrics results}``."""
     from eventdc.datasets.layout import frame_name
     from eventdc.io import read_depth
@@ -133,13 +161,14 @@ def run_demo(out: str | Path = "demo_out", seed: int = DEFAULT_SEED, frames: int
     from eventdc.viz import write_panel
 
     out = Path(out)
-    if frames < 1:
-        raise EventDCError(f"--frames must be >= 1, got {frames}")
-    print(f"[1/3] rendering a dynamic scene ({PRESET}, seed {seed}, {frames} frames) into {out}")
+    if frames < 1 or sequences < 1:
+        raise EventDCError(f"--frames and --sequences must be >= 1, got {frames} and {sequences}")
+    scenes = "a dynamic scene" if sequences == 1 else f"{sequences} dynamic scenes (sequences 0-{sequences - 1})"
+    print(f"[1/3] rendering {scenes} ({PRESET}, seed {seed}, {frames} frames each) into {out}")
     # Numba caches compiled kernels on disk, so only a machine's first run waits for them.
     print("      (on a machine's first run, the data engine's and the models' numba kernels compile first: "
           "about 50 s on 2 cores)")
-    root = render_scene(out, seed, frames, size, progress)
+    root = render_scene(out, seed, frames, size, progress, sequences)
     methods, eventdc_names = demo_methods(weights_dir, use_ema)
     if eventdc_names:
         print(f"      shipped EventDC weights: {', '.join(eventdc_names)}")
@@ -152,15 +181,22 @@ def run_demo(out: str | Path = "demo_out", seed: int = DEFAULT_SEED, frames: int
     for method in tqdm(methods, desc="demo", unit=" method", disable=not progress):
         results[method.label] = evaluate_method(method, root, "test", save_dir=pred_root / method.label,
                                                 progress=False)
-    print("[3/3] metrics per image, averaged (RMSE/MAE in mm; 'dynamic' = pixels on moving objects)")
+    print(f"[3/3] metrics per image, averaged over {sequences * frames} images (RMSE/MAE in mm; 'dynamic' = pixels "
+          f"on moving objects)")
     print(comparison_table(results))
     write_json(out / "metrics.json", results)
+    per_scene = per_scene_results(pred_root, [m.label for m in methods])
+    write_json(out / "metrics_per_scene.json", per_scene)
+    if sequences > 1:
+        print("per scene, on moving objects:")
+        print(scene_table(per_scene))
     dataset = build_eval_dataset(str(root), "test")
     raw = dataset.raw(most_dynamic_index(dataset))
     name = f"{raw['sequence']}/{frame_name(raw['index'])}.png"
     predictions = {m.label: read_depth(pred_root / m.label / "pred" / name) for m in methods}
     write_panel(out / "panel.png", demo_panel(raw, predictions))
-    print(f"wrote {out / 'metrics.json'} and {out / 'panel.png'} (frame {name}); predictions in {pred_root}")
+    print(f"wrote {out / 'metrics.json'}, {out / 'metrics_per_scene.json'} and {out / 'panel.png'} (frame {name}); "
+          f"predictions in {pred_root}")
     return results
 
 
@@ -169,7 +205,7 @@ def _cmd_demo(args) -> int:
 
     check_output(args.out, "--out", folder=True, inputs={"--weights-dir": args.weights_dir}, force=args.force)
     run_demo(args.out, args.seed, args.frames, args.size, args.weights_dir, use_ema=not args.no_ema,
-             progress=not args.no_progress)
+             progress=not args.no_progress, sequences=args.sequences)
     return 0
 
 
@@ -180,7 +216,9 @@ def add_parser(subparsers) -> None:
     p.add_argument("--out", default="demo_out", help="output folder (a rerun with the same options reuses "
                                                      "its rendered scene)")
     p.add_argument("--seed", type=nonneg_int, default=DEFAULT_SEED, help="scene seed of the data engine")
-    p.add_argument("--frames", type=positive_int, default=DEFAULT_FRAMES, help="frames of the scene")
+    p.add_argument("--frames", type=positive_int, default=DEFAULT_FRAMES, help="frames per scene")
+    p.add_argument("--sequences", type=positive_int, default=DEFAULT_SEQUENCES,
+                   help="scenes: the seed's first SEQUENCES sequences")
     p.add_argument("--size", type=size_wxh, help=f"WIDTHxHEIGHT in pixels (default: the {PRESET} preset's 256x128)")
     p.add_argument("--weights-dir", help="weights folder (default: $EVENTDC_WEIGHTS_DIR, else the package's)")
     p.add_argument("--no-ema", action="store_true", help="raw weights even where EMA weights exist")
