@@ -424,11 +424,11 @@ def cmd_report(args) -> None:
         extra = "params (M) | latency (ms) | " if test_set == "blur" and lat else ""
         lines += [f"### Common budget, test set with {title}", "",
                   f"| method | {extra}{_header(MAIN_COLUMNS)} |", "|" + "---|" * (1 + len(MAIN_COLUMNS) + 2 * bool(extra))]
-        for m in [*methods, *ABLATIONS[1:]]:
+        for m in [m for m in [*methods, *ABLATIONS[1:]] if _results(m, test_set)]:
             cells = (f"{lat[m][0] / 1e6:.2f} | {lat[m][1]:.1f} | " if m in lat else "- | - | ") if extra else ""
             lines.append(f"| {m} | {cells}{_row(m, test_set)} |")
         lines.append("")
-    runs = _scored_runs()
+    runs = [r for r in _scored_runs() if any(_results(r, t) for t in test_sets)]  # rows with a number
     if runs:
         columns = [("80m", "lidar_fov", "rmse_mm"), ("80m", "lidar_fov_dynamic", "rmse_mm"), ("80m", "dynamic", "rmse_mm")]
         lines += ["### Every trained run, common budget first (convergence: change of the validation lidar_fov "

@@ -205,6 +205,7 @@ def test_report_shows_only_the_chosen_test_sets(cpu_bench, tmp_path, monkeypatch
     titles = [line for line in out.splitlines() if line.startswith("### Common budget")]
     assert titles == [f"### Common budget, test set with {cpu_bench.TITLES[t]}" for t in ("blur", "fresh-13")]
     assert f"| nearest | {nearest:.0f} |" in out
+    assert "| linear |" not in out  # a method without a score on the shown sets has no row
     cpu_bench.main(["report"])
     assert len([line for line in capsys.readouterr().out.splitlines()
                 if line.startswith("### Common budget")]) == len(cpu_bench.TEST_SETS)
