@@ -81,10 +81,11 @@ def test_demo_per_scene_metrics_average_back_to_the_table(demo_run):
     for method, by_scene in per_scene.items():
         assert list(by_scene) == [f"seq_{k:05d}" for k in range(SEQUENCES)]
         for region in ("all", "dynamic", "lidar_fov"):
-            counts = [m[region]["num_images"] for m in by_scene.values() if region in m]
-            total = sum(n * m[region]["rmse_mm"] for n, m in zip(counts, (m for m in by_scene.values() if region in m)))
-            assert sum(counts) == results[method][region]["num_images"]
-            assert total / sum(counts) == pytest.approx(results[method][region]["rmse_mm"], rel=1e-9), (method, region)
+            scored = [m[region] for m in by_scene.values() if region in m]
+            images = sum(r["num_images"] for r in scored)
+            mean = sum(r["num_images"] * r["rmse_mm"] for r in scored) / images
+            assert images == results[method][region]["num_images"]
+            assert mean == pytest.approx(results[method][region]["rmse_mm"], rel=1e-9), (method, region)
         row = f"| {method} | " + " | ".join(f"{m['dynamic']['rmse_mm']:.1f}" if "dynamic" in m else "-"
                                             for m in by_scene.values()) + " |"
         assert row in printed
