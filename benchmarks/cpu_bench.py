@@ -233,8 +233,13 @@ def cmd_eval_worker(args) -> None:
             write_json(result_path(run, args.test_set, cap), results)
             region = "lidar_fov" if cap == "80m" else "all"
             lines.append(f"{run} [{args.test_set}, {cap}]: {region} {results[region]['rmse_mm']:.0f} mm")
-        if method_name in TRAINED and (RUNS / run / "val_history.json").is_file():
-            write_text(RESULTS / f"{run}.val_history.json", (RUNS / run / "val_history.json").read_text())
+        archived = RESULTS / f"{run}.val_history.json"
+        # The committed history belongs to the weights that scored the headline set: a run trained again
+        # and scored on one new set only (fresh-17's retrains) must not replace the history of the run
+        # whose numbers every other set's results are.
+        if method_name in TRAINED and (RUNS / run / "val_history.json").is_file() and \
+                (args.test_set == HEADLINE[1] or not archived.is_file()):
+            write_text(archived, (RUNS / run / "val_history.json").read_text())
     print("\n".join(lines))
 
 

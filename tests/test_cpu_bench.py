@@ -209,3 +209,22 @@ def test_report_shows_only_the_chosen_test_sets(cpu_bench, tmp_path, monkeypatch
     cpu_bench.main(["report"])
     assert len([line for line in capsys.readouterr().out.splitlines()
                 if line.startswith("### Common budget")]) == len(cpu_bench.TEST_SETS)
+
+
+def test_a_history_is_archived_with_the_headline_scores_only(cpu_bench, tmp_path, monkeypatch):
+    """Scoring a retrained run on one other set keeps the committed history (that of the weights whose
+    headline scores are committed); scoring it on the headline set, or a run without one, archives its own."""
+    ckpt = tiny_checkpoint(tmp_path, model="eventdc-tiny")
+    monkeypatch.setattr(cpu_bench, "TRAINED", {"eventdc-tiny": 1.0})
+    monkeypatch.setattr(cpu_bench, "RUNS", tmp_path / "runs")
+    monkeypatch.setattr(cpu_bench, "checkpoint_of", lambda run: ckpt)
+    (tmp_path / "runs" / "eventdc-tiny").mkdir(parents=True)
+    (tmp_path / "runs" / "eventdc-tiny" / "val_history.json").write_text('[{"step": 2}]')
+    archived = cpu_bench.RESULTS / "eventdc-tiny.val_history.json"
+    cpu_bench.main(["eval-worker", "fresh-13", "eventdc-tiny"])
+    assert archived.read_text() == '[{"step": 2}]'  # none archived yet: this one
+    archived.write_text('[{"step": 1}]')  # the original run's
+    cpu_bench.main(["eval-worker", "fresh-13", "eventdc-tiny"])
+    assert archived.read_text() == '[{"step": 1}]'
+    cpu_bench.main(["eval-worker", cpu_bench.HEADLINE[1], "eventdc-tiny"])
+    assert archived.read_text() == '[{"step": 2}]'
