@@ -233,3 +233,34 @@ def test_the_config_schema_types_every_key_and_converts():
                          ("schedule.warmup_fraction=1.5", "warmup_fraction")]:
         with pytest.raises(EventDCError, match=message):
             load_config(None, [bad])
+
+
+def test_outputs_probed_by_several_processes_at_once(tmp_path):
+    """torchrun's ranks and `synth --shard` jobs check one new output folder at the same moment: each
+    probe creates the folder and removes it again, so the others must neither fail when it appears
+    under them nor when it vanishes."""
+    import threading
+
+    from eventdc.io import check_output
+
+    errors = []
+    for round_index in range(60):
+        out = tmp_path / f"run{round_index}" / "out"
+        barrier = threading.Barrier(4)
+
+        def probe():
+            barrier.wait()
+            try:
+                check_output(out, "out_dir", folder=True, protect=False)
+            except EventDCError as exc:
+                errors.append(str(exc))
+
+        threads = [threading.Thread(target=probe) for _ in range(4)]
+        for t in threads:
+            t.start()
+        for t in threads:
+            t.join()
+    assert errors == []
+    alone = tmp_path / "alone" / "out"
+    check_output(alone, "out_dir", folder=True, protect=False)
+    assert not (tmp_path / "alone").exists()  # a probe on its own leaves nothing behind

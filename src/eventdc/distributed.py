@@ -34,15 +34,10 @@ class Dist:
         return self.rank == 0
 
 
-def launched_as() -> Dist:
-    """This process's place in a torchrun launch (rank 0 of 1 without one), before any process group."""
-    return Dist(int(os.environ.get("RANK", "0")), int(os.environ.get("WORLD_SIZE", "1")),
-                int(os.environ.get("LOCAL_RANK", "0")))
-
-
 def setup_distributed(device_name: str) -> tuple[Dist, torch.device]:
     """Join the torchrun process group if there is one (WORLD_SIZE > 1)."""
-    info = launched_as()
+    world = int(os.environ.get("WORLD_SIZE", "1"))
+    info = Dist(int(os.environ.get("RANK", "0")), world, int(os.environ.get("LOCAL_RANK", "0")))
     device = resolve_device(device_name, info.local_rank)
     if info.enabled and not dist.is_initialized():
         if device.type == "cuda":

@@ -111,7 +111,8 @@ def check_output(path: str | os.PathLike, flag: str, *, folder: bool = False, su
         if ref is not None and Path(ref).is_dir() and out.resolve().is_relative_to(Path(ref).resolve()):
             raise EventDCError(f"{flag} lies inside the folder of {in_flag} ({ref}), which this command "
                                "reads: the output would change it; write it elsewhere", out)
-    if folder and out.exists() and not out.is_dir():
+    # is_file(), not "exists() and not is_dir()": a folder another prober removes between those two reads as a file
+    if folder and out.is_file():
         raise EventDCError(f"{flag} must be a folder, but this is a file", out)
     if not folder and out.is_dir():
         raise EventDCError(f"{flag} must be a file, but this is a folder", out)
@@ -130,27 +131,52 @@ def check_output(path: str | os.PathLike, flag: str, *, folder: bool = False, su
     return out
 
 
+# Tries of the probe when another process removes the folder under it (see _probe_writable).
+PROBE_TRIES = 32
+
+
 def _probe_writable(folder: Path, flag: str, out: Path) -> None:
     """Create ``folder`` (and what is missing above it) and a file in it, then remove what was made:
-    a refused command leaves nothing behind, and the writer later creates the folders itself."""
+    a refused command leaves nothing behind, and the writer later creates the folders itself.
+
+    Safe when several processes probe one new folder at once (torchrun's ranks, ``synth --shard``
+    jobs): a folder another process made meanwhile is used, not counted as made here, and a folder
+    another process removed meanwhile is made again (each prober removes only what it made, once, so
+    the tries needed grow with the number of probers at one moment, not without bound). Then a folder
+    may stay behind, empty, when one prober's file was still in it as its maker removed it."""
     existing = next(p for p in (folder, *folder.parents) if p.exists())
-    if not existing.is_dir():
+    if existing.is_file():
         raise EventDCError(f"cannot create {flag}: {existing} is a file, not a folder", out)
-    made = [p for p in (folder, *folder.parents) if not p.exists()]
+    made: list[Path] = []
     try:
-        for p in reversed(made):
-            p.mkdir()
-        fd, probe = tempfile.mkstemp(prefix=".eventdc-write-test.", dir=folder)
+        for attempt in range(PROBE_TRIES):
+            try:
+                _make_missing(folder, made)
+                fd, probe = tempfile.mkstemp(prefix=".eventdc-write-test.", dir=folder)
+                break
+            except FileNotFoundError:
+                if attempt == PROBE_TRIES - 1:
+                    raise
         os.close(fd)
         os.unlink(probe)
     except OSError as exc:
         raise EventDCError(f"cannot write {flag} here ({exc.strerror or exc})", out) from None
     finally:
-        for p in made:
+        for p in reversed(made):  # deepest first; one that another process is using stays
             try:
                 p.rmdir()
             except OSError:
                 pass
+
+
+def _make_missing(folder: Path, made: list[Path]) -> None:
+    """Create ``folder`` and the missing folders above it, adding to ``made`` those this call created."""
+    for p in reversed([p for p in (folder, *folder.parents) if not p.exists()]):
+        try:
+            p.mkdir()
+            made.append(p)
+        except FileExistsError:  # another process made it meanwhile: use it, do not remove it later
+            pass
 
 
 # The temporary names atomic_path makes: ".NAME." + mkstemp's 8 random characters + ".tmp" + suffix.

@@ -28,8 +28,7 @@ import torch
 import torch.distributed as dist
 from torch import nn
 
-from eventdc.distributed import (EpochIndexed, ResumableSampler, check_ranks_agree, gather, launched_as,
-                                 setup_distributed)
+from eventdc.distributed import EpochIndexed, ResumableSampler, check_ranks_agree, gather, setup_distributed
 from eventdc.errors import EventDCError
 from eventdc.runtime.batch import as_batch, predict
 from eventdc.runtime.data import build_datasets, make_loader
@@ -485,12 +484,9 @@ def _cmd_train(args) -> int:
     from eventdc.io import check_output
 
     cfg, resume = run_config(args.config, args.overrides, args.resume, args.resume_from)
-    # Rank 0 only: the write probe creates a missing out_dir and removes it again, so under torchrun two
-    # ranks probing one folder at once could see it vanish (ENOENT) or appear (EEXIST) under them.
-    if launched_as().main:
-        check_output(cfg["out_dir"], "out_dir", folder=True, protect=False,  # the Trainer guards its checkpoints
-                     inputs={"--config": args.config, "--resume-from": args.resume_from},
-                     datasets={"data.root": cfg["data"]["root"]})
+    check_output(cfg["out_dir"], "out_dir", folder=True, protect=False,  # the Trainer guards its checkpoints
+                 inputs={"--config": args.config, "--resume-from": args.resume_from},
+                 datasets={"data.root": cfg["data"]["root"]})
     trainer = Trainer(cfg, resume=resume, progress=not args.no_progress, force=args.force)
     state = trainer.run()
     if trainer.dist.main:
