@@ -692,6 +692,8 @@ CANDIDATES = {"eventdc-tiny-deskew-rays-mean-fill": 6, "eventdc-tiny-deskew-rays
               "eventdc-tiny-deskew-rays-event-time-integrate4": 25,
               "eventdc-tiny-deskew-rays-event-time-integrate4-w03": 26}
 LAST_ROUND = max(CANDIDATES.values())
+# The report's last round: round 27 is an 8000-step pair judged apart from the 2000-step candidates (_round27_lines).
+LAST_REPORTED_ROUND = 27
 JUDGED = ("lidar_fov", "lidar_fov_dynamic", "dynamic")
 # Rounds whose candidates are for the latency: judged by non-inferiority (at most 1 % worse on each judged
 # region), their cost by benchmarks/tiny_head_cost.py.
@@ -884,6 +886,46 @@ def _weight_average_lines() -> list[str]:
                   "shipped pair's runs.", "", *header, *rows, "",
                   f"Rule: {weight_average_8k_verdict(changes['eventdc-tiny'])}."]
     return lines
+
+
+# Round 27: round 17's preset with L_deskew weighted 0.3 (rounds 6 and 26's lever, which bought lidar_fov at a cost on the
+# moving objects) at the shipped pair's 8000 steps, judged on val3 against the issue's own targets: the shipped pair's
+# runs (round 17's preset at 8000 steps) and OGNI-DC at 8000 steps (ognidc-cpu.steps8000: the 2-core AMD EPYC's
+# retrains, the protocol's command).
+ROUND27_RUNS = ("eventdc-tiny-deskew-rays-event-time-w03-8k", "eventdc-tiny-deskew-rays-event-time-w03-8k.seed1")
+ROUND27_REFERENCES = {"the preset": ("eventdc-tiny.steps8000", "eventdc-tiny.steps8000.seed1"),
+                      "OGNI-DC": ("ognidc-cpu.steps8000", "ognidc-cpu.steps8000.seed1")}
+
+
+def deskew_weight_8k_verdict(candidate: dict[str, float], preset: dict[str, float], ognidc: dict[str, float]) -> str:
+    """Round 27's rule on two-seed means (RMSE by region): adopt iff lidar_fov is at least 1.7 % below the preset's
+    (half of val3's gap to OGNI-DC at 8000 steps, 3.4 %) and each moving region at least 10 % below OGNI-DC's (the
+    issue's target)."""
+    closes = round(candidate["lidar_fov"] / preset["lidar_fov"] - 1, 12) <= -0.017
+    keeps = all(round(candidate[r] / ognidc[r] - 1, 12) <= -0.10 for r in ("lidar_fov_dynamic", "dynamic"))
+    if closes and keeps:
+        return "adopt: its no-events twin at 8000 steps next, then every test set once"
+    return "no: round 27 is closed" + ("" if closes else ", lidar_fov gains under 1.7 %") + (
+        "" if keeps else ", a moving region under 10 % ahead of OGNI-DC")
+
+
+def _round27_lines() -> list[str]:
+    """Round 27's table on val3 (nothing until its runs and references are scored)."""
+    runs = {"candidate": ROUND27_RUNS, **ROUND27_REFERENCES}
+    scores = {label: [_val3_score(r) for r in pair] for label, pair in runs.items()}
+    if any(None in pair for pair in scores.values()):
+        return []
+    mean = {label: {r: sum(s[r] for s in pair) / len(pair) for r in REGIONS} for label, pair in scores.items()}
+    change = lambda a, b: " / ".join(f"{(mean[a][r] / mean[b][r] - 1) * 100:+.1f} %" for r in JUDGED)
+    rows = [f"| {label} | {runs[label][0]} | " + " | ".join(" / ".join(f"{s[r]:.0f}" for s in pair) for r in REGIONS)
+            + f" | {change(label, 'the preset')} | {change(label, 'OGNI-DC')} |" for label, pair in scores.items()]
+    verdict_ = deskew_weight_8k_verdict(mean["candidate"], mean["the preset"], mean["OGNI-DC"])
+    return ["", "Round 27 (val3, 8000 steps, seeds 0 / 1, GT to 80 m, final weights): round 17's preset with L_deskew "
+            "weighted 0.3, against the preset at 8000 steps (the shipped pair's runs) and OGNI-DC at 8000 steps, RMSE in "
+            "mm and the two-seed mean's change (" + " / ".join(JUDGED) + "). The rule (written before its runs): adopt "
+            "iff lidar_fov at least 1.7 % below the preset's and both moving regions at least 10 % below OGNI-DC's.", "",
+            "| run | name | " + " | ".join(REGIONS) + " | against the preset | against OGNI-DC |",
+            "|" + "---|" * (4 + len(REGIONS)), *rows, "", f"Rule: {verdict_}."]
 
 
 # Round 19's probe: each moving-object pixel by how many rows it lies above its object's highest LiDAR point (the
@@ -1344,7 +1386,8 @@ def _rounds_lines() -> list[str]:
                   "| round | run | " + " | ".join(JUDGED)
                   + " | against round 5's shipped eventdc-tiny | rule | against OGNI-DC |",
                   "|" + "---|" * (5 + len(JUDGED)), *confirmations]
-    return lines + _probe_lines() + _top_point_lines() + _speed_lines() + _weight_average_lines()
+    return (lines + _probe_lines() + _top_point_lines() + _speed_lines() + _weight_average_lines()
+            + _round27_lines())
 
 
 def cmd_report(args) -> None:
@@ -1356,7 +1399,7 @@ def cmd_report(args) -> None:
     torch.set_num_threads(1)
     stamp = f"{cpu_name()}, {datetime.date.today().isoformat()}"
     if args.rounds_only:  # the rounds' tables alone, without the diagnoses of new runs
-        text = "\n".join([f"Design rounds 6 to {LAST_ROUND}: `python benchmarks/design.py report --rounds-only`, {stamp}.",
+        text = "\n".join([f"Design rounds 6 to {LAST_REPORTED_ROUND}: `python benchmarks/design.py report --rounds-only`, {stamp}.",
                           *_rounds_lines()]) + "\n"
         write_text(RUNS / "rounds.md", text)
         print(text)

@@ -102,6 +102,18 @@ def test_the_weight_average_rounds_rules_on_their_edges(design):
             assert name in design.variants()  # each candidate has its config
 
 
+def test_round_27s_rule_on_its_edges(design):
+    """Round 27 (L_deskew 0.3 at 8000 steps) is adopted iff lidar_fov is at least 1.7 % below the preset's and both
+    moving regions at least 10 % below OGNI-DC's."""
+    preset, ognidc = {"lidar_fov": 1000.0}, {"lidar_fov_dynamic": 1000.0, "dynamic": 2000.0}
+    candidate = lambda fov, moving, dynamic: {"lidar_fov": fov, "lidar_fov_dynamic": moving, "dynamic": dynamic}
+    assert design.deskew_weight_8k_verdict(candidate(983.0, 900.0, 1800.0), preset, ognidc).startswith("adopt")
+    assert design.deskew_weight_8k_verdict(candidate(983.1, 800.0, 1600.0), preset, ognidc).endswith("under 1.7 %")
+    assert design.deskew_weight_8k_verdict(candidate(900.0, 900.1, 1600.0), preset, ognidc).endswith("OGNI-DC")
+    assert design.deskew_weight_8k_verdict(candidate(900.0, 800.0, 1800.1), preset, ognidc).endswith("OGNI-DC")
+    assert design.ROUND27_RUNS[0] in design.variants()
+
+
 def test_the_larger_design_split_judges_each_candidate_by_the_same_rule(design, tmp_path, monkeypatch):
     """The val3 table's change is the two-seed mean against the preset's, and its verdict is the rule's."""
     import json
