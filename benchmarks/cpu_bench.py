@@ -1,7 +1,7 @@
 """The CPU benchmark ``cpu-bench`` v2 (docs/benchmark.md): data, training, evaluation, tables, figure.
 
     python benchmarks/cpu_bench.py data              # fullsyn-cpu v2 seed 0, its test scenes without blur,
-                                                     # and fresh-seed test sets (seeds 7, 11 and 13)
+                                                     # and fresh-seed test sets (seeds 7, 11, 13, 17, 19)
     python benchmarks/cpu_bench.py train --jobs 2    # every method, the common budget (configs/cpu-bench/)
     python benchmarks/cpu_bench.py train --only eventdc-tiny --steps 8000 --seed 1   # a convergence run
     python benchmarks/cpu_bench.py eval --jobs 2     # every test set; 80 m cap (headline) and full frame
@@ -39,13 +39,16 @@ DATA = {"blur": ROOT / "data" / "cpu-bench" / "fullsyn-cpu", "no-blur": ROOT / "
         "fresh": ROOT / "data" / "cpu-bench" / "fullsyn-cpu-fresh",
         "fresh-11": ROOT / "data" / "cpu-bench" / "fullsyn-cpu-fresh11",
         "fresh-13": ROOT / "data" / "cpu-bench" / "fullsyn-cpu-fresh13",
-        "fresh-17": ROOT / "data" / "cpu-bench" / "fullsyn-cpu-fresh17"}
+        "fresh-17": ROOT / "data" / "cpu-bench" / "fullsyn-cpu-fresh17",
+        "fresh-19": ROOT / "data" / "cpu-bench" / "fullsyn-cpu-fresh19"}
 # The dataset: 300 sequences x 10 frames of seed 0 (240 train, 20 val, the last 40 test), the 40 test
 # sequences rendered again without any blur (same events, LiDAR and GT), 40 test sequences of seed 7,
 # generated after design round 3 froze that eventdc-tiny, 40 of seed 11, generated after design
 # round 5 froze its preset, 40 of seed 13, generated after design round 17 froze today's, and 120 of
 # seed 17, generated after design round 26 (three times fresh-13, whose 40 sequences could not decide
-# eventdc-tiny against OGNI-DC on lidar_fov) (docs/benchmark.md); no fresh set was used to tune anything.
+# eventdc-tiny against OGNI-DC on lidar_fov), and 120 of seed 19, generated after design round 27 froze today's
+# (whose rule weighed the sizes of fresh-13 and -17's lidar_fov gaps) (docs/benchmark.md); no fresh set was used to
+# tune anything.
 SYNTH = {
     "blur": ["--seed", "0", "--sequences", "300", "--val-sequences", "20", "--test-sequences", "40"],
     "no-blur": ["--seed", "0", "--first-sequence", "260", "--sequences", "40", "--val-sequences", "0",
@@ -54,12 +57,14 @@ SYNTH = {
     "fresh-11": ["--seed", "11", "--sequences", "40", "--val-sequences", "0", "--test-sequences", "40"],
     "fresh-13": ["--seed", "13", "--sequences", "40", "--val-sequences", "0", "--test-sequences", "40"],
     "fresh-17": ["--seed", "17", "--sequences", "120", "--val-sequences", "0", "--test-sequences", "120"],
+    "fresh-19": ["--seed", "19", "--sequences", "120", "--val-sequences", "0", "--test-sequences", "120"],
 }
 TITLES = {"blur": "motion and zoom blur", "no-blur": "the same scenes without blur",
           "fresh": "a fresh seed of scenes (seed 7, generated after design round 3, never tuned on)",
           "fresh-11": "a fresh seed of scenes (seed 11, generated after design round 5 froze eventdc-tiny)",
           "fresh-13": "a fresh seed of scenes (seed 13, generated after design round 17 froze eventdc-tiny)",
-          "fresh-17": "a larger fresh seed of scenes (seed 17, 120 sequences, generated after design round 26)"}
+          "fresh-17": "a larger fresh seed of scenes (seed 17, 120 sequences, generated after design round 26)",
+          "fresh-19": "a larger fresh seed of scenes (seed 19, 120 sequences, generated after design round 27)"}
 TEST_SETS = tuple(DATA)
 # Evaluation caps: the headline scores depth to KITTI's 80 m; "full" is the whole frame to 200 m.
 CAPS = {"80m": 80.0, "full": None}

@@ -814,6 +814,11 @@ def _val3_score(run: str, pretrained: str | None = None, use_ema: bool = True) -
     return _val3_cached(run, "val3" if use_ema else "val3-raw", score, pretrained, use_ema)
 
 
+# Round 17's preset at 8000 steps, seeds 0 and 1: cpu-bench's eventdc-tiny.steps8000 runs from 2026-12-24 until round 27
+# replaced them (cached val3 scores; seed 0's weights, the shipped ones of that time, are in git history).
+ROUND17_8K_RUNS = ("round17 eventdc-tiny.steps8000", "round17 eventdc-tiny.steps8000.seed1")
+
+
 # Round 23: a debiased average of the weights (train.ema_decay, no latency), for eventdc-tiny (round 17's preset) and
 # for OGNI-DC, so that its gain is judged against the best RGB-D baseline's. Each run's raw final weights are its own
 # control (the average does not change the training); the references' runs check that today's code trains as theirs.
@@ -821,7 +826,7 @@ def _val3_score(run: str, pretrained: str | None = None, use_ema: bool = True) -
 WEIGHT_AVERAGE_RUNS = {23: {"eventdc-tiny": ("eventdc-tiny-deskew-rays-event-time-wavg", ROUND17_RUNS),
                             "ognidc-cpu": ("ognidc-cpu-wavg", ("ognidc-cpu", "ognidc-cpu.seed1"))},
                        24: {"eventdc-tiny": ("eventdc-tiny-deskew-rays-event-time-wavg-8k",
-                                             ("eventdc-tiny.steps8000", "eventdc-tiny.steps8000.seed1"))}}
+                                             ROUND17_8K_RUNS)}}
 
 
 def weight_average_verdict(tiny: dict[str, float], ognidc: dict[str, float]) -> str:
@@ -893,7 +898,7 @@ def _weight_average_lines() -> list[str]:
 # runs (round 17's preset at 8000 steps) and OGNI-DC at 8000 steps (ognidc-cpu.steps8000: the 2-core AMD EPYC's
 # retrains, the protocol's command).
 ROUND27_RUNS = ("eventdc-tiny-deskew-rays-event-time-w03-8k", "eventdc-tiny-deskew-rays-event-time-w03-8k.seed1")
-ROUND27_REFERENCES = {"the preset": ("eventdc-tiny.steps8000", "eventdc-tiny.steps8000.seed1"),
+ROUND27_REFERENCES = {"the preset": ROUND17_8K_RUNS,
                       "OGNI-DC": ("ognidc-cpu.steps8000", "ognidc-cpu.steps8000.seed1")}
 
 
@@ -932,9 +937,10 @@ def _round27_lines() -> list[str]:
 # make-demo failure of 2026-12-24: a far object's top rows took the background's depth), inside lidar_fov and above it.
 TOP_POINT_BANDS = {"at or below": (-10**6, 0), "1-2 rows above": (1, 2), "3-5 rows above": (3, 5),
                    "6-10 rows above": (6, 10), "more than 10 above": (11, 10**6)}
-# Round 17's seed 0 (the preset's design run), its twin, and the shipped pair (8000 steps).
+# Round 17's seed 0 (the preset's design run), its twin, and the pair shipped from round 17 to 27 (8000 steps; cached
+# scores, their weights are in git history).
 TOP_POINT_RUNS = {"eventdc-tiny-deskew-rays-event-time": None, "eventdc-tiny-deskew-rays-no-events-rerun": None,
-                  "shipped eventdc-tiny": "eventdc-tiny", "shipped eventdc-tiny-no-events": "eventdc-tiny-no-events"}
+                  "round17-shipped eventdc-tiny": None, "round17-shipped eventdc-tiny-no-events": None}
 
 
 def _top_point_anatomy(run: str, pretrained: str | None = None) -> dict | None:

@@ -116,16 +116,14 @@ def test_eval_skips_runs_still_training(cpu_bench, monkeypatch):
     assert scored == [(("nearest",), "blur")]
 
 
-@pytest.mark.parametrize("design, method", [("eventdc-tiny-deskew-rays-event-time", "eventdc-tiny"),
-                                            ("eventdc-tiny-deskew-rays-event-time-4k", "eventdc-tiny"),
-                                            ("eventdc-tiny-deskew-rays-no-events-rerun", "eventdc-tiny-no-events"),
-                                            ("eventdc-tiny-deskew-rays-no-events-rerun-4k", "eventdc-tiny-no-events"),
+@pytest.mark.parametrize("design, method", [("eventdc-tiny-deskew-rays-event-time-w03-8k", "eventdc-tiny"),
+                                            ("eventdc-tiny-deskew-rays-no-events-w03-8k", "eventdc-tiny-no-events"),
                                             ("eventdc-small-deskew-rays", "eventdc-small")])
 def test_the_frozen_design_runs_are_the_cpu_bench_runs(design, method):
-    """eventdc-tiny's cpu-bench rows are design round 17's runs and its twin's the preset's twin retrained
-    on the same code, at 2000 and 4000 steps; eventdc-small's the run that gave it tiny's additions after
-    round 6; all copied (docs/benchmark.md): their configs resolve to the same training (at the design
-    run's steps) and the same model once the presets took the deskew, the rays and the event time."""
+    """eventdc-tiny's 8000-step cpu-bench rows are design round 27's runs and its twin's that round's twin;
+    eventdc-small's the run that gave it tiny's additions after round 6; all copied (docs/benchmark.md):
+    their configs resolve to the same training (at the design run's steps) and the same model once the
+    presets took the deskew, the rays and the event time."""
     from eventdc.config import load_config
     from eventdc.models import build_model
 
