@@ -7,4 +7,4 @@ model: {name: eventdc-tiny}
 # eventdc-tiny's deskew reads each LiDAR point's capture instant (point_times, from calib.yaml's
 # lidar_sweep), and L_deskew trains it against the engine's lidar_motion (engine v3 data).
 data: {crop: null, options: {point_times: true, lidar_motion: true}}   # full 256x128 frames
-loss: {w_deskew: 1.0}
+loss: {w_deskew: 0.3}   # the shipped preset's weight since design round 27 (docs/model.md, "Deskew")

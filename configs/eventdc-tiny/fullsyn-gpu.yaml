@@ -9,4 +9,4 @@ model: {name: eventdc-tiny}
 # lidar_sweep), and L_deskew trains it against the engine's lidar_motion (engine v3 data).
 data: {crop: null, options: {point_times: true, lidar_motion: true}}   # full 512x256 frames
 train: {steps: 157500}
-loss: {w_deskew: 1.0}
+loss: {w_deskew: 0.3}   # the shipped preset's weight since design round 27 (docs/model.md, "Deskew")

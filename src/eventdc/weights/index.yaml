@@ -4,21 +4,24 @@ weights:
   eventdc-tiny:
     file: eventdc-tiny.pt
     model: eventdc-tiny
-    overrides: {}
+    overrides:
+      deskew_max_px: 16
+      guide_rays: true
+      guide_event_time: true
     params: 914450
-    size_bytes: 3801967
-    sha256: 04fd22361e8160a1a9ed3e2355b606cd75af9837d582d04363287481d1e986ae
+    size_bytes: 3802159
+    sha256: 8098a34819afff4a89eeb09c635a114da02f6d092c24d2048809fdbf728d9cd2
     demo: true
     notes: 'cpu-bench v2 (docs/benchmark.md): fullsyn-cpu engine v3 seed 0, 8000 steps
       of batch 4, 128x128 crops, final weights; metrics on its 400 test samples with
       blur, GT to 80 m'
-    added: '2026-12-24'
+    added: '2026-12-25'
     trained:
       command: python benchmarks/cpu_bench.py train --only eventdc-tiny --steps 8000
         --seed 0  (= eventdc train --config configs/cpu-bench/eventdc-tiny.yaml train.steps=8000
         seed=0)
       source: /work/main/runs/cpu-bench/eventdc-tiny.steps8000/checkpoints/last.pt
-      config_name: cpu-bench-eventdc-tiny.steps8000
+      config_name: design-eventdc-tiny-deskew-rays-event-time-w03-8k
       data:
         dataset: eventdc
         root: data/cpu-bench/fullsyn-cpu
@@ -27,75 +30,77 @@ weights:
           num_bins: 5
       steps: 8000
       ema: false
-      git: 59456625c0be72dbf892abd12ff8a84783ea637c+dirty
-      time: '2026-12-24T08:45:43Z'
+      git: 325ef981b4326c89859fb1a4a2405c80d4cd05da
+      time: '2026-12-25T01:45:53Z'
     test_metrics:
       command: python benchmarks/cpu_bench.py eval --only eventdc-tiny --steps 8000
         --seed 0
       all:
-        rmse_mm: 2959.6223321980756
-        mae_mm: 1074.9307210415448
-        irmse_per_km: 20.806730928490328
-        imae_per_km: 8.376247775794925
-        rel: 0.07003404221630652
-        sq_rel: 0.05685944746104885
-        silog: 0.1448729618234888
-        log_mae: 0.06408269689581607
-        log_rmse: 0.14575176007883794
-        delta_1_05: 72.17090787265823
-        delta_1_10: 84.91223977303406
-        delta_1_15: 89.79314928523992
-        delta_1_25: 93.93919186537862
+        rmse_mm: 2766.93242100521
+        mae_mm: 938.9773679557766
+        irmse_per_km: 19.23157025661307
+        imae_per_km: 7.348146138571087
+        rel: 0.059178779339248706
+        sq_rel: 0.04351509359549468
+        silog: 0.12896897007746597
+        log_mae: 0.055301450131662405
+        log_rmse: 0.12959851758048152
+        delta_1_05: 75.40563896984486
+        delta_1_10: 86.92482287194852
+        delta_1_15: 91.4626737836893
+        delta_1_25: 95.1625898244525
         num_images: 400
       dynamic:
-        rmse_mm: 3260.072306755834
-        mae_mm: 1235.7895267745462
-        irmse_per_km: 29.61088626494758
-        imae_per_km: 14.263016486358037
-        rel: 0.12088635797292221
-        sq_rel: 0.21132190628054703
-        silog: 0.18180932856493784
-        log_mae: 0.08739069824560479
-        log_rmse: 0.19210907544394082
-        delta_1_05: 71.79604696946123
-        delta_1_10: 83.1244893111829
-        delta_1_15: 87.31425744256144
-        delta_1_25: 90.90583163003372
+        rmse_mm: 3285.9150143907013
+        mae_mm: 1242.4548368243775
+        irmse_per_km: 30.24051567629978
+        imae_per_km: 14.81726641777289
+        rel: 0.11931577286682254
+        sq_rel: 0.2150673302806476
+        silog: 0.1795855257042954
+        log_mae: 0.08769259553668521
+        log_rmse: 0.18906450315173376
+        delta_1_05: 71.89212073245717
+        delta_1_10: 83.03574156766904
+        delta_1_15: 87.16344909068826
+        delta_1_25: 90.75934871246207
         num_images: 400
       static:
-        rmse_mm: 3023.1677858491194
-        mae_mm: 1147.159059041397
-        irmse_per_km: 15.858403660656668
-        imae_per_km: 6.907338439801492
-        rel: 0.06255965468478245
-        sq_rel: 0.028633538204794154
-        silog: 0.13376092325149125
-        log_mae: 0.061609931263223644
-        log_rmse: 0.13480850125361699
-        delta_1_05: 71.44041758993595
-        delta_1_10: 84.80162244168882
-        delta_1_15: 89.92305937277499
-        delta_1_25: 94.2359709733971
+        rmse_mm: 2820.755708145545
+        mae_mm: 996.0865644719446
+        irmse_per_km: 13.264653463777709
+        imae_per_km: 5.618101848293971
+        rel: 0.05214445500916055
+        sq_rel: 0.022147298659446736
+        silog: 0.11733002258465029
+        log_mae: 0.05199597431640507
+        log_rmse: 0.11811162583231562
+        delta_1_05: 75.1915414097913
+        delta_1_10: 87.09740805731494
+        delta_1_15: 91.82408354631981
+        delta_1_25: 95.62244451363522
         num_images: 400
   eventdc-tiny-no-events:
     file: eventdc-tiny-no-events.pt
     model: eventdc-tiny
     overrides:
+      deskew_max_px: 16
+      guide_rays: true
       use_events: false
     params: 625274
-    size_bytes: 2612657
-    sha256: 0957167a7c283ba30652e8396052d09ef53c5effa291487ed69b184f5fe301a9
+    size_bytes: 2612785
+    sha256: 8c4f428ec124f8c2ee53d9af0b549c6b7da6efffa351c8483669e2558011589a
     demo: true
     notes: 'cpu-bench v2 (docs/benchmark.md): fullsyn-cpu engine v3 seed 0, 8000 steps
       of batch 4, 128x128 crops, final weights; metrics on its 400 test samples with
       blur, GT to 80 m'
-    added: '2026-12-24'
+    added: '2026-12-25'
     trained:
       command: python benchmarks/cpu_bench.py train --only eventdc-tiny-no-events
         --steps 8000 --seed 0  (= eventdc train --config configs/cpu-bench/eventdc-tiny-no-events.yaml
         train.steps=8000 seed=0)
       source: /work/main/runs/cpu-bench/eventdc-tiny-no-events.steps8000/checkpoints/last.pt
-      config_name: cpu-bench-eventdc-tiny-no-events.steps8000
+      config_name: design-eventdc-tiny-deskew-rays-no-events-w03-8k
       data:
         dataset: eventdc
         root: data/cpu-bench/fullsyn-cpu
@@ -104,55 +109,55 @@ weights:
           num_bins: 5
       steps: 8000
       ema: false
-      git: 59456625c0be72dbf892abd12ff8a84783ea637c+dirty
-      time: '2026-12-24T08:39:32Z'
+      git: 09de711b4ee70d80a09e1612de4194b19c35da59
+      time: '2026-12-25T02:33:27Z'
     test_metrics:
       command: python benchmarks/cpu_bench.py eval --only eventdc-tiny-no-events --steps
         8000 --seed 0
       all:
-        rmse_mm: 3029.614641408176
-        mae_mm: 1108.0424766300896
-        irmse_per_km: 21.678946731313367
-        imae_per_km: 8.414838558176324
-        rel: 0.0727843890967093
-        sq_rel: 0.06997886224992894
-        silog: 0.14883527062987434
-        log_mae: 0.0655905005388363
-        log_rmse: 0.14980676464597414
-        delta_1_05: 72.88217894135904
-        delta_1_10: 84.25871919098647
-        delta_1_15: 89.0350759324681
-        delta_1_25: 93.4872776498559
+        rmse_mm: 2889.8168204171047
+        mae_mm: 1004.1864496245571
+        irmse_per_km: 21.128629632174743
+        imae_per_km: 8.17933370268192
+        rel: 0.07069060580083175
+        sq_rel: 0.07733084058146995
+        silog: 0.14243993746793776
+        log_mae: 0.06130566138431588
+        log_rmse: 0.14389680841544267
+        delta_1_05: 73.95374746739635
+        delta_1_10: 86.25552698225142
+        delta_1_15: 90.7048796129572
+        delta_1_25: 94.45153876747858
         num_images: 400
       dynamic:
-        rmse_mm: 3665.241271543789
-        mae_mm: 1436.9933612088414
-        irmse_per_km: 34.4614302683158
-        imae_per_km: 16.786855767739134
-        rel: 0.14955843121700438
-        sq_rel: 0.29915150406968183
-        silog: 0.20836198508749376
-        log_mae: 0.10257530461752122
-        log_rmse: 0.22291880136537454
-        delta_1_05: 69.82603355666518
-        delta_1_10: 80.41949438406319
-        delta_1_15: 84.52957373162533
-        delta_1_25: 88.62022509954102
+        rmse_mm: 3783.598142803212
+        mae_mm: 1473.4509454482518
+        irmse_per_km: 33.74998880697719
+        imae_per_km: 16.13017323553189
+        rel: 0.1523969933840299
+        sq_rel: 0.3271896296434918
+        silog: 0.21225996334151215
+        log_mae: 0.10199083201085239
+        log_rmse: 0.22544322941125455
+        delta_1_05: 72.25962440523853
+        delta_1_10: 81.9814788984117
+        delta_1_15: 85.52858401790431
+        delta_1_25: 89.06294574337457
         num_images: 400
       static:
-        rmse_mm: 3049.7570485944552
-        mae_mm: 1166.522426750118
-        irmse_per_km: 15.157768311401366
-        imae_per_km: 6.628018259180035
-        rel: 0.06195881950296246
-        sq_rel: 0.03084941001295949
-        silog: 0.1315082673219586
-        log_mae: 0.06151490904880091
-        log_rmse: 0.13296456747810909
-        delta_1_05: 72.37521083111032
-        delta_1_10: 84.24928927947113
-        delta_1_15: 89.31059721640332
-        delta_1_25: 93.9853341773988
+        rmse_mm: 2886.10553476515
+        mae_mm: 1045.5211998410412
+        irmse_per_km: 14.440813372612274
+        imae_per_km: 6.383925591215137
+        rel: 0.05872863978516052
+        sq_rel: 0.03374512640353114
+        silog: 0.12279846318814283
+        log_mae: 0.05644516762898489
+        log_rmse: 0.12415465709839267
+        delta_1_05: 73.42769959896995
+        delta_1_10: 86.41678464191888
+        delta_1_15: 91.12895929742184
+        delta_1_25: 95.02306972218801
         num_images: 400
   nlspn-cpu:
     file: nlspn-cpu.pt
