@@ -44,11 +44,11 @@ DATA = {"blur": ROOT / "data" / "cpu-bench" / "fullsyn-cpu", "no-blur": ROOT / "
 # The dataset: 300 sequences x 10 frames of seed 0 (240 train, 20 val, the last 40 test), the 40 test
 # sequences rendered again without any blur (same events, LiDAR and GT), 40 test sequences of seed 7,
 # generated after design round 3 froze that eventdc-tiny, 40 of seed 11, generated after design
-# round 5 froze its preset, 40 of seed 13, generated after design round 17 froze today's, and 120 of
+# round 5 froze its preset, 40 of seed 13, generated after design round 17 froze its preset, and 120 of
 # seed 17, generated after design round 26 (three times fresh-13, whose 40 sequences could not decide
 # eventdc-tiny against OGNI-DC on lidar_fov), and 120 of seed 19, generated after design round 27 froze today's
-# (whose rule weighed the sizes of fresh-13 and -17's lidar_fov gaps) (docs/benchmark.md); no fresh set was used to
-# tune anything.
+# (docs/benchmark.md). No fresh set chose a design; round 27's rule weighed the sizes of fresh-13 and -17's lidar_fov
+# gaps in choosing which target to trade, so seed 19's set is the one that judges it.
 SYNTH = {
     "blur": ["--seed", "0", "--sequences", "300", "--val-sequences", "20", "--test-sequences", "40"],
     "no-blur": ["--seed", "0", "--first-sequence", "260", "--sequences", "40", "--val-sequences", "0",
