@@ -894,8 +894,8 @@ def _weight_average_lines() -> list[str]:
 
 
 # Round 27: round 17's preset with L_deskew weighted 0.3 (rounds 6 and 26's lever, which bought lidar_fov at a cost on the
-# moving objects) at the shipped pair's 8000 steps, judged on val3 against the issue's own targets: the shipped pair's
-# runs (round 17's preset at 8000 steps) and OGNI-DC at 8000 steps (ognidc-cpu.steps8000: the 2-core AMD EPYC's
+# moving objects) at the shipped pair's 8000 steps, judged on val3 against the issue's own targets: the runs of the pair
+# shipped until round 27 (round 17's preset at 8000 steps) and OGNI-DC at 8000 steps (ognidc-cpu.steps8000: the 2-core AMD EPYC's
 # retrains, the protocol's command).
 ROUND27_RUNS = ("eventdc-tiny-deskew-rays-event-time-w03-8k", "eventdc-tiny-deskew-rays-event-time-w03-8k.seed1")
 ROUND27_REFERENCES = {"the preset": ROUND17_8K_RUNS,
@@ -926,7 +926,7 @@ def _round27_lines() -> list[str]:
             + f" | {change(label, 'the preset')} | {change(label, 'OGNI-DC')} |" for label, pair in scores.items()]
     verdict_ = deskew_weight_8k_verdict(mean["candidate"], mean["the preset"], mean["OGNI-DC"])
     return ["", "Round 27 (val3, 8000 steps, seeds 0 / 1, GT to 80 m, final weights): round 17's preset with L_deskew "
-            "weighted 0.3, against the preset at 8000 steps (the shipped pair's runs) and OGNI-DC at 8000 steps, RMSE in "
+            "weighted 0.3, against the preset at 8000 steps (the pair shipped until round 27) and OGNI-DC at 8000 steps, RMSE in "
             "mm and the two-seed mean's change (" + " / ".join(JUDGED) + "). The rule (written before its runs): adopt "
             "iff lidar_fov at least 1.7 % below the preset's and both moving regions at least 10 % below OGNI-DC's.", "",
             "| run | name | " + " | ".join(REGIONS) + " | against the preset | against OGNI-DC |",
