@@ -117,6 +117,13 @@ ROUND4_SEED1 = ("eventdc-tiny.seed1", "eventdc-tiny-no-events.seed1")
 PILOT = ("eventdc-tiny-ambiguous", "eventdc-tiny-ambiguous-no-events", "eventdc-tiny-ambiguous.seed1",
          "eventdc-tiny-ambiguous-no-events.seed1")
 REGIONS = ("lidar_fov", "lidar_fov_dynamic", "dynamic", "static")
+
+
+def seed_mean(scores: list[dict]) -> dict[str, float]:
+    """Each region's RMSE averaged over the seeds' scores."""
+    return {r: sum(s[r] for s in scores) / len(scores) for r in REGIONS}
+
+
 GATES = (0.15, 0.3, 0.6, 0.999)
 MAX_DEPTH_M = 80.0
 
@@ -859,9 +866,9 @@ def _weight_average_rows(runs_by_model: dict[str, tuple[str, tuple[str, str]]]) 
         reference = [_val3_score(r) for r in references]
         if None in reference:
             return None
-        mean = lambda scores, r: sum(s[r] for s in scores) / len(scores)
-        changes[model] = {r: mean(averaged, r) / mean(raw, r) - 1 for r in JUDGED}
-        drift = " / ".join(f"{(mean(raw, r) / mean(reference, r) - 1) * 100:+.1f} %" for r in JUDGED)
+        averaged_mean, raw_mean, reference_mean = seed_mean(averaged), seed_mean(raw), seed_mean(reference)
+        changes[model] = {r: averaged_mean[r] / raw_mean[r] - 1 for r in JUDGED}
+        drift = " / ".join(f"{(raw_mean[r] / reference_mean[r] - 1) * 100:+.1f} %" for r in JUDGED)
         rows.append(f"| {model} | {name} | " + " | ".join(
             " / ".join(f"{s[r]:.0f}" for s in raw) + " → " + " / ".join(f"{s[r]:.0f}" for s in averaged)
             for r in JUDGED) + " | " + " / ".join(f"{changes[model][r] * 100:+.1f} %" for r in JUDGED)
@@ -920,7 +927,7 @@ def _round27_lines() -> list[str]:
     scores = {label: [_val3_score(r) for r in pair] for label, pair in runs.items()}
     if any(None in pair for pair in scores.values()):
         return []
-    mean = {label: {r: sum(s[r] for s in pair) / len(pair) for r in REGIONS} for label, pair in scores.items()}
+    mean = {label: seed_mean(pair) for label, pair in scores.items()}
     change = lambda a, b: " / ".join(f"{(mean[a][r] / mean[b][r] - 1) * 100:+.1f} %" for r in JUDGED)
     rows = [f"| {label} | {runs[label][0]} | " + " | ".join(" / ".join(f"{s[r]:.0f}" for s in pair) for r in REGIONS)
             + f" | {change(label, 'the preset')} | {change(label, 'OGNI-DC')} |" for label, pair in scores.items()]
@@ -1209,7 +1216,7 @@ def _confirmation_rows() -> list[str]:
         seeds = [_val3_score(run) for run in runs]
         if None in seeds or shipped is None or None in ognidc:
             continue
-        mean = {r: (seeds[0][r] + seeds[1][r]) / 2 for r in REGIONS}
+        mean = seed_mean(seeds)
         change = {r: mean[r] / shipped[r] - 1 for r in REGIONS}
         to_ognidc = " / ".join(f"{(2 * mean[r] / (ognidc[0][r] + ognidc[1][r]) - 1) * 100:+.1f} %" for r in JUDGED)
         rows.append(f"| {round_} | {runs[0]} (two seeds) | " + " | ".join(f"{mean[r]:.0f}" for r in JUDGED)
@@ -1286,7 +1293,7 @@ def _val3_rows(references: dict[str, tuple[str, str]]) -> list[str]:
     if not rows:
         return []
     preset = [_val3_score(run) for run in RERUN_RUNS]
-    mean_preset = {r: (preset[0][r] + preset[1][r]) / 2 for r in REGIONS}
+    mean_preset = seed_mean(preset)
     for name, pretrained in VAL3_REFERENCES.items():
         s = _val3_score(name, pretrained)
         if s:
