@@ -468,7 +468,7 @@ def cmd_report(args) -> None:
                   "| budget | test set | " + " | ".join(("lidar_fov", "lidar_fov_dynamic", "dynamic")) + " |", "|---|---|---|---|---|"]
         for suffix in pairs:
             budget = suffix.split(".seed")[0]
-            for t in test_sets:
+            for t in [t for t in test_sets if _results("eventdc-tiny" + suffix, t)]:  # rows with a number
                 cells = []
                 runs_of = {m: baseline_run(m, suffix, t) for m in BASELINES}
                 for reg in ("lidar_fov", "lidar_fov_dynamic", "dynamic"):

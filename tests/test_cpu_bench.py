@@ -226,3 +226,23 @@ def test_a_history_is_archived_with_the_headline_scores_only(cpu_bench, tmp_path
     assert archived.read_text() == '[{"step": 1}]'
     cpu_bench.main(["eval-worker", cpu_bench.HEADLINE[1], "eventdc-tiny"])
     assert archived.read_text() == '[{"step": 2}]'
+
+
+def test_report_compares_with_the_baselines_only_where_eventdc_tiny_is_scored(cpu_bench, tmp_path, monkeypatch, capsys):
+    """The best-baseline table has a row per budget and test set on which eventdc-tiny has a score, as the other
+    tables leave out rows without a number."""
+    import shutil
+
+    ckpt = tiny_checkpoint(tmp_path, model="eventdc-tiny")
+    monkeypatch.setattr(cpu_bench, "TRAINED", {"eventdc-tiny": 1.0})
+    monkeypatch.setattr(cpu_bench, "RUNS", tmp_path / "runs")
+    monkeypatch.setattr(cpu_bench, "checkpoint_of", lambda run: ckpt)
+    cpu_bench.main(["eval-worker", "blur", "eventdc-tiny"])
+    for test_set in ("blur", "fresh-13"):  # a baseline scored on both sets (eventdc-tiny's numbers, copied)
+        for cap in cpu_bench.CAPS:
+            shutil.copy(cpu_bench.result_path("eventdc-tiny", "blur", cap), cpu_bench.result_path("ognidc-cpu", test_set, cap))
+    capsys.readouterr()
+    cpu_bench.main(["report", "--sets", "blur", "fresh-13"])
+    rows = [line for line in capsys.readouterr().out.splitlines() if line.startswith("| common | ")]
+    assert [row.split(" | ")[1] for row in rows if "ognidc-cpu:" in row] == ["blur"]
+    assert "| common | blur | ognidc-cpu: +0 (+0.0 %) |" in "\n".join(rows)
