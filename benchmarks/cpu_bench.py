@@ -232,8 +232,11 @@ def cmd_eval_worker(args) -> None:
         key = json.dumps(method.data_config, sort_keys=True, default=str)
         if key not in cache:
             cache[key] = CachedDataset(build_eval_dataset(str(DATA[args.test_set]), "test", method.data_config))
+        per_image = PerImageRMSE()  # for `paired`, from the same pass
         by_cap = evaluate_at_caps(method.model, cache[key], CAPS, event_channels=method.event_channels,
-                                  batch_size=4, progress=False)
+                                  batch_size=4, progress=False, on_image=per_image)
+        if weights := _weights_id(source):
+            per_image.save(per_image_path(run, args.test_set), weights)
         for cap, results in by_cap.items():
             write_json(result_path(run, args.test_set, cap), results)
             region = "lidar_fov" if cap == "80m" else "all"
@@ -334,12 +337,37 @@ def _results(run: str, test_set: str, cap: str = "80m") -> dict | None:
     return json.loads(path.read_text()) if path.is_file() else None
 
 
+def shipped_run(method: str) -> str | None:
+    """The run whose final weights are ``method``'s shipped ones (``cpu_bench.py ship`` records its
+    checkpoint as ``trained.source``), or None where the method is not shipped."""
+    from eventdc.pretrained import read_index
+
+    source = read_index().get(method, {}).get("trained", {}).get("source")
+    return Path(source).parent.parent.name if source else None
+
+
+def method_source(name: str) -> dict[str, str]:
+    """``load_method``'s arguments for a run (``runs/cpu-bench/RUN``) or a non-learned method. A run that is
+    not on this machine loads the shipped weights where they are that run's (:func:`shipped_run`); any
+    other missing run is a clear error, not a traceback."""
+    if method_of(name) not in TRAINED:
+        if name not in NON_LEARNED:
+            raise SystemExit(f"{name!r} is neither a trained method's run nor one of {', '.join(NON_LEARNED)}")
+        return {"model": name}
+    if checkpoint_of(name).is_file():
+        return {"checkpoint": str(checkpoint_of(name))}
+    if shipped_run(method_of(name)) == name:
+        _log(f"{name}: not at {RUNS / name}; using the shipped {method_of(name)}, which is that run's weights")
+        return {"checkpoint": method_of(name)}
+    raise SystemExit(f"{name}: no final weights at {checkpoint_of(name)}, and the shipped {method_of(name)} (if any) "
+                     f"is another run's; train it first (python benchmarks/cpu_bench.py train --only "
+                     f"{method_of(name)} ...)")
+
+
 def _load(run: str):
     from eventdc.runtime.scoring import load_method
 
-    if method_of(run) in TRAINED:
-        return load_method(str(checkpoint_of(run))).model
-    return load_method(model=run).model
+    return load_method(**method_source(run)).model
 
 
 def _latency_ms(run: str, threads: int) -> tuple[int, float]:
@@ -584,27 +612,63 @@ def paired_bootstrap(a: dict[str, list[float]], b: dict[str, list[float]], draws
     return change(range(len(sequences))), float(low), float(high)
 
 
-def _per_image_rmse(name: str, test_set: str, regions: tuple[str, ...]) -> dict[str, dict[str, list[float]]]:
-    """``{region: {sequence: [RMSE in mm per image]}}`` of a run (``runs/cpu-bench/RUN``), a shipped model
-    (``eventdc pretrained list``) or a non-learned method on ``test_set``'s test split, GT to 80 m: the
-    per-image values whose mean ``eventdc eval --max-depth 80`` prints."""
-    import numpy as np
+def per_image_path(run: str, test_set: str) -> Path:
+    """Where a run's per-image RMSE on a test set is kept (beside the runs: it belongs to their weights)."""
+    return RUNS / ".per-image" / f"{run}.{test_set}.json"
 
-    from eventdc.metrics import MetricAccumulator
+
+def _weights_id(source: dict[str, str]) -> str | None:
+    """The sha256 of the weights a source loads (None for a non-learned method: nothing to key on)."""
+    from eventdc.pretrained import resolve_checkpoint, sha256_file
+
+    return sha256_file(resolve_checkpoint(source["checkpoint"])) if "checkpoint" in source else None
+
+
+class PerImageRMSE:
+    """Collects ``{region: {sequence: [RMSE in mm per image]}}`` over ``eventdc.metrics.REGIONS`` at the
+    80 m cap (NaN where an image lacks the region) from :class:`eventdc.runtime.scoring.ScoredImage` s: the
+    values whose mean is the region's ``rmse_mm`` in ``eventdc eval --max-depth 80``."""
+
+    def __init__(self) -> None:
+        from eventdc.metrics import REGIONS
+
+        self.values: dict[str, dict[str, list[float]]] = {r: {} for r in REGIONS}
+
+    def __call__(self, image) -> None:
+        from eventdc.metrics import MetricAccumulator
+
+        metrics = MetricAccumulator(max_depth=CAPS["80m"]).add(image.depth, image.gt, image.motion, image.sparse)
+        for region, by_sequence in self.values.items():
+            rmse = metrics[region]["rmse_mm"] if metrics.get(region) else float("nan")
+            by_sequence.setdefault(image.sequence, []).append(rmse)
+
+    def save(self, path: Path, weights: str) -> None:
+        from eventdc.io import write_text
+
+        write_text(path, json.dumps({"weights": weights, "regions": self.values}))
+
+
+def _per_image_rmse(name: str, test_set: str, regions: tuple[str, ...]) -> dict[str, dict[str, list[float]]]:
+    """``{region: {sequence: [RMSE in mm per image]}}`` of a run, a shipped model or a non-learned method
+    (:func:`method_source`) on ``test_set``'s test split, GT to 80 m. A trained model's values are kept
+    (:func:`per_image_path`; ``eval`` writes them as it scores) and reused while its weights are the same."""
     from eventdc.runtime.data import build_eval_dataset
     from eventdc.runtime.scoring import load_method, scored_images
 
-    if name in NON_LEARNED:
-        method = load_method(model=name)
-    else:
-        method = load_method(checkpoint=str(checkpoint_of(name)) if (RUNS / name).is_dir() else name)
+    source = method_source(name)
+    weights, path = _weights_id(source), per_image_path(name, test_set)
+    if weights and path.is_file():
+        kept = json.loads(path.read_text())
+        if kept.get("weights") == weights:
+            return {r: kept["regions"][r] for r in regions}
+    method = load_method(**source)
     dataset = build_eval_dataset(str(DATA[test_set]), "test", method.data_config)
-    out: dict[str, dict[str, list[float]]] = {r: {} for r in regions}
+    collect = PerImageRMSE()
     for image in scored_images(method.model, dataset, batch_size=4, event_channels=method.event_channels):
-        metrics = MetricAccumulator(max_depth=CAPS["80m"]).add(image.depth, image.gt, image.motion, image.sparse)
-        for r in regions:
-            out[r].setdefault(image.sequence, []).append(metrics[r]["rmse_mm"] if metrics.get(r) else np.nan)
-    return out
+        collect(image)
+    if weights:
+        collect.save(path, weights)
+    return {r: collect.values[r] for r in regions}
 
 
 def cmd_paired(args) -> None:
@@ -663,7 +727,7 @@ def main(argv: list[str] | None = None) -> None:
     f.add_argument("--out", default=str(ROOT / "docs" / "img" / "cpu_bench_dynamic.png"))
     q = sub.add_parser("paired", help="two methods' RMSE change on each test set, with a 95 %% interval over "
                        "its sequences (a paired bootstrap)")
-    q.add_argument("--a", required=True, help="a run (runs/cpu-bench/RUN), a shipped model or a non-learned method")
+    q.add_argument("--a", required=True, help="a run (runs/cpu-bench/RUN, or the shipped weights where they are that run's) or a non-learned method")
     q.add_argument("--b", required=True, help="the same, to compare against")
     q.add_argument("--sets", nargs="+", choices=list(DATA), default=["blur", "fresh-13"])
     q.add_argument("--draws", type=_positive, default=2000)

@@ -19,6 +19,7 @@ def cpu_bench(tmp_path, monkeypatch):
     data = toy_dataset(tmp_path / "toy")
     monkeypatch.setattr(module, "DATA", {name: data for name in module.DATA})
     monkeypatch.setattr(module, "RESULTS", tmp_path / "results")
+    monkeypatch.setattr(module, "RUNS", tmp_path / "runs")  # nothing a test runs writes beside the real runs
     (tmp_path / "results").mkdir()
     return module
 
@@ -181,6 +182,49 @@ def test_paired_per_image_values_average_to_eventdc_eval(cpu_bench, tmp_path, mo
             values = [v for values in per_image[region].values() for v in values if v == v]
             assert sum(values) / len(values) == pytest.approx(want[region]["rmse_mm"], rel=1e-9), (name, region)
             assert len(values) == want[region]["num_images"]
+
+
+def test_eval_keeps_the_per_image_values_paired_reuses_while_the_weights_are_the_same(cpu_bench, tmp_path,
+                                                                                      monkeypatch):
+    import torch
+
+    from eventdc.runtime import scoring
+
+    def no_inference(*args, **kwargs):
+        raise AssertionError("inference ran")
+
+    ckpt = tiny_checkpoint(tmp_path, model="eventdc-tiny")
+    monkeypatch.setattr(cpu_bench, "checkpoint_of", lambda run: ckpt)
+    cpu_bench.main(["eval-worker", "blur", "eventdc-tiny"])
+    kept = cpu_bench.per_image_path("eventdc-tiny", "blur")
+    with monkeypatch.context() as m:
+        m.setattr(scoring, "scored_images", no_inference)
+        reused = cpu_bench._per_image_rmse("eventdc-tiny", "blur", cpu_bench.PAIRED_REGIONS)
+    kept.unlink()
+    recomputed = cpu_bench._per_image_rmse("eventdc-tiny", "blur", cpu_bench.PAIRED_REGIONS)
+    assert json.dumps(reused) == json.dumps(recomputed)  # eval's pass keeps what paired's own pass computes
+    assert kept.is_file()  # and paired kept it in turn
+    cpu_bench._per_image_rmse("nearest", "blur", cpu_bench.PAIRED_REGIONS)
+    assert not cpu_bench.per_image_path("nearest", "blur").exists()  # no weights to key a non-learned method on
+    # other weights under the same run name: the kept values are stale and computed again
+    state = torch.load(ckpt, weights_only=False)
+    next(iter(state["model"].values())).add_(1.0)
+    torch.save(state, ckpt)
+    with monkeypatch.context() as m, pytest.raises(AssertionError, match="inference ran"):
+        m.setattr(scoring, "scored_images", no_inference)
+        cpu_bench._per_image_rmse("eventdc-tiny", "blur", cpu_bench.PAIRED_REGIONS)
+
+
+def test_a_run_not_on_the_machine_loads_the_shipped_weights_only_where_they_are_its_own(cpu_bench, monkeypatch):
+    shipped = cpu_bench.shipped_run("eventdc-tiny")  # the index names the run the shipped weights came from
+    assert cpu_bench.method_of(shipped) == "eventdc-tiny" and cpu_bench.shipped_run("nearest") is None
+    assert cpu_bench.method_source("nearest") == {"model": "nearest"}
+    assert cpu_bench.method_source(shipped) == {"checkpoint": "eventdc-tiny"}
+    other = "eventdc-tiny.steps3" if shipped != "eventdc-tiny.steps3" else "eventdc-tiny.steps5"
+    with pytest.raises(SystemExit, match=f"{other}: no final weights .* is another run's; train it first"):
+        cpu_bench.method_source(other)
+    with pytest.raises(SystemExit, match="neither a trained method's run nor one of"):
+        cpu_bench.method_source("nearest-fill")
 
 
 def test_paired_command_prints_a_row_per_set_and_region(cpu_bench, capsys):

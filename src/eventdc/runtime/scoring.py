@@ -8,6 +8,7 @@ computes on the ``save_dir`` folders.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -57,9 +58,11 @@ def evaluate(model: nn.Module, dataset, *, device: torch.device | str = "cpu", b
 def evaluate_at_caps(model: nn.Module, dataset, caps: dict[str, float | None], *, device: torch.device | str = "cpu",
                      batch_size: int = 1, num_workers: int = 0, max_samples: int = 0,
                      save_dir: str | Path | None = None, min_depth: float | None = None, progress: bool = True,
-                     event_channels: int | None = None) -> dict[str, dict]:
+                     event_channels: int | None = None,
+                     on_image: Callable[[ScoredImage], None] | None = None) -> dict[str, dict]:
     """``evaluate`` at each ``max_depth`` of ``caps`` (name -> cap in m, ``None``: no cap), from one
-    inference pass: ``{name: results}``, each equal to ``evaluate(..., max_depth=cap)``."""
+    inference pass: ``{name: results}``, each equal to ``evaluate(..., max_depth=cap)``. ``on_image``
+    sees each :class:`ScoredImage` as it is scored (per-image values without a second pass)."""
     from eventdc.datasets.layout import frame_name
     from eventdc.io import write_depth, write_mask
 
@@ -76,6 +79,8 @@ def evaluate_at_caps(model: nn.Module, dataset, caps: dict[str, float | None], *
     for image in images:
         for acc in accumulators.values():
             acc.add(image.depth, image.gt, image.motion, image.sparse)
+        if on_image is not None:
+            on_image(image)
         if save_dir is not None:
             name = f"{image.sequence}/{frame_name(image.index)}.png"
             write_depth(save_dir / "pred" / name, image.depth)
