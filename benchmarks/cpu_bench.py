@@ -727,7 +727,8 @@ def main(argv: list[str] | None = None) -> None:
     f.add_argument("--out", default=str(ROOT / "docs" / "img" / "cpu_bench_dynamic.png"))
     q = sub.add_parser("paired", help="two methods' RMSE change on each test set, with a 95 %% interval over "
                        "its sequences (a paired bootstrap)")
-    q.add_argument("--a", required=True, help="a run (runs/cpu-bench/RUN, or the shipped weights where they are that run's) or a non-learned method")
+    q.add_argument("--a", required=True, help="a run (runs/cpu-bench/RUN, or the shipped weights where they are "
+                   "that run's) or a non-learned method")
     q.add_argument("--b", required=True, help="the same, to compare against")
     q.add_argument("--sets", nargs="+", choices=list(DATA), default=["blur", "fresh-13"])
     q.add_argument("--draws", type=_positive, default=2000)
