@@ -7,7 +7,7 @@ Run (the timing run takes the shared benchmark lock):
 Parameters; MACs by ``eventdc.bench.count_macs`` (``torch.utils.flop_counter``: convolutions and
 matrix products only, so the propagation steps of the SPNs, the DIL, SigNet's densification and
 scan rounds, and the numpy/OpenCV methods are not counted); the median forward latency of batch 1 at
-``--size`` on ``eventdc.bench.synthetic_batch`` inputs. Unlike ``eventdc bench latency``, which times
+``--size`` on ``eventdc.runtime.batch.synthetic_batch`` inputs. Unlike ``eventdc bench latency``, which times
 one model after the other, the models are timed *interleaved*: each of ``--rounds`` rounds runs every
 model once, so load from other processes on a shared machine falls on all models alike and the
 "× eventdc-tiny" ratios stay comparable.
@@ -26,7 +26,8 @@ from pathlib import Path
 
 import torch
 
-from eventdc.bench import count_macs, parse_size, synthetic_batch
+from eventdc.bench import count_macs, parse_size
+from eventdc.runtime.batch import synthetic_batch
 
 LOAD_AT_START = os.getloadavg()[0]  # at import, before this script loads the machine itself
 from eventdc.errors import EventDCError

@@ -375,7 +375,7 @@ def _latency_ms(run: str, threads: int) -> tuple[int, float]:
     the time, so a method is timed on a machine that does not hold its checkpoint too."""
     import torch
 
-    from eventdc.bench import synthetic_batch
+    from eventdc.runtime.batch import synthetic_batch
     from eventdc.config import load_config
     from eventdc.models import build_model
     from eventdc.runtime.device import median_latency_ms

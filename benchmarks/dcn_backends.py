@@ -20,7 +20,8 @@ import time
 
 import torch
 
-from eventdc.bench import parse_size, synthetic_batch
+from eventdc.bench import parse_size
+from eventdc.runtime.batch import synthetic_batch
 from eventdc.models import build_model
 from eventdc.ops import get_default_backend, set_default_backend
 from eventdc.runtime.device import cpu_name

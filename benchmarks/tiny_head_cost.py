@@ -65,7 +65,8 @@ BLOCK = 4
 
 
 def main(argv: list[str] | None = None) -> None:
-    from eventdc.bench import parse_size, synthetic_batch
+    from eventdc.bench import parse_size
+    from eventdc.runtime.batch import synthetic_batch
     from eventdc.runtime.device import cpu_name
     from eventdc.runtime.onnx import model_to_onnx, ort_feeds, ort_session
     from eventdc.models import build_model

@@ -366,7 +366,7 @@ def one_thread():
 
 
 def _empty_batch(size: int = 64) -> dict:
-    from eventdc.bench import synthetic_batch
+    from eventdc.runtime.batch import synthetic_batch
 
     batch = synthetic_batch(size, size, batch=2)
     batch["sparse"].zero_()

@@ -13,7 +13,7 @@ import torch
 import torch.nn.functional as F
 
 import trainkit
-from eventdc.bench import synthetic_batch
+from eventdc.runtime.batch import synthetic_batch
 from eventdc.cli import main
 from eventdc.datasets import EventDCDataset
 from eventdc.errors import EventDCError

@@ -6,7 +6,8 @@ import pytest
 
 import trainkit
 from trainkit import one_thread  # noqa: F401  (autouse)
-from eventdc.bench import count_macs, parse_size, run_all, synthetic_batch
+from eventdc.bench import count_macs, parse_size, run_all
+from eventdc.runtime.batch import synthetic_batch
 from eventdc.cli import main
 from eventdc.errors import EventDCError
 

@@ -15,7 +15,7 @@ from eventdc.checkpoint import save_checkpoint
 from eventdc.cli import main
 from eventdc.config import load_config
 from eventdc.datasets import EventDCDataset
-from eventdc.demo import NON_LEARNED, zoom_box
+from eventdc.demo import DEFAULT_SEED, NON_LEARNED, compile_ahead, scene_folder, scene_rendered, zoom_box
 from eventdc.runtime.scoring import quantize_depth
 from eventdc.metrics import MetricAccumulator
 from eventdc.models import build_model
@@ -69,6 +69,20 @@ def test_demo_metrics_equal_a_rescore_of_its_predictions(demo_run):
         assert res["all"]["num_images"] == SEQUENCES * FRAMES and res["dynamic"]["num_images"] >= 1
         assert res["lidar_fov"]["num_images"] == SEQUENCES * FRAMES and "lidar_fov_dynamic" in res
         assert f"| {method} | {res['all']['rmse_mm']:.1f} |" in printed
+
+
+def test_a_rerun_has_nothing_to_render_so_no_compile_helper(demo_run):
+    out = demo_run[0]
+    assert scene_rendered(scene_folder(out, DEFAULT_SEED, FRAMES, SIZE, SEQUENCES), SEQUENCES)
+    assert not scene_rendered(scene_folder(out, DEFAULT_SEED, FRAMES + 1, SIZE, SEQUENCES), SEQUENCES)  # another scene
+
+
+def test_the_compile_helper_never_fails_or_prints(tmp_path, capsys):
+    # A weights folder that is not one: the helper compiles the engine's kernels, then gives up quietly.
+    (tmp_path / "weights").mkdir()
+    (tmp_path / "weights" / "index.yaml").write_text("not: [an index")
+    assert compile_ahead(DEFAULT_SEED, FRAMES, SIZE, tmp_path / "weights", True) is None
+    assert capsys.readouterr() == ("", "")
 
 
 def test_demo_per_scene_metrics_average_back_to_the_table(demo_run):

@@ -13,7 +13,7 @@ import torch
 import trainkit
 from trainkit import one_thread  # noqa: F401  (autouse)
 from eventdc import pretrained
-from eventdc.bench import synthetic_batch
+from eventdc.runtime.batch import synthetic_batch
 from eventdc.checkpoint import (TRAINING_STATE_KEYS, load_checkpoint, model_from_checkpoint, save_checkpoint,
                                 slim_checkpoint)
 from eventdc.cli import main

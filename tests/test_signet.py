@@ -14,7 +14,7 @@ import torch
 
 import trainkit
 from trainkit import one_thread  # noqa: F401  (autouse: one torch thread for these small inputs)
-from eventdc.bench import synthetic_batch
+from eventdc.runtime.batch import synthetic_batch
 from eventdc.cli import main
 from eventdc.errors import EventDCError
 from eventdc.losses import build_loss

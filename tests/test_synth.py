@@ -90,6 +90,20 @@ def test_camera_cast_matches_brute_force_on_a_generated_scene():
     np.testing.assert_array_equal(out[0][0], out[1][0])
 
 
+def test_compiling_the_kernels_ahead_leaves_every_sample_as_it_was():
+    # `eventdc demo` runs compile_kernels in a second process; even in the same engine it must not
+    # draw from the sample's random streams or change the scene.
+    cfg = small(width=64, height=32)
+    plain = SequenceEngine(cfg, 3, 0, 2).sample(1)
+    warmed = SequenceEngine(cfg, 3, 0, 2)
+    warmed.compile_kernels()
+    again = warmed.sample(1)
+    for field in ("rgb", "sparse", "gt", "motion", "instance", "lidar_motion"):
+        np.testing.assert_array_equal(getattr(again, field), getattr(plain, field), err_msg=field)
+    np.testing.assert_array_equal(again.events.t, plain.events.t)
+    np.testing.assert_array_equal(again.events.x, plain.events.x)
+
+
 # -- RGB ------------------------------------------------------------------------------------------
 def test_blur_width_of_a_moving_edge_is_image_velocity_times_exposure():
     # A bright box 4 m ahead moving right at 25 m/s in front of a dark wall: f*v/z px/s for E seconds.

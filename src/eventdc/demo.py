@@ -16,6 +16,7 @@
 from __future__ import annotations
 
 import argparse
+import multiprocessing
 from pathlib import Path
 
 import cv2
@@ -33,28 +34,73 @@ PRESET = "fullsyn-cpu"
 NON_LEARNED = ("ipbasic-extrapolate", "linear", "nearest")
 
 
-def render_scene(out: Path, seed: int, frames: int, size: tuple[int, int] | None = None,
-                 progress: bool = True, sequences: int = 1) -> Path:
-    """The demo's dataset folder (sequences 0 .. ``sequences`` - 1 of ``seed``, all in the test split),
-    generated unless already complete.
-
-    The name ends in a hash of the generator parameters, so a changed engine or preset renders anew
-    instead of meeting a folder of other parameters."""
+def scene_folder(out: Path, seed: int, frames: int, size: tuple[int, int] | None = None, sequences: int = 1) -> Path:
+    """The demo's dataset folder under ``out``. The name ends in a hash of the generator parameters, so a
+    changed engine or preset renders anew instead of meeting a folder of other parameters."""
     import hashlib
     import json
 
-    from eventdc.synth import generate_dataset, make_config
+    from eventdc.synth import make_config
     from eventdc.synth.dataset import generator_params
 
-    overrides = [f"width={size[0]}", f"height={size[1]}"] if size else []
-    cfg = make_config(PRESET, overrides)
+    cfg = make_config(PRESET, _size_overrides(size))
     params = json.dumps(generator_params(PRESET, cfg, seed, sequences, frames, val_sequences=0,
                                          test_sequences=sequences), sort_keys=True, default=str)
     tag = hashlib.sha256(params.encode()).hexdigest()[:8]
-    root = out / f"scene-seed{seed}-{sequences}x{frames}f-{cfg.width}x{cfg.height}-{tag}"
-    generate_dataset(root, PRESET, overrides, sequences=sequences, frames_per_seq=frames, seed=seed,
+    return out / f"scene-seed{seed}-{sequences}x{frames}f-{cfg.width}x{cfg.height}-{tag}"
+
+
+def _size_overrides(size: tuple[int, int] | None) -> list[str]:
+    return [f"width={size[0]}", f"height={size[1]}"] if size else []
+
+
+def render_scene(out: Path, seed: int, frames: int, size: tuple[int, int] | None = None,
+                 progress: bool = True, sequences: int = 1) -> Path:
+    """The demo's dataset folder (:func:`scene_folder`: sequences 0 .. ``sequences`` - 1 of ``seed``, all in
+    the test split), generated unless already complete."""
+    from eventdc.synth import generate_dataset
+
+    root = scene_folder(out, seed, frames, size, sequences)
+    generate_dataset(root, PRESET, _size_overrides(size), sequences=sequences, frames_per_seq=frames, seed=seed,
                      progress=progress, val_sequences=0, test_sequences=sequences)
     return root
+
+
+def scene_rendered(root: Path, sequences: int) -> bool:
+    """Whether every sequence of the demo's folder is complete (a rerun renders nothing)."""
+    from eventdc.synth.dataset import sequence_complete, sequence_name
+
+    return all(sequence_complete(root, sequence_name(s)) for s in range(sequences))
+
+
+def compile_ahead(seed: int, frames: int, size: tuple[int, int] | None, weights_dir: str | Path | None,
+                  use_ema: bool) -> None:
+    """A child process's work beside the demo's first render: compile (and cache on disk) the numba kernels
+    that the render does not use first, the LiDAR scan's and the event simulator's, then the methods' (one
+    forward pass each on a synthetic batch of the demo's size). On a machine's first run this uses the
+    second core while the render compiles its own; later runs only load the cache. Never fails the demo:
+    any error here just leaves that compile to the demo itself."""
+    import contextlib
+    import os
+
+    import torch
+
+    with open(os.devnull, "w") as quiet, contextlib.redirect_stdout(quiet), contextlib.redirect_stderr(quiet):
+        try:
+            from eventdc.runtime.batch import predict, synthetic_batch
+            from eventdc.synth import make_config
+            from eventdc.synth.engine import SequenceEngine
+
+            torch.set_num_threads(1)
+            cfg = make_config(PRESET, _size_overrides(size))
+            SequenceEngine(cfg, seed, 0, frames).compile_kernels()
+            for method in demo_methods(weights_dir, use_ema)[0]:
+                if any(p.numel() for p in method.model.parameters()):
+                    batch = synthetic_batch(cfg.width, cfg.height, method.event_channels or 5)
+                    with torch.no_grad():
+                        predict(method.model, batch)
+        except Exception:  # noqa: BLE001 - a warm-up only; the demo compiles whatever is left
+            pass
 
 
 def demo_methods(weights_dir: str | Path | None = None, use_ema: bool = True) -> tuple[list, list[str]]:
@@ -167,9 +213,21 @@ def run_demo(out: str | Path = "demo_out", seed: int = DEFAULT_SEED, frames: int
     print(f"[1/3] rendering {scenes} ({PRESET}, seed {seed}, {frames} frames each) into {out}")
     # Numba caches compiled kernels on disk, so only a machine's first run waits for them.
     print("      (on a machine's first run, the data engine's and the models' numba kernels compile first: "
-          "about 50 s on 2 cores)")
-    root = render_scene(out, seed, frames, size, progress, sequences)
-    methods, eventdc_names = demo_methods(weights_dir, use_ema)
+          "about 30 s on 2 cores)")
+    helper = None
+    if not scene_rendered(scene_folder(out, seed, frames, size, sequences), sequences):  # else nothing to overlap
+        helper = multiprocessing.get_context("spawn").Process(target=compile_ahead, daemon=True,
+                                                              args=(seed, frames, size, weights_dir, use_ema))
+        helper.start()
+    try:
+        root = render_scene(out, seed, frames, size, progress, sequences)
+        methods, eventdc_names = demo_methods(weights_dir, use_ema)
+    finally:
+        if helper is not None:
+            # Waiting for its last compiles beats compiling them twice; a stuck helper is not waited for long.
+            helper.join(timeout=30)
+            if helper.is_alive():
+                helper.terminate()
     if eventdc_names:
         print(f"      shipped EventDC weights: {', '.join(eventdc_names)}")
     else:

@@ -176,3 +176,18 @@ def needs_point_times(state: dict) -> bool:
 def event_window_of(state: dict) -> tuple[int, int]:
     """The event window (µs around each image) the checkpoint's training data used."""
     return tuple(state.get("event_window_us") or DEFAULT_WINDOW_US)
+
+
+def synthetic_batch(width: int, height: int, event_channels: int = 5, batch: int = 1, seed: int = 0) -> dict:
+    """Inputs of the model contract with plausible statistics (values do not affect timing much)."""
+    g = torch.Generator().manual_seed(seed)
+    sparse = torch.rand(batch, 1, height, width, generator=g) * 50 + 2
+    sparse *= torch.rand(batch, 1, height, width, generator=g) < 0.05
+    events = torch.randn(batch, event_channels, height, width, generator=g)
+    events *= torch.rand(batch, 1, height, width, generator=g) < 0.1
+    K = torch.tensor([[width, 0, (width - 1) / 2], [0, width, (height - 1) / 2], [0, 0, 1]],
+                     dtype=torch.float32).expand(batch, 3, 3).contiguous()
+    rgb = torch.rand(batch, 3, height, width, generator=g)
+    # A 10 Hz sweep: each point captured 0-100 ms before the image.
+    sparse_time = -0.1 * torch.rand(batch, 1, height, width, generator=g) * (sparse > 0)
+    return {"rgb": rgb, "sparse": sparse, "events": events, "K": K, "sparse_time": sparse_time}

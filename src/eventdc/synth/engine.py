@@ -114,6 +114,19 @@ class SequenceEngine:
         return Sample(rgb, sparse, gt, (moving * 255).astype(np.uint8), instance, events, t, stats,
                       lidar_motion(scan, self.K, sparse.shape, self.cfg.lidar_occlusion_window))
 
+    def compile_kernels(self) -> None:
+        """Run the LiDAR scan and the event simulator once on frame 0 (the simulator on a flat grey
+        radiance), so that their numba kernels are compiled and cached on disk; the camera's renders are
+        left to whoever renders next. A second process calls this to compile beside a first render
+        (``eventdc demo``: 47 s to the first sample on a 2-core AMD EPYC, 30 s with it)."""
+        t = frame_time_us(self.cfg, 0)
+        scan = self.lidar.scan(t, _rng(self.seed, self.sequence, 0, 2))
+        lidar_motion(scan, self.K, self.lidar.sparse(scan).shape, self.cfg.lidar_occlusion_window)
+        ev_cam = EventCamera(self.event_view or self.camera, self.cfg, self.scene.lighting, seed=0)
+        grey = np.full((self.cfg.height, self.cfg.width, 3), 0.5, np.float32)
+        ev_cam.feed(grey, t)
+        ev_cam.feed(grey * 1.5, t + 1000)
+
     def _expose(self, t: int, frame: int, gt_view) -> tuple[np.ndarray, EventStream, dict]:
         """Linear RGB integrated over the exposure and the events of the window, from one series of
         renders no more than ``render_max_px`` apart."""
