@@ -222,12 +222,12 @@ def run_demo(out: str | Path = "demo_out", seed: int = DEFAULT_SEED, frames: int
     try:
         root = render_scene(out, seed, frames, size, progress, sequences)
         methods, eventdc_names = demo_methods(weights_dir, use_ema)
-    finally:
         if helper is not None:
             # Waiting for its last compiles beats compiling them twice; a stuck helper is not waited for long.
             helper.join(timeout=30)
-            if helper.is_alive():
-                helper.terminate()
+    finally:  # and after an error, not at all
+        if helper is not None and helper.is_alive():
+            helper.terminate()
     if eventdc_names:
         print(f"      shipped EventDC weights: {', '.join(eventdc_names)}")
     else:

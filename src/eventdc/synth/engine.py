@@ -118,7 +118,7 @@ class SequenceEngine:
         """Run the LiDAR scan and the event simulator once on frame 0 (the simulator on a flat grey
         radiance), so that their numba kernels are compiled and cached on disk; the camera's renders are
         left to whoever renders next. A second process calls this to compile beside a first render
-        (``eventdc demo``: 47 s to the first sample on a 2-core AMD EPYC, 30 s with it)."""
+        (``eventdc demo``: 47 s to the first sample on a 2-core AMD EPYC, 23 s with it)."""
         t = frame_time_us(self.cfg, 0)
         scan = self.lidar.scan(t, _rng(self.seed, self.sequence, 0, 2))
         lidar_motion(scan, self.K, self.lidar.sparse(scan).shape, self.cfg.lidar_occlusion_window)
