@@ -25,8 +25,9 @@ conv's time.
 
 A third table splits the numba forward as its serial schedule runs it (:func:`forward_parts`): the
 channels-last table (the numba kernel, and torch's permuted ``copy_`` it replaced, side by side), the
-im2col columns, and their product with the weights, both as the backend runs it (oneDNN's convolution
-of the columns) and as ``torch.mm`` (MKL's sgemm, which it replaced), with GFLOP/s, next to the conv.
+im2col columns, and their product with the weights, as the backend runs it (oneDNN's matmul), as
+``torch.mm`` (MKL's sgemm) and as the oneDNN convolution of the columns it replaced on 2026-12-25, with
+GFLOP/s, next to the conv.
 
 A fourth table times the numba backward's two products per tile on one thread, as each of its workers
 runs them (:func:`backward_products`): through oneDNN's matmul, as the backend forms them, and as the
@@ -138,7 +139,7 @@ def forward_parts(shape: tuple[int, int, int, int], repeats: int) -> dict[str, f
     """The numba forward's parts on the calling thread (torch's threads for the products), median ms
     of ``repeats`` round-robin rounds: the channels-last table by the numba kernel and by torch's
     permuted ``copy_`` (what it replaced), the im2col columns of every tile, and the columns' product
-    with the weights as the backend forms it and as the ``torch.mm`` it replaced."""
+    with the weights as the backend forms it, as ``torch.mm`` and as the convolution it replaced."""
     from eventdc.ops import deform_conv_numba as kernels
 
     n, c, h, w = shape
@@ -158,15 +159,22 @@ def forward_parts(shape: tuple[int, int, int, int], repeats: int) -> dict[str, f
 
     def product():
         for b, lo, hi in tiles:
-            kernels.columns_times_weight(cols[:hi - lo], plan.weight, None, out[b, :, lo:hi])
+            kernels.columns_times_weight(cols[:hi - lo], plan.weight_kc, None, out[b, :, lo:hi])
 
     def matmul():
         for b, lo, hi in tiles:
             torch.mm(plan.weight_kc, cols[:hi - lo].t(), out=out[b, :, lo:hi])
 
+    kernel = weight.reshape(c, c, 1, plan.k)
+
+    def conv_form():  # the product until 2026-12-25: oneDNN's conv of the columns as a (1, C, 1, t·K) image
+        for b, lo, hi in tiles:
+            image = cols[:hi - lo].view(1, 1, (hi - lo) * plan.k, c).permute(0, 3, 1, 2)
+            out[b, :, lo:hi].copy_(F.conv2d(image, kernel, stride=(1, plan.k))[0, :, 0])
+
     parts = {"table": lambda: plan.table(x, parallel=False),
              "torch copy_": lambda: border[:, 1:-1, 1:-1].copy_(x.permute(0, 2, 3, 1)),
-             "columns": columns, "product": product, "matmul": matmul}
+             "columns": columns, "product": product, "matmul": matmul, "conv form": conv_form}
     samples: dict[str, list[float]] = {name: [] for name in parts}
     for round_index in range(repeats + 1):
         for name, fn in parts.items():
@@ -253,15 +261,17 @@ def main() -> None:
               f"{t['flops'] / t['fwd_bytes']:.0f} | {at_bw[0]:.1f} | {conv_ms[shape][0]:.1f} | {t['bwd_bytes']:.0f} | "
               f"{at_bw[1]:.1f} | {conv_ms[shape][1]:.1f} |")
     print("\n| N,C,H,W | table ms (numba) | table ms (torch copy_) | copy_/numba | columns ms | product ms (oneDNN) "
-          "| GFLOP/s | product ms (torch.mm) | GFLOP/s | mm/oneDNN | conv fwd ms |")
-    print("|---" * 11 + "|")
+          "| GFLOP/s | product ms (torch.mm) | GFLOP/s | mm/oneDNN | product ms (conv form) | GFLOP/s | "
+          "conv form/oneDNN | conv fwd ms |")
+    print("|---" * 14 + "|")
     for shape in SHAPES:
         r, pixels = forward_parts(shape, args.repeats), shape[0] * shape[2] * shape[3]
         flop = traffic(shape, args.threads)["flops"] * pixels
         print(f"| {','.join(map(str, shape))} | {r['table']:.2f} | {r['torch copy_']:.2f} | "
               f"{r['torch copy_'] / r['table']:.1f}x | {r['columns']:.1f} | {r['product']:.1f} | "
               f"{flop / r['product'] / 1e6:.0f} | {r['matmul']:.1f} | {flop / r['matmul'] / 1e6:.0f} | "
-              f"{r['matmul'] / r['product']:.1f}x | {conv_ms[shape][0]:.1f} |")
+              f"{r['matmul'] / r['product']:.1f}x | {r['conv form']:.1f} | {flop / r['conv form'] / 1e6:.0f} | "
+              f"{r['conv form'] / r['product']:.2f}x | {conv_ms[shape][0]:.1f} |")
     print("\n| N,C,H,W | column gradient ms (oneDNN) | GFLOP/s | (torch.mm) | GFLOP/s | mm/oneDNN | weight gradient ms "
           "(oneDNN) | GFLOP/s | (addmm_) | GFLOP/s | addmm_/oneDNN |")
     print("|---" * 11 + "|")

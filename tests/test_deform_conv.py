@@ -551,12 +551,12 @@ def test_columns_times_weight_is_the_tap_major_matmul(dtype):
     bias = torch.randn(c_out, generator=gen, dtype=dtype)
     cols = torch.randn(t, kh * kw * c, generator=gen, dtype=dtype)
     out = torch.full((c_out, rows), float("nan"), dtype=dtype)
-    tiled.columns_times_weight(cols, weight, bias, out[:, 2:2 + t])
+    tiled.columns_times_weight(cols, tiled.tap_major_weight(weight), bias, out[:, 2:2 + t])
     taps = cols.view(t, kh, kw, c)
     expected = torch.einsum("ocyx,tyxc->ot", weight, taps) + bias[:, None]
     torch.testing.assert_close(out[:, 2:2 + t], expected, rtol=1e-5, atol=1e-5)
     assert out[:, :2].isnan().all() and out[:, 2 + t:].isnan().all()  # nothing outside the tile written
-    tiled.columns_times_weight(cols, weight, None, out[:, :t])
+    tiled.columns_times_weight(cols, tiled.tap_major_weight(weight), None, out[:, :t])
     torch.testing.assert_close(out[:, :t], expected - bias[:, None], rtol=1e-5, atol=1e-5)
 
 

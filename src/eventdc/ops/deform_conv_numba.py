@@ -4,8 +4,9 @@ Why: the pure-PyTorch tiled path (``deform_conv_tiled.py``) spends most of its t
 memory passes (index arithmetic, gather, weighting, and above all PyTorch's row scatter in the
 backward). Here each of those is one numba loop over the samples of a tile of output pixels:
 - forward: ``_columns_kernel`` writes the tile's bilinear × mask im2col columns, a (tile, K·C)
-  matrix, pixel by pixel; their product with the (C_out, K·C) weights (+ bias) is a convolution
-  (``deform_conv_tiled.columns_times_weight``), copied into the output (NCHW, or channels-last like the input);
+  matrix, pixel by pixel; their product with the (C_out, K·C) weights (+ bias) goes through oneDNN's
+  matmul (``deform_conv_tiled.columns_times_weight``), copied into the output (NCHW, or channels-last like
+  the input);
 - backward: ``grad_cols = grad_out_tile @ W`` (``deform_conv_tiled.matmul``), then ONE ``_tile_kernel`` pass per tile
   that reads the 4 corners of every sample once and from them scatters the input gradient, forms
   the offset and mask gradients (dot products of ``grad_cols`` with the corner differences) and
@@ -48,7 +49,7 @@ import torch
 from torch import Tensor
 from torch.autograd.function import once_differentiable
 
-from eventdc.ops.deform_conv_tiled import Shapes, columns_times_weight, matmul
+from eventdc.ops.deform_conv_tiled import Shapes, columns_times_weight, matmul, tap_major_weight
 
 # Bytes of im2col columns per tile: the tile's columns, its grad_cols and a core's share of the
 # input stay in L2 (1-2 MiB per core on the machines measured) while the matmuls read them.
@@ -410,8 +411,7 @@ class _Plan(Shapes):
         self.has_mask = mask is not None
         self.mask = (mask.detach().reshape(self.n, self.g * self.k, self.l).numpy() if self.has_mask
                      else np.zeros((self.n, 1, 1), self.one.dtype))
-        self.weight_kc = weight.detach().permute(0, 2, 3, 1).reshape(self.c_out, self.k * self.c)
-        self.weight = weight.detach()
+        self.weight_kc = tap_major_weight(weight.detach())
         self._images: dict[int, tuple] = {}
 
     def serial_forward(self, threads: int) -> bool:
@@ -478,7 +478,7 @@ class NumbaDeformConv2d(torch.autograd.Function):
         out_rows = out.flatten(2)  # (N, C_out, L), a view in either layout
         tiles = iter([(b, lo, hi) for b in range(plan.n) for lo, hi in plan.tiles(plan.forward_tile)])
         # Detached: grad mode is per thread, and on the workers it is on, so a bias that requires grad would
-        # make the product track it (as plan.weight is detached for the same reason).
+        # make the product track it (as plan.weight_kc is detached for the same reason).
         bias = None if bias is None else bias.detach()
 
         def job(_):
@@ -487,7 +487,7 @@ class NumbaDeformConv2d(torch.autograd.Function):
             cols_np = cols.numpy()
             for b, lo, hi in tiles:
                 _columns_kernel(table[b], *plan.geometry(b), lo, hi, plan.limits, plan.one, cols_np)
-                columns_times_weight(cols[:hi - lo], plan.weight, bias, out_rows[b, :, lo:hi])
+                columns_times_weight(cols[:hi - lo], plan.weight_kc, bias, out_rows[b, :, lo:hi])
 
         if parallel:
             _workers.run(job, min(_workers.threads, plan.n * plan.n_tiles(plan.forward_tile)))

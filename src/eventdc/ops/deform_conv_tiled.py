@@ -38,22 +38,28 @@ def supports(x: Tensor, offset_groups: int) -> bool:
             and x.shape[1] // offset_groups >= MIN_CHANNELS)
 
 
-def columns_times_weight(cols: Tensor, weight: Tensor, bias: Tensor | None, out: Tensor) -> None:
-    """out (C_out, t) = weight_kc @ cols (t, K·C)ᵀ + bias, where weight_kc is the (C_out, C, kh, kw)
-    ``weight`` laid out as (C_out, K·C), (tap, channel) order, and the columns' rows are taps × channels.
-    Formed as a convolution: the columns are a channels-last (1, C, 1, t·K) image, and a (1, K)
-    kernel of stride K takes one pixel's K taps.
-
-    Why not ``torch.mm``: it is MKL's sgemm, which ran this product at 60-113 GFLOP/s where the 3x3
-    conv it stands in for ran at 130-340 (two 2-core x86_64 VMs; benchmarks/deform_conv.py's third
-    table); oneDNN's convolution ran it 1.7-2.1x faster than that on the AMD one (at 130-210
-    GFLOP/s, still short of the conv's own rate). The copy puts the (t, C_out) channels-last result
-    into the output's rows (a transpose when the output is NCHW)."""
+def tap_major_weight(weight: Tensor) -> Tensor:
+    """The (C_out, C, kh, kw) ``weight`` as the (C_out, K·C) matrix, (tap, channel) order, that multiplies
+    im2col columns whose rows are taps × channels."""
     c_out, c, kh, kw = weight.shape
-    k = kh * kw
-    image = cols.view(1, 1, cols.shape[0] * k, c).permute(0, 3, 1, 2)
-    result = F.conv2d(image, weight.reshape(c_out, c, 1, k), bias, stride=(1, k))
-    out.copy_(result[0, :, 0])
+    return weight.permute(0, 2, 3, 1).reshape(c_out, kh * kw * c)
+
+
+def columns_times_weight(cols: Tensor, weight_kc: Tensor, bias: Tensor | None, out: Tensor) -> None:
+    """out (C_out, t) = weight_kc (C_out, K·C) @ cols (t, K·C)ᵀ + bias (:func:`tap_major_weight`), through
+    :func:`matmul`; the copy puts the (t, C_out) result into the output's rows (a transpose when the
+    output is NCHW).
+
+    Why oneDNN's matmul: MKL's sgemm (``torch.mm``) ran this product at 60-113 GFLOP/s where the 3x3
+    conv it stands in for ran at 130-340; oneDNN's convolution of the columns as a (1, C, 1, t·K)
+    image (the form before 2026-12-25) ran it at 100-210, and oneDNN's matmul at 1.03-1.4x that on one
+    thread; the whole numba forward was 0-25 % faster with it, within a few per cent at worst, in an A/B
+    in one process on a 2-core AMD EPYC (the issue's note of 2026-12-25)."""
+    result = matmul(cols, weight_kc.t())
+    if bias is None:
+        out.copy_(result.t())
+    else:
+        torch.add(result.t(), bias[:, None], out=out)
 
 
 def _onednn_linear():
@@ -163,11 +169,12 @@ class TiledDeformConv2d(torch.autograd.Function):
         table = plan.table(x)
         out = x.new_empty(plan.n, plan.c_out, plan.ho, plan.wo)
         out_rows = out.view(plan.n, plan.c_out, plan.l)
+        weight_kc = tap_major_weight(weight)
         for b in range(plan.n):
             for lo, hi, rows in plan.tiles():
                 index, _, weights, _ = plan.sampling(b, rows)
                 cols = F.embedding_bag(index, table[b], mode="sum", per_sample_weights=weights)
-                columns_times_weight(cols.view(hi - lo, -1), weight, None, out_rows[b, :, lo:hi])
+                columns_times_weight(cols.view(hi - lo, -1), weight_kc, None, out_rows[b, :, lo:hi])
         ctx.save_for_backward(x, offset, mask, weight)
         ctx.conv_args = (stride, padding, dilation)
         return out
@@ -180,7 +187,7 @@ class TiledDeformConv2d(torch.autograd.Function):
         need_mask = need_mask and mask is not None
         need_dw = need_offset or need_mask
         table = plan.table(x)
-        weight_kc = weight.permute(0, 2, 3, 1).reshape(plan.c_out, plan.k * plan.c)
+        weight_kc = tap_major_weight(weight)
         grad_rows = grad_out.permute(0, 2, 3, 1).reshape(plan.n, plan.l, plan.c_out)
         # Row p of ``grad_quad`` collects the gradients of the 4 corners whose top-left is p, so one
         # scatter of 4·C-long rows serves a whole sample: PyTorch's row scatter costs per value
