@@ -51,10 +51,9 @@ def columns_times_weight(cols: Tensor, weight_kc: Tensor, bias: Tensor | None, o
     output is NCHW).
 
     Why oneDNN's matmul: MKL's sgemm (``torch.mm``) ran this product at 60-113 GFLOP/s where the 3x3
-    conv it stands in for ran at 130-340; oneDNN's convolution of the columns as a (1, C, 1, t·K)
-    image (the form before 2026-12-25) ran it at 100-210, and oneDNN's matmul at 1.03-1.4x that on one
-    thread; the whole numba forward was 0-25 % faster with it, within a few per cent at worst, in an A/B
-    in one process on a 2-core AMD EPYC (the issue's note of 2026-12-25)."""
+    conv it stands in for ran at 130-340, and oneDNN's convolution of the columns as a (1, C, 1, t·K)
+    image (the form before 2026-12-25) took 0.96-1.16x the matmul's time, side by side in
+    benchmarks/deform_conv.py's third table (2-core AMD EPYC; BENCHMARKS.md)."""
     result = matmul(cols, weight_kc.t())
     if bias is None:
         out.copy_(result.t())
