@@ -227,7 +227,7 @@ def cmd_eval_worker(args) -> None:
     lines = []
     for run in args.runs:
         method_name = method_of(run)
-        source = {"checkpoint": str(checkpoint_of(run))} if method_name in TRAINED else {"model": method_name}
+        source = method_source(run)
         method = load_method(**source)
         key = json.dumps(method.data_config, sort_keys=True, default=str)
         if key not in cache:

@@ -1216,9 +1216,9 @@ def _confirmation_rows() -> list[str]:
         seeds = [_val3_score(run) for run in runs]
         if None in seeds or shipped is None or None in ognidc:
             continue
-        mean = seed_mean(seeds)
+        mean, ognidc_mean = seed_mean(seeds), seed_mean(ognidc)
         change = {r: mean[r] / shipped[r] - 1 for r in REGIONS}
-        to_ognidc = " / ".join(f"{(2 * mean[r] / (ognidc[0][r] + ognidc[1][r]) - 1) * 100:+.1f} %" for r in JUDGED)
+        to_ognidc = " / ".join(f"{(mean[r] / ognidc_mean[r] - 1) * 100:+.1f} %" for r in JUDGED)
         rows.append(f"| {round_} | {runs[0]} (two seeds) | " + " | ".join(f"{mean[r]:.0f}" for r in JUDGED)
                     + " | " + " / ".join(f"{change[r] * 100:+.1f} %" for r in JUDGED) + f" | {verdict(change)} | "
                     + to_ognidc + " |")

@@ -71,10 +71,21 @@ def test_demo_metrics_equal_a_rescore_of_its_predictions(demo_run):
         assert f"| {method} | {res['all']['rmse_mm']:.1f} |" in printed
 
 
-def test_a_rerun_has_nothing_to_render_so_no_compile_helper(demo_run):
-    out = demo_run[0]
+def test_a_rerun_has_nothing_to_render_so_no_compile_helper(demo_run, monkeypatch):
+    from eventdc import demo
+
+    out, argv, _ = demo_run
     assert scene_rendered(scene_folder(out, DEFAULT_SEED, FRAMES, SIZE, SEQUENCES), SEQUENCES)
     assert not scene_rendered(scene_folder(out, DEFAULT_SEED, FRAMES + 1, SIZE, SEQUENCES), SEQUENCES)  # another scene
+
+    def no_helper(*args, **kwargs):
+        raise AssertionError("a rerun started the compile helper")
+
+    monkeypatch.setattr(demo.multiprocessing, "get_context", no_helper)
+    before = (out / "metrics.json").read_text()
+    with contextlib.redirect_stdout(io.StringIO()):
+        assert main(argv) == 0
+    assert (out / "metrics.json").read_text() == before
 
 
 def test_the_compile_helper_never_fails_or_prints(tmp_path, capsys):
