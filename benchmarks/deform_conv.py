@@ -29,9 +29,15 @@ im2col columns, and their product with the weights, as the backend runs it (oneD
 ``torch.mm`` (MKL's sgemm) and as the oneDNN convolution of the columns it replaced on 2026-12-25, with
 GFLOP/s, next to the conv.
 
-A fourth table times the numba backward's two products per tile on one thread, as each of its workers
-runs them (:func:`backward_products`): through oneDNN's matmul, as the backend forms them, and as the
-``torch.mm`` / ``addmm_`` they replaced, with GFLOP/s.
+A fourth table times the numba backward's parts per tile on one thread, as each of its workers runs
+them (:func:`backward_products`): its two products through oneDNN's matmul, as the backend forms them,
+and as the ``torch.mm`` / ``addmm_`` they replaced, with GFLOP/s; the one numba pass that forms the
+input, offset and mask gradients and recomputes the columns; the three together on one thread against
+the whole numba backward of the first table (with all its threads); and the conv's backward.
+
+A fifth table times the forward's product with the weights as each schedule runs it
+(:func:`product_schedules`): on one thread, split between the backend's worker threads, and tile by tile
+with torch's own threads, with GFLOP/s, next to the conv.
 """
 
 from __future__ import annotations
@@ -42,6 +48,7 @@ import statistics
 import time
 
 import numba
+import numpy as np
 import torch
 import torch.nn.functional as F
 import torchvision.ops
@@ -185,19 +192,23 @@ def forward_parts(shape: tuple[int, int, int, int], repeats: int) -> dict[str, f
 
 
 def backward_products(shape: tuple[int, int, int, int], repeats: int) -> dict[str, float]:
-    """The numba backward's two products per tile, over every tile of one image, on one thread (as each
-    worker runs them), median ms of ``repeats`` round-robin rounds: the columns' gradient
-    (output gradientᵀ times the weights) and the weight gradient (output gradient times the columns),
-    each through :func:`eventdc.ops.deform_conv_tiled.matmul` (oneDNN's matmul) and as ``torch.mm`` /
-    ``addmm_`` (MKL's sgemm, which it replaced)."""
+    """The numba backward's parts per tile, over every tile of one image, on one thread (as each worker
+    runs them), median ms of ``repeats`` round-robin rounds: the columns' gradient (output gradientᵀ
+    times the weights) and the weight gradient (output gradient times the columns), each through
+    :func:`eventdc.ops.deform_conv_tiled.matmul` (oneDNN's matmul) and as ``torch.mm`` / ``addmm_``
+    (MKL's sgemm, which it replaced); and the one pass of ``_tile_kernel`` that forms the input, offset
+    and mask gradients and the columns."""
     from eventdc.ops import deform_conv_numba as kernels
     from eventdc.ops.deform_conv_tiled import matmul
 
     n, c, h, w = shape
     gen = torch.Generator().manual_seed(0)
     x, weight = torch.randn(n, c, h, w, generator=gen), torch.randn(c, c, 3, 3, generator=gen) * 0.05
-    offset = torch.randn(n, 18, h, w, generator=gen)
-    plan = kernels._Plan(x, offset, None, weight, (1, 1), (1, 1), (1, 1))
+    offset, mask = torch.randn(n, 18, h, w, generator=gen), torch.rand(n, 9, h, w, generator=gen)
+    plan = kernels._Plan(x, offset, mask, weight, (1, 1), (1, 1), (1, 1))
+    table = plan.table(x, parallel=False)[0]
+    grad_table = np.zeros_like(table)
+    grad_offset, grad_mask = np.empty_like(plan.offset[0]), np.empty_like(plan.mask[0])
     grad_rows = torch.randn(c, plan.l, generator=gen)
     cols = torch.randn(plan.tile, plan.k * plan.c, generator=gen)
     grad_cols = torch.empty_like(cols)
@@ -207,10 +218,16 @@ def backward_products(shape: tuple[int, int, int, int], repeats: int) -> dict[st
     def each_tile(product):
         return lambda: [product(grad_rows[:, lo:hi], hi - lo) for lo, hi in tiles]
 
+    def one_pass():
+        for lo, hi in tiles:
+            kernels._tile_kernel(table, *plan.geometry(0), lo, hi, plan.limits, plan.one, grad_cols.numpy(),
+                                 cols.numpy(), grad_table, True, grad_offset, True, grad_mask, True)
+
     parts = {"cols oneDNN": each_tile(lambda g, t: matmul(g.t(), plan.weight_kc)),
              "cols mm": each_tile(lambda g, t: torch.mm(g.t(), plan.weight_kc, out=grad_cols[:t])),
              "weight oneDNN": each_tile(lambda g, t: grad_weight.add_(matmul(g, cols[:t]))),
-             "weight mm": each_tile(lambda g, t: grad_weight.addmm_(g, cols[:t]))}
+             "weight mm": each_tile(lambda g, t: grad_weight.addmm_(g, cols[:t])),
+             "one pass": one_pass}
     samples: dict[str, list[float]] = {name: [] for name in parts}
     threads = torch.get_num_threads()
     torch.set_num_threads(1)
@@ -222,6 +239,49 @@ def backward_products(shape: tuple[int, int, int, int], repeats: int) -> dict[st
                     samples[name].append(elapsed)
     finally:
         torch.set_num_threads(threads)
+    return {name: statistics.median(times) for name, times in samples.items()}
+
+
+def product_schedules(shape: tuple[int, int, int, int], repeats: int) -> dict[str, float]:
+    """The forward's product of every tile's columns with the weights (oneDNN's matmul, as the backend
+    forms it), median ms of ``repeats`` round-robin rounds, three ways: on one thread; split between
+    the backend's two worker threads, one thread each (its parallel schedule); and tile by tile on
+    the calling thread with torch's threads (its serial schedule). Each starts 20 ms after the previous
+    one, so that torch's spinning OpenMP threads (see the module docstring) have gone to sleep."""
+    from eventdc.ops import deform_conv_numba as kernels
+
+    n, c, h, w = shape
+    gen = torch.Generator().manual_seed(0)
+    x, weight = torch.randn(n, c, h, w, generator=gen), torch.randn(c, c, 3, 3, generator=gen) * 0.05
+    plan = kernels._Plan(x, torch.randn(n, 18, h, w, generator=gen), None, weight, (1, 1), (1, 1), (1, 1))
+    tiles = [(b, lo, hi) for b in range(n) for lo, hi in plan.tiles(plan.forward_tile)]
+    cols = [torch.randn(plan.forward_tile, plan.k * plan.c, generator=gen) for _ in range(2)]
+    out = torch.empty(n, c, plan.l)
+    threads = torch.get_num_threads()
+
+    def run(share, worker):
+        for b, lo, hi in share:
+            kernels.columns_times_weight(cols[worker][:hi - lo], plan.weight_kc, None, out[b, :, lo:hi])
+
+    def one_thread():
+        torch.set_num_threads(1)
+        try:
+            run(tiles, 0)
+        finally:
+            torch.set_num_threads(threads)
+
+    def workers():
+        with kernels._workers.active():
+            kernels._workers.run(lambda j: run(tiles[j::threads], j), min(threads, len(tiles)))
+
+    parts = {"one thread": one_thread, "workers": workers, "torch threads": lambda: run(tiles, 0)}
+    samples: dict[str, list[float]] = {name: [] for name in parts}
+    for round_index in range(repeats + 1):
+        for name, fn in parts.items():
+            time.sleep(0.02)
+            elapsed = _once(fn)
+            if round_index:
+                samples[name].append(elapsed)
     return {name: statistics.median(times) for name, times in samples.items()}
 
 
@@ -242,10 +302,11 @@ def main() -> None:
     print("| N,C,H,W | conv fwd ms | tv fwd ms | torch fwd ms | numba fwd ms | tv/conv | torch/conv | numba/conv | "
           "conv bwd ms | tv bwd ms | torch bwd ms | numba bwd ms | tv/conv bwd | torch/conv bwd | numba/conv bwd |")
     print("|---" * 15 + "|")
-    conv_ms = {}
+    conv_ms, numba_bwd_ms = {}, {}
     for shape in SHAPES:
         r = bench_shape(shape, args.repeats)
         conv_ms[shape] = (r["conv_fwd"], r["conv_bwd"])
+        numba_bwd_ms[shape] = r["numba_bwd"]
         cells = [",".join(map(str, shape))]
         for phase in ("fwd", "bwd"):
             times = [r[f"{name}_{phase}"] for name in ("conv", "torchvision", "torch", "numba")]
@@ -273,8 +334,9 @@ def main() -> None:
               f"{r['matmul'] / r['product']:.1f}x | {r['conv form']:.1f} | {flop / r['conv form'] / 1e6:.0f} | "
               f"{r['conv form'] / r['product']:.2f}x | {conv_ms[shape][0]:.1f} |")
     print("\n| N,C,H,W | column gradient ms (oneDNN) | GFLOP/s | (torch.mm) | GFLOP/s | mm/oneDNN | weight gradient ms "
-          "(oneDNN) | GFLOP/s | (addmm_) | GFLOP/s | addmm_/oneDNN |")
-    print("|---" * 11 + "|")
+          "(oneDNN) | GFLOP/s | (addmm_) | GFLOP/s | addmm_/oneDNN | one pass ms (numba) | the three, one thread ms | "
+          f"numba bwd ms ({args.threads} threads) | numba bwd/the three | conv bwd ms |")
+    print("|---" * 16 + "|")
     for shape in SHAPES:
         r, pixels = backward_products(shape, args.repeats), shape[2] * shape[3]  # one image
         flop = traffic(shape, args.threads)["flops"] * pixels
@@ -282,7 +344,18 @@ def main() -> None:
         for ours, theirs in (("cols oneDNN", "cols mm"), ("weight oneDNN", "weight mm")):
             cells += [f"{r[ours]:.1f}", f"{flop / r[ours] / 1e6:.0f}", f"{r[theirs]:.1f}",
                       f"{flop / r[theirs] / 1e6:.0f}", f"{r[theirs] / r[ours]:.1f}x"]
+        serial = r["cols oneDNN"] + r["weight oneDNN"] + r["one pass"]
+        cells += [f"{r['one pass']:.1f}", f"{serial:.1f}", f"{numba_bwd_ms[shape]:.1f}",
+                  f"{numba_bwd_ms[shape] / serial:.2f}x", f"{conv_ms[shape][1]:.1f}"]
         print(f"| {','.join(map(str, shape))} | " + " | ".join(cells) + " |", flush=True)
+    print(f"\n| N,C,H,W | product ms (one thread) | GFLOP/s | ({args.threads} workers, one thread each) | GFLOP/s | "
+          f"(torch's {args.threads} threads, tile by tile) | GFLOP/s | conv fwd ms |")
+    print("|---" * 8 + "|")
+    for shape in SHAPES:
+        r, pixels = product_schedules(shape, args.repeats), shape[0] * shape[2] * shape[3]
+        flop = traffic(shape, args.threads)["flops"] * pixels
+        cells = [f"{r[name]:.1f} | {flop / r[name] / 1e6:.0f}" for name in ("one thread", "workers", "torch threads")]
+        print(f"| {','.join(map(str, shape))} | " + " | ".join(cells) + f" | {conv_ms[shape][0]:.1f} |", flush=True)
 
 
 if __name__ == "__main__":
