@@ -255,9 +255,9 @@ def product_schedules(shape: tuple[int, int, int, int], repeats: int) -> dict[st
     x, weight = torch.randn(n, c, h, w, generator=gen), torch.randn(c, c, 3, 3, generator=gen) * 0.05
     plan = kernels._Plan(x, torch.randn(n, 18, h, w, generator=gen), None, weight, (1, 1), (1, 1), (1, 1))
     tiles = [(b, lo, hi) for b in range(n) for lo, hi in plan.tiles(plan.forward_tile)]
-    cols = [torch.randn(plan.forward_tile, plan.k * plan.c, generator=gen) for _ in range(2)]
-    out = torch.empty(n, c, plan.l)
     threads = torch.get_num_threads()
+    cols = [torch.randn(plan.forward_tile, plan.k * plan.c, generator=gen) for _ in range(threads)]  # one per worker
+    out = torch.empty(n, c, plan.l)
 
     def run(share, worker):
         for b, lo, hi in share:
