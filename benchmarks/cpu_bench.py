@@ -277,6 +277,11 @@ def _groups(runs: list[str], jobs: int) -> list[tuple[str, ...]]:
 BASELINES = tuple(m for m in TRAINED if not m.startswith("eventdc"))
 # The headline: region, and the test set that ranks the baselines.
 HEADLINE = ("lidar_fov", "blur")
+# The model's targets (docs/benchmark.md, "Targets"): eventdc-tiny's RMSE (80 m) at least this many per cent
+# below the comparison's, in each region; "baseline" is the best learned RGB-D baseline of that region,
+# "twin" eventdc-tiny-no-events of the same budget and seed. 0 % on lidar_fov means "not worse".
+TARGETS = (("lidar_fov", "baseline", 0.0), ("lidar_fov_dynamic", "baseline", 10.0), ("dynamic", "baseline", 10.0),
+           ("lidar_fov_dynamic", "twin", 5.0), ("dynamic", "twin", 5.0))
 
 
 def _rmse(run: str, region: str = HEADLINE[0], test_set: str = HEADLINE[1], cap: str = "80m") -> float:
@@ -442,6 +447,25 @@ def _paired(run_a: str, run_b: str, region: str, test_set: str) -> str:
     return f"{b - a:+.0f} ({(b - a) / b * 100:+.1f} %)"
 
 
+def best_baseline_run(suffix: str, region: str, test_set: str) -> str | None:
+    """The run of the learned RGB-D baseline with the lowest RMSE in ``region`` on ``test_set`` that eventdc-tiny's
+    run of ``suffix`` is compared with (:func:`baseline_run`), or None where no baseline is scored there."""
+    runs = [baseline_run(m, suffix, test_set) for m in BASELINES]
+    best = min(runs, key=lambda r: _rmse(r, region, test_set))
+    return best if _rmse(best, region, test_set) < float("inf") else None
+
+
+def _target_cell(suffix: str, region: str, against: str, percent: float, test_set: str) -> str:
+    """How far eventdc-tiny's run of ``suffix`` is below its comparison (:data:`TARGETS`), in % of the
+    comparison's RMSE, to two decimals, and whether that meets ``percent``."""
+    other = best_baseline_run(suffix, region, test_set) if against == "baseline" else "eventdc-tiny-no-events" + suffix
+    a, b = _rmse("eventdc-tiny" + suffix, region, test_set), _rmse(other or "", region, test_set)
+    if not (a < float("inf") and b < float("inf")):
+        return "-"
+    below = (b - a) / b * 100
+    return f"{below:+.2f} % {'met' if below >= percent else 'missed'}"
+
+
 def cmd_report(args) -> None:
     from eventdc.runtime.device import cpu_name
 
@@ -498,13 +522,20 @@ def cmd_report(args) -> None:
             budget = suffix.split(".seed")[0]
             for t in [t for t in test_sets if _results("eventdc-tiny" + suffix, t)]:  # rows with a number
                 cells = []
-                runs_of = {m: baseline_run(m, suffix, t) for m in BASELINES}
                 for reg in ("lidar_fov", "lidar_fov_dynamic", "dynamic"):
-                    best = min(BASELINES, key=lambda m: _rmse(runs_of[m], reg, t))
-                    label = runs_of[best] if runs_of[best] != best + budget else best
-                    cells.append(f"{label}: " + _paired("eventdc-tiny" + suffix, runs_of[best], reg, t)
-                                 if _rmse(runs_of[best], reg, t) < float("inf") else "-")
+                    best = best_baseline_run(suffix, reg, t)
+                    label = best if best is None or method_of(best) + budget != best else method_of(best)
+                    cells.append("-" if best is None else f"{label}: " + _paired("eventdc-tiny" + suffix, best, reg, t))
                 lines.append(f"| {suffix or 'common'} | {t} | " + " | ".join(cells) + " |")
+        lines += ["", "### The model's targets (docs/benchmark.md, judged at 8000 steps): how far eventdc-tiny's RMSE "
+                  "(80 m) is below the comparison's, in % of the comparison's, per budget, seed and test set", "",
+                  "| budget | test set | " + " | ".join(f"{reg} vs {against} (>= {percent:g} %)"
+                                                       for reg, against, percent in TARGETS) + " |",
+                  "|" + "---|" * (2 + len(TARGETS))]
+        for suffix in pairs:
+            for t in [t for t in test_sets if _results("eventdc-tiny" + suffix, t)]:
+                lines.append(f"| {suffix or 'common'} | {t} | "
+                             + " | ".join(_target_cell(suffix, *target, t) for target in TARGETS) + " |")
         lines.append("")
     text = "\n".join(lines) + "\n"
     from eventdc.io import write_text

@@ -290,3 +290,26 @@ def test_report_compares_with_the_baselines_only_where_eventdc_tiny_is_scored(cp
     rows = [line for line in capsys.readouterr().out.splitlines() if line.startswith("| common | ")]
     assert [row.split(" | ")[1] for row in rows if "ognidc-cpu:" in row] == ["blur"]
     assert "| common | blur | ognidc-cpu: +0 (+0.0 %) |" in "\n".join(rows)
+
+
+def test_report_tells_each_target_met_or_missed_to_two_decimals(cpu_bench, tmp_path, capsys):
+    """The targets table: eventdc-tiny against the best baseline of each region (a different one per region
+    where that is the best) and against its twin of the same budget and seed, as % of the comparison's RMSE."""
+    def score(run, **rmse):
+        cpu_bench.result_path(run, "blur").write_text(
+            json.dumps({region: {"rmse_mm": v, "mae_mm": v} for region, v in rmse.items()}))
+
+    score("eventdc-tiny.steps8000", lidar_fov=100.0, lidar_fov_dynamic=90.0, dynamic=95.0)
+    score("eventdc-tiny-no-events.steps8000", lidar_fov=100.0, lidar_fov_dynamic=95.0, dynamic=100.0)
+    score("ognidc-cpu.steps8000", lidar_fov=100.0, lidar_fov_dynamic=100.0, dynamic=100.0)
+    score("cspn-cpu.steps8000", lidar_fov=101.0, lidar_fov_dynamic=101.0, dynamic=96.0)  # the best on dynamic
+    score("eventdc-tiny.steps8000.seed1", lidar_fov=99.0, lidar_fov_dynamic=80.0, dynamic=80.0)  # no twin, no baseline seed 1
+    capsys.readouterr()
+    cpu_bench.main(["report", "--sets", "blur"])
+    out = capsys.readouterr().out
+    table = out[out.index("### The model's targets"):]
+    rows = {line.split(" | ")[0][2:]: line for line in table.splitlines() if line.startswith("| .steps")}
+    assert rows[".steps8000"] == ("| .steps8000 | blur | +0.00 % met | +10.00 % met | +1.04 % missed | +5.26 % met | "
+                                  "+5.00 % met |")
+    # seed 1 has no baseline run of its own: seed 0's at the same budget; no twin: no number
+    assert rows[".steps8000.seed1"] == "| .steps8000.seed1 | blur | +1.00 % met | +20.00 % met | +16.67 % met | - | - |"
