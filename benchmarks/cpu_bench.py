@@ -459,7 +459,9 @@ def _target_cell(suffix: str, region: str, against: str, percent: float, test_se
     """How far eventdc-tiny's run of ``suffix`` is below its comparison (:data:`TARGETS`), in % of the
     comparison's RMSE, to two decimals, and whether that meets ``percent``."""
     other = best_baseline_run(suffix, region, test_set) if against == "baseline" else "eventdc-tiny-no-events" + suffix
-    a, b = _rmse("eventdc-tiny" + suffix, region, test_set), _rmse(other or "", region, test_set)
+    if other is None:
+        return "-"
+    a, b = _rmse("eventdc-tiny" + suffix, region, test_set), _rmse(other, region, test_set)
     if not (a < float("inf") and b < float("inf")):
         return "-"
     below = (b - a) / b * 100
