@@ -96,6 +96,17 @@ def test_the_compile_helper_never_fails_or_prints(tmp_path, capsys):
     assert capsys.readouterr() == ("", "")
 
 
+def test_demo_prints_the_benchmark_regions_where_the_lidar_sees(demo_run):
+    out, _, printed = demo_run
+    results = json.loads((out / "metrics.json").read_text())
+    table = printed[printed.index("where the LiDAR sees"):]
+    assert "| method | lidar_fov RMSE (mm) | lidar_fov MAE (mm) | lidar_fov_dynamic RMSE (mm) | lidar_fov_dynamic MAE (mm) |" in table
+    for method, res in results.items():
+        cells = [f"{res[r][m]:.1f}" if r in res else "-" for r in ("lidar_fov", "lidar_fov_dynamic")
+                 for m in ("rmse_mm", "mae_mm")]
+        assert f"| {method} | " + " | ".join(cells) + " |" in table
+
+
 def test_demo_per_scene_metrics_average_back_to_the_table(demo_run):
     """Per-image means: the scenes' RMSE, weighted by their image counts, is the whole table's."""
     out, _, printed = demo_run

@@ -242,6 +242,9 @@ def run_demo(out: str | Path = "demo_out", seed: int = DEFAULT_SEED, frames: int
     print(f"[3/3] metrics per image, averaged over {sequences * frames} images (RMSE/MAE in mm; 'dynamic' = pixels "
           f"on moving objects)")
     print(comparison_table(results))
+    # The benchmark judges where a LiDAR can see (docs/benchmark.md); above its top row every method extrapolates.
+    print("where the LiDAR sees (the benchmark's regions: lidar_fov, and its moving objects lidar_fov_dynamic):")
+    print(comparison_table(results, regions=("lidar_fov", "lidar_fov_dynamic"), metrics=("rmse_mm", "mae_mm")))
     write_json(out / "metrics.json", results)
     per_scene = per_scene_results(pred_root, [m.label for m in methods])
     write_json(out / "metrics_per_scene.json", per_scene)
