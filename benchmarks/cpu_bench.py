@@ -520,9 +520,11 @@ def cmd_report(args) -> None:
                   "(RMSE, mm; positive = eventdc-tiny is better; each baseline's run of the same seed where it has "
                   "one, else its seed 0, and at a longer budget only those trained at it)", "",
                   "| budget | test set | " + " | ".join(("lidar_fov", "lidar_fov_dynamic", "dynamic")) + " |", "|---|---|---|---|---|"]
+        scored_sets = {suffix: [t for t in test_sets if _results("eventdc-tiny" + suffix, t)]  # rows with a number
+                       for suffix in pairs}
         for suffix in pairs:
             budget = suffix.split(".seed")[0]
-            for t in [t for t in test_sets if _results("eventdc-tiny" + suffix, t)]:  # rows with a number
+            for t in scored_sets[suffix]:
                 cells = []
                 for reg in ("lidar_fov", "lidar_fov_dynamic", "dynamic"):
                     best = best_baseline_run(suffix, reg, t)
@@ -535,7 +537,7 @@ def cmd_report(args) -> None:
                                                        for reg, against, percent in TARGETS) + " |",
                   "|" + "---|" * (2 + len(TARGETS))]
         for suffix in pairs:
-            for t in [t for t in test_sets if _results("eventdc-tiny" + suffix, t)]:
+            for t in scored_sets[suffix]:
                 lines.append(f"| {suffix or 'common'} | {t} | "
                              + " | ".join(_target_cell(suffix, *target, t) for target in TARGETS) + " |")
         lines.append("")

@@ -65,6 +65,19 @@ def _once(fn) -> float:
     return (time.perf_counter() - t0) * 1e3
 
 
+def _round_robin(parts: dict, repeats: int, pause_s: float = 0.0) -> dict[str, float]:
+    """Median ms of each of ``parts``' callables over ``repeats`` rounds, each round timing every part once
+    (round 0 warms up), ``pause_s`` before each."""
+    samples: dict[str, list[float]] = {name: [] for name in parts}
+    for round_index in range(repeats + 1):
+        for name, fn in parts.items():
+            time.sleep(pause_s)
+            elapsed = _once(fn)
+            if round_index:
+                samples[name].append(elapsed)
+    return {name: statistics.median(times) for name, times in samples.items()}
+
+
 def bench_shape(shape: tuple[int, int, int, int], repeats: int) -> dict[str, float]:
     n, c, h, w = shape
     gen = torch.Generator().manual_seed(0)
@@ -182,13 +195,7 @@ def forward_parts(shape: tuple[int, int, int, int], repeats: int) -> dict[str, f
     parts = {"table": lambda: plan.table(x, parallel=False),
              "torch copy_": lambda: border[:, 1:-1, 1:-1].copy_(x.permute(0, 2, 3, 1)),
              "columns": columns, "product": product, "matmul": matmul, "conv form": conv_form}
-    samples: dict[str, list[float]] = {name: [] for name in parts}
-    for round_index in range(repeats + 1):
-        for name, fn in parts.items():
-            elapsed = _once(fn)
-            if round_index:
-                samples[name].append(elapsed)
-    return {name: statistics.median(times) for name, times in samples.items()}
+    return _round_robin(parts, repeats)
 
 
 def backward_products(shape: tuple[int, int, int, int], repeats: int) -> dict[str, float]:
@@ -228,18 +235,12 @@ def backward_products(shape: tuple[int, int, int, int], repeats: int) -> dict[st
              "weight oneDNN": each_tile(lambda g, t: grad_weight.add_(matmul(g, cols[:t]))),
              "weight mm": each_tile(lambda g, t: grad_weight.addmm_(g, cols[:t])),
              "one pass": one_pass}
-    samples: dict[str, list[float]] = {name: [] for name in parts}
     threads = torch.get_num_threads()
     torch.set_num_threads(1)
     try:
-        for round_index in range(repeats + 1):
-            for name, fn in parts.items():
-                elapsed = _once(fn)
-                if round_index:
-                    samples[name].append(elapsed)
+        return _round_robin(parts, repeats)
     finally:
         torch.set_num_threads(threads)
-    return {name: statistics.median(times) for name, times in samples.items()}
 
 
 def product_schedules(shape: tuple[int, int, int, int], repeats: int) -> dict[str, float]:
@@ -275,14 +276,7 @@ def product_schedules(shape: tuple[int, int, int, int], repeats: int) -> dict[st
             kernels._workers.run(lambda j: run(tiles[j::threads], j), min(threads, len(tiles)))
 
     parts = {"one thread": one_thread, "workers": workers, "torch threads": lambda: run(tiles, 0)}
-    samples: dict[str, list[float]] = {name: [] for name in parts}
-    for round_index in range(repeats + 1):
-        for name, fn in parts.items():
-            time.sleep(0.02)
-            elapsed = _once(fn)
-            if round_index:
-                samples[name].append(elapsed)
-    return {name: statistics.median(times) for name, times in samples.items()}
+    return _round_robin(parts, repeats, pause_s=0.02)
 
 
 def main() -> None:

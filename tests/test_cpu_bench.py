@@ -279,7 +279,6 @@ def test_report_compares_with_the_baselines_only_where_eventdc_tiny_is_scored(cp
 
     ckpt = tiny_checkpoint(tmp_path, model="eventdc-tiny")
     monkeypatch.setattr(cpu_bench, "TRAINED", {"eventdc-tiny": 1.0})
-    monkeypatch.setattr(cpu_bench, "RUNS", tmp_path / "runs")
     monkeypatch.setattr(cpu_bench, "checkpoint_of", lambda run: ckpt)
     cpu_bench.main(["eval-worker", "blur", "eventdc-tiny"])
     for test_set in ("blur", "fresh-13"):  # a baseline scored on both sets (eventdc-tiny's numbers, copied)
