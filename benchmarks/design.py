@@ -28,7 +28,8 @@ against round 17's config retrained on round 25's machine and code), by a rule f
 round, on the val split and on the larger design split; round 19's probe of the moving objects' top rows;
 rounds 14 to 17's probe there: each deskew model with its points moved by zero, its learned and the engine's
 exact displacement, and each model's events' share against its twin; rounds 23 and 24 there: a weight average
-for eventdc-tiny and OGNI-DC, each run against its own raw weights. Scores are cached in
+for eventdc-tiny and OGNI-DC, each run against its own raw weights; round 27 there at 8000 steps; round 28's premise
+there: the shipped pair with each moving pixel above its LiDAR points given the topmost point below it (not trained). Scores are cached in
 benchmarks/results/design/, so the report rebuilds on a clone.
 """
 
@@ -921,6 +922,122 @@ def deskew_weight_8k_verdict(candidate: dict[str, float], preset: dict[str, floa
         "" if keeps else ", a moving region under 10 % ahead of OGNI-DC")
 
 
+# Round 28's premise (no training): make demo's scene 3 is lost above the LiDAR, where every learned model takes a near
+# van's top for background (nearest fill 432 mm there, the learned models 2976-3710). IP-Basic extends each column's
+# highest return upwards. Applied by the motion fill's own blend (the moving probability, or the GT motion mask as the
+# bound a trained blend could reach) where the fill's window has no point, to the shipped pair's design runs.
+TOP_EXTENSION_RUNS = ROUND27_RUNS + ("eventdc-tiny-deskew-rays-no-events-w03-8k",
+                                     "eventdc-tiny-deskew-rays-no-events-w03-8k.seed1")
+TOP_EXTENSION_REACHES = (15, 31, 63)
+TOP_EXTENSION_MODES = ("as is", "moving probability", "GT motion mask")
+
+
+def topmost_point_below(sparse, reach: int, columns: int = 5):
+    """Each pixel's nearest LiDAR point straight below it within ``reach`` rows (B×1×H×W, 0 = none; a point's own
+    pixel is its own), then the closest of ``columns`` neighbouring columns': a doubling scan of shifted views, so
+    ``reach`` is 2^k - 1."""
+    import torch
+    import torch.nn.functional as F
+
+    from eventdc.models.propagation import closest_in_window
+
+    if reach < 1 or (reach + 1) & reach:
+        raise ValueError(f"reach must be 2^k - 1 rows, got {reach}")
+    found, shift = sparse, 1
+    while shift <= reach:
+        found = torch.where(found > 0, found, F.pad(found[..., shift:, :], (0, 0, 0, shift)))
+        shift *= 2
+    return closest_in_window(found, columns)
+
+
+def _top_extended(model, mode: str, reach: int):
+    """``model`` (a motion-fill EventDC) as a module that blends each pixel whose motion-fill window has no point
+    towards ``topmost_point_below`` its learned-deskewed points, by ``mode``'s weight (``TOP_EXTENSION_MODES``)."""
+    import torch
+
+    import eventdc.models.heads as heads
+    from eventdc.models.propagation import closest_in_window
+
+    window, scale = int(model.config.motion_fill), float(model.config.depth_scale)
+
+    class TopExtended(torch.nn.Module):
+        size_multiple = getattr(model, "size_multiple", 32)
+
+        def __init__(self):
+            super().__init__()
+            self.model = model
+
+        def forward(self, sample: dict) -> dict:
+            move, moved = heads.move_points, {}
+
+            def keep(sparse, displacement):
+                moved["sparse"] = move(sparse, displacement)
+                return moved["sparse"]
+
+            heads.move_points = keep
+            try:
+                out = self.model({k: v for k, v in sample.items() if k != "lidar_motion"})
+            finally:
+                heads.move_points = move
+            if mode == "as is":
+                return out
+            sparse = moved["sparse"] * scale  # metres, as pred
+            target = topmost_point_below(sparse, reach)
+            weight = out["moving"] if mode == "moving probability" else (sample["motion"] > 0).to(sparse.dtype)
+            weight = weight * ((closest_in_window(sparse, window) <= 0) & (target > 0)).to(sparse.dtype)
+            return {**out, "pred": (1 - weight) * out["pred"] + weight * target}
+
+    return TopExtended()
+
+
+def _top_extension_scores(method, ckpt: Path) -> dict:
+    """RMSE in mm by region of ``_top_extended`` at every mode and reach (``as is`` once)."""
+    from eventdc.pretrained import sha256_file
+    from eventdc.runtime.scoring import evaluate
+
+    items = _decoded_val3_with_motion(json.dumps(method.data_config, sort_keys=True))
+    settings = [("as is", 0)] + [(m, r) for m in TOP_EXTENSION_MODES[1:] for r in TOP_EXTENSION_REACHES]
+    result = {"sha256": sha256_file(ckpt)}
+    for mode, reach in settings:
+        scores = evaluate(_top_extended(method.model, mode, reach), items, batch_size=4, max_depth=MAX_DEPTH_M,
+                          event_channels=method.event_channels, progress=False)
+        result[f"{mode}, {reach} rows" if reach else mode] = {r: scores[r]["rmse_mm"] for r in REGIONS}
+    return result
+
+
+def top_extension_verdict(as_is: dict[str, float], bound: dict[str, float]) -> bool:
+    """Round 28's gate (written before its table): train a candidate iff the GT-mask bound's two-seed mean is at least
+    3 % below the preset's on both moving regions (rule (b)'s bar) and at most 1 % above it on lidar_fov."""
+    moving = all(round(bound[r] / as_is[r] - 1, 12) <= -0.03 for r in ("lidar_fov_dynamic", "dynamic"))
+    return moving and round(bound["lidar_fov"] / as_is["lidar_fov"] - 1, 12) <= 0.01
+
+
+def _top_extension_lines() -> list[str]:
+    """Round 28's premise table on val3 (nothing until the four runs are scored)."""
+    results = [_val3_cached(run, "top-extension.val3", _top_extension_scores) for run in TOP_EXTENSION_RUNS]
+    if None in results:
+        return []
+    settings = [k for k in results[0] if k != "sha256"]
+    rows, means = [], []
+    for name, pair in ((TOP_EXTENSION_RUNS[0], results[:2]), (TOP_EXTENSION_RUNS[2], results[2:])):
+        mean = {s: seed_mean([res[s] for res in pair]) for s in settings}
+        for s in settings:
+            change = " / ".join(f"{(mean[s][r] / mean['as is'][r] - 1) * 100:+.1f} %" for r in JUDGED)
+            rows.append(f"| {name} | {s} | " + " | ".join(" / ".join(f"{res[s][r]:.0f}" for res in pair)
+                                                        for r in REGIONS) + f" | {change} |")
+        means.append(mean)
+    gate = any(top_extension_verdict(means[0]["as is"], means[0][s]) for s in settings if s.startswith("GT"))
+    verdict_ = "train a candidate" if gate else "no: with the GT motion mask no reach passes; closed without training"
+    return ["", "Round 28's premise (val3, the shipped pair's design runs at 8000 steps, seeds 0 / 1, not retrained): "
+            "each pixel without a LiDAR point in its motion-fill window blended, by the moving probability or by the "
+            "GT motion mask, towards the topmost point below it within the given rows (the closest of 5 columns), RMSE "
+            "in mm and the two-seed mean's change (" + " / ".join(JUDGED) + "). The gate (written before its table): "
+            "train a candidate iff with the GT mask both moving regions fall at least 3 % and lidar_fov rises at most "
+            "1 %, for eventdc-tiny.", "",
+            "| runs | blend | " + " | ".join(REGIONS) + " | change |", "|" + "---|" * (3 + len(REGIONS)), *rows, "",
+            f"Gate: {verdict_}."]
+
+
 def _round27_lines() -> list[str]:
     """Round 27's table on val3 (nothing until its runs and references are scored)."""
     runs = {"candidate": ROUND27_RUNS, **ROUND27_REFERENCES}
@@ -1400,7 +1517,7 @@ def _rounds_lines() -> list[str]:
                   + " | against round 5's shipped eventdc-tiny | rule | against OGNI-DC |",
                   "|" + "---|" * (5 + len(JUDGED)), *confirmations]
     return (lines + _probe_lines() + _top_point_lines() + _speed_lines() + _weight_average_lines()
-            + _round27_lines())
+            + _round27_lines() + _top_extension_lines())
 
 
 def cmd_report(args) -> None:

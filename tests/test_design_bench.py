@@ -114,6 +114,37 @@ def test_round_27s_rule_on_its_edges(design):
     assert design.ROUND27_RUNS[0] in design.variants()
 
 
+def test_topmost_point_below_reaches_up_its_columns(design):
+    """Round 28's premise: each pixel takes the first point below it in its column within the reach, then the
+    closest of 5 columns; a point is its own; nothing below, or only beyond the reach, gives 0."""
+    import torch
+
+    sparse = torch.zeros(1, 1, 40, 12)
+    sparse[0, 0, 20, 2] = 8.0   # a far return high in column 2
+    sparse[0, 0, 30, 2] = 4.0   # a nearer one lower down: the scan stops at the first
+    sparse[0, 0, 25, 9] = 2.0
+    found = design.topmost_point_below(sparse, 15, columns=1)[0, 0]
+    assert found[20, 2] == 8.0 and found[5, 2] == 8.0 and found[4, 2] == 0.0  # 15 rows up, not 16
+    assert found[21, 2] == 4.0 and found[30, 2] == 4.0 and found[31, 2] == 0.0
+    assert found[10, 9] == 2.0 and found[26, 9] == 0.0 and found[:, 5].eq(0).all()
+    closest = design.topmost_point_below(sparse, 15)[0, 0]  # the closest of columns x-2..x+2
+    assert closest[10, 4] == 8.0 and closest[10, 5] == 0.0 and closest[22, 0] == 4.0 and closest[12, 7] == 2.0
+    with pytest.raises(ValueError, match="2\\^k - 1"):
+        design.topmost_point_below(sparse, 20)
+
+
+def test_round_28s_gate_on_its_edges(design):
+    """Train a candidate iff the GT-mask bound is at least 3 % below on both moving regions and at most 1 % above
+    on lidar_fov."""
+    as_is = {"lidar_fov": 1000.0, "lidar_fov_dynamic": 2000.0, "dynamic": 4000.0}
+    bound = lambda fov, moving, dynamic: {"lidar_fov": fov, "lidar_fov_dynamic": moving, "dynamic": dynamic}
+    assert design.top_extension_verdict(as_is, bound(1010.0, 1940.0, 3880.0))
+    assert not design.top_extension_verdict(as_is, bound(1010.1, 1900.0, 3800.0))
+    assert not design.top_extension_verdict(as_is, bound(1000.0, 1940.1, 3000.0))
+    assert not design.top_extension_verdict(as_is, bound(1000.0, 1900.0, 3880.1))
+    assert all(run.split(".seed")[0] in design.variants() for run in design.TOP_EXTENSION_RUNS)
+
+
 def test_the_larger_design_split_judges_each_candidate_by_the_same_rule(design, tmp_path, monkeypatch):
     """The val3 table's change is the two-seed mean against the preset's, and its verdict is the rule's."""
     import json
