@@ -1061,10 +1061,11 @@ def _round27_lines() -> list[str]:
 # make-demo failure of 2026-12-24: a far object's top rows took the background's depth), inside lidar_fov and above it.
 TOP_POINT_BANDS = {"at or below": (-10**6, 0), "1-2 rows above": (1, 2), "3-5 rows above": (3, 5),
                    "6-10 rows above": (6, 10), "more than 10 above": (11, 10**6)}
-# Round 17's seed 0 (the preset's design run), its twin, and the pair shipped from round 17 to 27 (8000 steps; cached
-# scores, their weights are in git history).
+# Round 17's seed 0 (the preset's design run), its twin, the pair shipped from round 17 to 27 (8000 steps; cached
+# scores, their weights are in git history) and round 27's design runs of the pair shipped since (seed 0).
 TOP_POINT_RUNS = {"eventdc-tiny-deskew-rays-event-time": None, "eventdc-tiny-deskew-rays-no-events-rerun": None,
-                  "round17-shipped eventdc-tiny": None, "round17-shipped eventdc-tiny-no-events": None}
+                  "round17-shipped eventdc-tiny": None, "round17-shipped eventdc-tiny-no-events": None,
+                  "eventdc-tiny-deskew-rays-event-time-w03-8k": None, "eventdc-tiny-deskew-rays-no-events-w03-8k": None}
 
 
 def _top_point_anatomy(run: str, pretrained: str | None = None) -> dict | None:
