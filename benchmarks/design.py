@@ -28,9 +28,9 @@ against round 17's config retrained on round 25's machine and code), by a rule f
 round, on the val split and on the larger design split; round 19's probe of the moving objects' top rows;
 rounds 14 to 17's probe there: each deskew model with its points moved by zero, its learned and the engine's
 exact displacement, and each model's events' share against its twin; rounds 23 and 24 there: a weight average
-for eventdc-tiny and OGNI-DC, each run against its own raw weights; round 27 there at 8000 steps; round 28's premise
-there: the shipped pair with each moving pixel above its LiDAR points given the topmost point below it (not trained). Scores are cached in
-benchmarks/results/design/, so the report rebuilds on a clone.
+for eventdc-tiny and OGNI-DC, each run against its own raw weights; round 27 there at 8000 steps; round 28's
+premise there: the shipped pair with each moving pixel above its LiDAR points given the topmost point below it (not
+trained). Scores are cached in benchmarks/results/design/, so the report rebuilds on a clone.
 """
 
 from __future__ import annotations
