@@ -953,41 +953,27 @@ def topmost_point_below(sparse, reach: int, columns: int = 5):
 def _top_extended(model, mode: str, reach: int):
     """``model`` (a motion-fill EventDC) as a module that blends each pixel whose motion-fill window has no point
     towards ``topmost_point_below`` its learned-deskewed points, by ``mode``'s weight (``TOP_EXTENSION_MODES``)."""
-    import torch
-
-    import eventdc.models.heads as heads
     from eventdc.models.propagation import closest_in_window
 
     window, scale = int(model.config.motion_fill), float(model.config.depth_scale)
 
-    class TopExtended(torch.nn.Module):
-        size_multiple = getattr(model, "size_multiple", 32)
+    def forward(sample: dict) -> dict:
+        kept = {}
 
-        def __init__(self):
-            super().__init__()
-            self.model = model
+        def keep(move, sparse, displacement):
+            kept["sparse"] = move(sparse, displacement)
+            return kept["sparse"]
 
-        def forward(self, sample: dict) -> dict:
-            move, moved = heads.move_points, {}
+        out = _forward_moving_points(model, sample, keep)
+        if mode == "as is":
+            return out
+        sparse = kept["sparse"] * scale  # metres, as pred
+        target = topmost_point_below(sparse, reach)
+        weight = out["moving"] if mode == "moving probability" else (sample["motion"] > 0).to(sparse.dtype)
+        weight = weight * ((closest_in_window(sparse, window) <= 0) & (target > 0)).to(sparse.dtype)
+        return {**out, "pred": (1 - weight) * out["pred"] + weight * target}
 
-            def keep(sparse, displacement):
-                moved["sparse"] = move(sparse, displacement)
-                return moved["sparse"]
-
-            heads.move_points = keep
-            try:
-                out = self.model({k: v for k, v in sample.items() if k != "lidar_motion"})
-            finally:
-                heads.move_points = move
-            if mode == "as is":
-                return out
-            sparse = moved["sparse"] * scale  # metres, as pred
-            target = topmost_point_below(sparse, reach)
-            weight = out["moving"] if mode == "moving probability" else (sample["motion"] > 0).to(sparse.dtype)
-            weight = weight * ((closest_in_window(sparse, window) <= 0) & (target > 0)).to(sparse.dtype)
-            return {**out, "pred": (1 - weight) * out["pred"] + weight * target}
-
-    return TopExtended()
+    return _probe_module(model, forward)
 
 
 def _top_extension_scores(method, ckpt: Path) -> dict:
@@ -1208,9 +1194,33 @@ def _displaced(model, mode: str):
     the probe replaces ``move_points``'s displacement argument, nothing else."""
     import torch
 
-    import eventdc.models.heads as heads
+    def forward(sample: dict) -> dict:
+        target, moving = sample.get("lidar_motion"), sample.get("motion")
 
-    class Displaced(torch.nn.Module):
+        def moved(move, sparse, displacement):
+            if mode == "zero":
+                displacement = torch.zeros_like(displacement)
+            elif mode == "engine's":
+                displacement = target * (sparse > 0)
+            elif mode in SPLIT_DISPLACEMENTS:
+                inside = (moving > 0) if mode == SPLIT_DISPLACEMENTS[0] else (moving <= 0)
+                displacement = torch.where(inside & (sparse > 0), target, displacement)
+            elif mode in MAGNITUDE_DISPLACEMENTS:
+                low, high = MAGNITUDE_DISPLACEMENTS[mode]
+                length = torch.linalg.vector_norm(target, dim=1, keepdim=True)
+                displacement = torch.where((length >= low) & (length < high) & (sparse > 0), target, displacement)
+            return move(sparse, displacement)
+
+        return _forward_moving_points(model, sample, moved)
+
+    return _probe_module(model, forward)
+
+
+def _probe_module(model, forward):
+    """``forward(sample) -> outputs`` as a module that ``evaluate`` runs in ``model``'s place."""
+    import torch
+
+    class Probe(torch.nn.Module):
         size_multiple = getattr(model, "size_multiple", 32)
 
         def __init__(self):
@@ -1218,29 +1228,23 @@ def _displaced(model, mode: str):
             self.model = model
 
         def forward(self, sample: dict) -> dict:
-            move, target, moving = heads.move_points, sample.get("lidar_motion"), sample.get("motion")
+            return forward(sample)
 
-            def moved(sparse, displacement):
-                if mode == "zero":
-                    displacement = torch.zeros_like(displacement)
-                elif mode == "engine's":
-                    displacement = target * (sparse > 0)
-                elif mode in SPLIT_DISPLACEMENTS:
-                    inside = (moving > 0) if mode == SPLIT_DISPLACEMENTS[0] else (moving <= 0)
-                    displacement = torch.where(inside & (sparse > 0), target, displacement)
-                elif mode in MAGNITUDE_DISPLACEMENTS:
-                    low, high = MAGNITUDE_DISPLACEMENTS[mode]
-                    length = torch.linalg.vector_norm(target, dim=1, keepdim=True)
-                    displacement = torch.where((length >= low) & (length < high) & (sparse > 0), target, displacement)
-                return move(sparse, displacement)
+    return Probe()
 
-            heads.move_points = moved
-            try:
-                return self.model({k: v for k, v in sample.items() if k != "lidar_motion"})
-            finally:
-                heads.move_points = move
 
-    return Displaced()
+def _forward_moving_points(model, sample: dict, moved) -> dict:
+    """``model``'s outputs on ``sample`` (without its ``lidar_motion``, which evaluation never feeds) with the
+    residual head's ``move_points(sparse, displacement)`` replaced by ``moved(move_points, sparse, displacement)``
+    for this forward only."""
+    import eventdc.models.heads as heads
+
+    move = heads.move_points
+    heads.move_points = lambda sparse, displacement: moved(move, sparse, displacement)
+    try:
+        return model({k: v for k, v in sample.items() if k != "lidar_motion"})
+    finally:
+        heads.move_points = move
 
 
 def _val3_diagnosis(run: str, kind: str, compute) -> dict | None:
