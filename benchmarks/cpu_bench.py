@@ -10,6 +10,7 @@
     python benchmarks/cpu_bench.py ship              # eventdc-tiny, its no-events twin, the best baselines
     python benchmarks/cpu_bench.py paired --a eventdc-tiny --b ognidc-cpu.steps8000   # a change, with its
                                                      # 95 % interval over the test sets' sequences
+    python benchmarks/cpu_bench.py val-margins       # the twin's validation margin, checkpoint by checkpoint
 
 A run is a method at a budget: ``--steps`` (default: the protocol's) and ``--seed`` (default 0) name
 its folder, ``runs/cpu-bench/METHOD[.stepsN][.seedS]``. Methods are scored with their final
@@ -731,6 +732,45 @@ def cmd_paired(args) -> None:
 PAIRED_REGIONS = ("lidar_fov", "lidar_fov_dynamic", "dynamic")
 
 
+def val_margins(suffix: str, regions=("lidar_fov_dynamic", "dynamic")) -> list[tuple[int, list[float]]]:
+    """(step, [how far eventdc-tiny's validation RMSE is below its twin's, in % of the twin's, per region])
+    at every validation of the last quarter of the steps that both runs of ``suffix`` (budget and seed) have."""
+    histories = []
+    for run in ("eventdc-tiny" + suffix, "eventdc-tiny-no-events" + suffix):
+        path = history_path(run)
+        histories.append({h["step"]: h for h in json.loads(path.read_text())} if path.is_file() else {})
+    tiny, twin = histories
+    steps = sorted(set(tiny) & set(twin))
+    if not steps:
+        return []
+    return [(step, [(twin[step][f"{r}/rmse_mm"] - tiny[step][f"{r}/rmse_mm"]) / twin[step][f"{r}/rmse_mm"] * 100
+                    for r in regions]) for step in steps if step >= 0.75 * steps[-1]]
+
+
+def cmd_val_margins(args) -> None:
+    """The twin's margin on the validation split at each validation of the last quarter, every pair: how much
+    the final weights' moving-object margin moves from one validation to the next."""
+    from eventdc.runtime.device import cpu_name
+
+    regions = ("lidar_fov_dynamic", "dynamic")
+    suffixes = sorted({path.name[len("eventdc-tiny"):-len(".val_history.json")]
+                       for path in RESULTS.glob("eventdc-tiny.*val_history.json")} | {""})
+    rows = [(s, val_margins(s, regions)) for s in suffixes]
+    rows = [(s, m) for s, m in rows if len(m) > 1]
+    if not rows:
+        raise SystemExit(f"no eventdc-tiny pair with validation histories under {RESULTS}")
+    print(f"`python benchmarks/cpu_bench.py val-margins`, {cpu_name()}, "
+          f"{datetime.datetime.now(datetime.timezone.utc):%Y-%m-%d %H:%M} UTC; eventdc-tiny's validation RMSE below "
+          "its twin's, in % of the twin's, at each validation of the last quarter (val split, GT to 80 m)\n")
+    print("| budget | region | " + "margin at each validation (step: %) | lowest | highest | final |\n|---|---|---|---|---|---|")
+    for suffix, margins in rows:
+        for i, region in enumerate(regions):
+            values = [m[i] for _, m in margins]
+            cells = ", ".join(f"{step}: {m[i]:+.1f}" for step, m in margins)
+            print(f"| {suffix or 'common'} | {region} | {cells} | {min(values):+.1f} | {max(values):+.1f} | "
+                  f"{values[-1]:+.1f} |")
+
+
 def main(argv: list[str] | None = None) -> None:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = p.add_subparsers(dest="command", required=True)
@@ -768,8 +808,10 @@ def main(argv: list[str] | None = None) -> None:
     q.add_argument("--sets", nargs="+", choices=list(DATA), default=["blur", "fresh-13"])
     q.add_argument("--draws", type=_positive, default=2000)
     q.add_argument("--threads", type=int, default=2)
+    sub.add_parser("val-margins", help="the twin's margin on the validation split at each validation of the last "
+                   "quarter, every eventdc-tiny pair (from the committed validation histories)")
     args = p.parse_args(argv)
-    commands = {"data": cmd_data, "train": cmd_train, "eval": cmd_eval, "eval-worker": cmd_eval_worker,
+    commands = {"val-margins": cmd_val_margins, "data": cmd_data, "train": cmd_train, "eval": cmd_eval, "eval-worker": cmd_eval_worker,
                 "report": cmd_report, "figure": cmd_figure, "ship": cmd_ship, "paired": cmd_paired}
     commands[args.command](args)
 

@@ -56,6 +56,23 @@ def test_run_names_and_convergence(cpu_bench, tmp_path, monkeypatch):
     assert cpu_bench.convergence("missing") == (0, None)
 
 
+def test_val_margins_are_the_twins_margin_at_the_shared_validations_of_the_last_quarter(cpu_bench, tmp_path):
+    def history(values):  # step -> (lidar_fov_dynamic, dynamic) RMSE
+        return json.dumps([{"step": s, "lidar_fov_dynamic/rmse_mm": a, "dynamic/rmse_mm": b}
+                           for s, (a, b) in values.items()])
+
+    (tmp_path / "results").mkdir(exist_ok=True)
+    tiny = {500: (1.0, 1.0), 1000: (900.0, 1900.0), 1500: (950.0, 2000.0), 1750: (1.0, 1.0), 2000: (800.0, 2100.0)}
+    twin = {500: (2.0, 2.0), 1000: (1000.0, 2000.0), 1500: (1000.0, 2000.0), 2000: (1000.0, 2000.0)}
+    (tmp_path / "results" / "eventdc-tiny.steps2000.seed3.val_history.json").write_text(history(tiny))
+    (tmp_path / "results" / "eventdc-tiny-no-events.steps2000.seed3.val_history.json").write_text(history(twin))
+    margins = cpu_bench.val_margins(".steps2000.seed3")
+    # 1000 is before the last quarter, 1750 only in one history; positive = eventdc-tiny below its twin
+    assert [step for step, _ in margins] == [1500, 2000]
+    assert margins[0][1] == pytest.approx([5.0, 0.0]) and margins[1][1] == pytest.approx([20.0, -5.0])
+    assert cpu_bench.val_margins(".steps4000") == []  # no histories
+
+
 def test_steps_and_seed_must_be_valid(cpu_bench):
     for bad in (["train", "--steps", "0"], ["train", "--seed", "-1"], ["eval", "--steps", "x"]):
         with pytest.raises(SystemExit):
