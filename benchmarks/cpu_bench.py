@@ -732,7 +732,8 @@ def cmd_paired(args) -> None:
 PAIRED_REGIONS = ("lidar_fov", "lidar_fov_dynamic", "dynamic")
 
 
-def val_margins(suffix: str, regions=("lidar_fov_dynamic", "dynamic")) -> list[tuple[int, list[float]]]:
+def val_margins(suffix: str,
+                regions: tuple[str, ...] = ("lidar_fov_dynamic", "dynamic")) -> list[tuple[int, list[float]]]:
     """(step, [how far eventdc-tiny's validation RMSE is below its twin's, in % of the twin's, per region])
     at every validation of the last quarter of the steps that both runs of ``suffix`` (budget and seed) have."""
     histories = []
@@ -762,7 +763,8 @@ def cmd_val_margins(args) -> None:
     print(f"`python benchmarks/cpu_bench.py val-margins`, {cpu_name()}, "
           f"{datetime.datetime.now(datetime.timezone.utc):%Y-%m-%d %H:%M} UTC; eventdc-tiny's validation RMSE below "
           "its twin's, in % of the twin's, at each validation of the last quarter (val split, GT to 80 m)\n")
-    print("| budget | region | " + "margin at each validation (step: %) | lowest | highest | final |\n|---|---|---|---|---|---|")
+    print("| budget | region | margin at each validation (step: %) | lowest | highest | final |\n"
+          "|---|---|---|---|---|---|")
     for suffix, margins in rows:
         for i, region in enumerate(regions):
             values = [m[i] for _, m in margins]
@@ -811,8 +813,9 @@ def main(argv: list[str] | None = None) -> None:
     sub.add_parser("val-margins", help="the twin's margin on the validation split at each validation of the last "
                    "quarter, every eventdc-tiny pair (from the committed validation histories)")
     args = p.parse_args(argv)
-    commands = {"val-margins": cmd_val_margins, "data": cmd_data, "train": cmd_train, "eval": cmd_eval, "eval-worker": cmd_eval_worker,
-                "report": cmd_report, "figure": cmd_figure, "ship": cmd_ship, "paired": cmd_paired}
+    commands = {"data": cmd_data, "train": cmd_train, "eval": cmd_eval, "eval-worker": cmd_eval_worker,
+                "report": cmd_report, "figure": cmd_figure, "ship": cmd_ship, "paired": cmd_paired,
+                "val-margins": cmd_val_margins}
     commands[args.command](args)
 
 
