@@ -140,6 +140,11 @@ def _finished_step(run: str) -> int:
     return int(load_checkpoint(last)["step"]) if last.is_file() else 0
 
 
+def finished(run: str) -> bool:
+    """Whether ``run``'s last.pt is its final weights, not a checkpoint of a run still training (or absent)."""
+    return _finished_step(run) >= run_steps(run)
+
+
 def _train_one(item: tuple[str, int | None, int]) -> str:
     method, steps, seed = item
     run, steps = run_name(method, steps, seed), steps or protocol_steps(method)
@@ -330,7 +335,7 @@ def cmd_eval(args) -> None:
         runs = [run_name(m, args.steps, args.seed) if m in TRAINED else m for m in args.only]
     else:
         runs = [*_runs_on_disk(), *NON_LEARNED]
-    unfinished = [r for r in runs if method_of(r) in TRAINED and _finished_step(r) < run_steps(r)]
+    unfinished = [r for r in runs if method_of(r) in TRAINED and not finished(r)]
     for r in unfinished:  # its last.pt is an intermediate checkpoint: scoring it would be wrong
         _log(f"{r}: not scored, training unfinished ({_finished_step(r)} of {run_steps(r)} steps)")
     runs = [r for r in runs if r not in unfinished]
@@ -411,12 +416,16 @@ def history_path(run: str) -> Path:
     return archived if archived.is_file() else RUNS / run / "val_history.json"
 
 
+def read_history(run: str) -> list[dict]:
+    """A run's validations (:func:`history_path`), oldest first; empty where it has none."""
+    path = history_path(run)
+    return json.loads(path.read_text()) if path.is_file() else []
+
+
 def convergence(run: str, region: str = "lidar_fov") -> tuple[int, float | None]:
     """(steps, relative change of the validation RMSE over the last quarter of the steps)."""
-    path = history_path(run)
-    history = json.loads(path.read_text()) if path.is_file() else []
     key = f"{region}/rmse_mm"
-    points = [(h["step"], h[key]) for h in history if key in h]
+    points = [(h["step"], h[key]) for h in read_history(run) if key in h]
     if len(points) < 2:
         return (points[-1][0] if points else 0), None
     last_step, last = points[-1]
@@ -736,11 +745,8 @@ def val_margins(suffix: str,
                 regions: tuple[str, ...] = ("lidar_fov_dynamic", "dynamic")) -> list[tuple[int, list[float]]]:
     """(step, [how far eventdc-tiny's validation RMSE is below its twin's, in % of the twin's, per region])
     at every validation of the last quarter of the steps that both runs of ``suffix`` (budget and seed) have."""
-    histories = []
-    for run in ("eventdc-tiny" + suffix, "eventdc-tiny-no-events" + suffix):
-        path = history_path(run)
-        histories.append({h["step"]: h for h in json.loads(path.read_text())} if path.is_file() else {})
-    tiny, twin = histories
+    tiny, twin = ({h["step"]: h for h in read_history(run)} for run in ("eventdc-tiny" + suffix,
+                                                                        "eventdc-tiny-no-events" + suffix))
     steps = sorted(set(tiny) & set(twin))
     if not steps:
         return []
@@ -754,8 +760,8 @@ def cmd_val_margins(args) -> None:
     from eventdc.runtime.device import cpu_name
 
     regions = ("lidar_fov_dynamic", "dynamic")
-    suffixes = sorted({path.name[len("eventdc-tiny"):-len(".val_history.json")]
-                       for path in RESULTS.glob("eventdc-tiny.*val_history.json")} | {""})
+    suffixes = sorted(path.name[len("eventdc-tiny"):-len(".val_history.json")]
+                      for path in RESULTS.glob("eventdc-tiny.*val_history.json"))  # "" (common) among them
     rows = [(s, val_margins(s, regions)) for s in suffixes]
     rows = [(s, m) for s, m in rows if len(m) > 1]
     if not rows:

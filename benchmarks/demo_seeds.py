@@ -17,21 +17,20 @@ import re
 import tempfile
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
-RUNS = ROOT / "runs" / "cpu-bench"
+import cpu_bench  # beside this file
+
 REGIONS = ("dynamic", "lidar_fov_dynamic")
 PAIR = re.compile(r"eventdc-tiny\.steps(\d+)(?:\.seed(\d+))?$")
 
 
-def tiny_pairs(runs: Path = RUNS, min_steps: int = 8000) -> list[tuple[str, str]]:
-    """(eventdc-tiny run, its no-events twin) of every budget >= ``min_steps`` and seed where both have final
-    weights, by budget then seed."""
+def tiny_pairs(min_steps: int = 8000) -> list[tuple[str, str]]:
+    """(eventdc-tiny run, its no-events twin) of every budget >= ``min_steps`` and seed where both have finished
+    training (:func:`cpu_bench.finished`), by budget then seed."""
     pairs = []
-    for path in runs.glob("eventdc-tiny.steps*"):
+    for path in cpu_bench.RUNS.glob("eventdc-tiny.steps*"):
         match = PAIR.match(path.name)
         twin = path.name.replace("eventdc-tiny", "eventdc-tiny-no-events", 1)
-        if match and int(match[1]) >= min_steps and all(
-                (runs / r / "checkpoints" / "last.pt").is_file() for r in (path.name, twin)):
+        if match and int(match[1]) >= min_steps and all(cpu_bench.finished(r) for r in (path.name, twin)):
             pairs.append(((int(match[1]), int(match[2] or 0)), path.name, twin))
     return [(run, twin) for _, run, twin in sorted(pairs)]
 
@@ -46,7 +45,7 @@ def main(argv: list[str] | None = None) -> None:
     args = p.parse_args(argv)
     pairs = tiny_pairs()
     if not pairs:
-        raise SystemExit(f"no eventdc-tiny pair of 8000 steps or more with final weights under {RUNS}")
+        raise SystemExit(f"no eventdc-tiny pair of 8000 steps or more with final weights under {cpu_bench.RUNS}")
     root = render_scene(Path(args.out), DEFAULT_SEED, DEFAULT_FRAMES, None, True, DEFAULT_SEQUENCES)
     rows = []
     with tempfile.TemporaryDirectory() as scratch:
@@ -60,7 +59,7 @@ def main(argv: list[str] | None = None) -> None:
         for run, twin in pairs:
             scores = []
             for name in (run, twin):
-                method = load_method(str(RUNS / name / "checkpoints" / "last.pt"))
+                method = load_method(str(cpu_bench.checkpoint_of(name)))
                 method.label = name
                 scores.append(score(method))
             tiny, without = scores
