@@ -465,17 +465,40 @@ def best_baseline_run(suffix: str, region: str, test_set: str) -> str | None:
     return best if _rmse(best, region, test_set) < float("inf") else None
 
 
-def _target_cell(suffix: str, region: str, against: str, percent: float, test_set: str) -> str:
-    """How far eventdc-tiny's run of ``suffix`` is below its comparison (:data:`TARGETS`), in % of the
-    comparison's RMSE, to two decimals, and whether that meets ``percent``."""
+def target_margin(suffix: str, region: str, against: str, test_set: str) -> float | None:
+    """How far eventdc-tiny's run of ``suffix`` is below its comparison (:data:`TARGETS`) in ``region`` on
+    ``test_set``, in % of the comparison's RMSE; None where either has no score there."""
     other = best_baseline_run(suffix, region, test_set) if against == "baseline" else "eventdc-tiny-no-events" + suffix
     if other is None:
-        return "-"
+        return None
     a, b = _rmse("eventdc-tiny" + suffix, region, test_set), _rmse(other, region, test_set)
     if not (a < float("inf") and b < float("inf")):
+        return None
+    return (b - a) / b * 100
+
+
+def _target_cell(suffix: str, region: str, against: str, percent: float, test_set: str) -> str:
+    """:func:`target_margin` to two decimals, and whether that meets ``percent``."""
+    below = target_margin(suffix, region, against, test_set)
+    return "-" if below is None else f"{below:+.2f} % {'met' if below >= percent else 'missed'}"
+
+
+def seeds_of(budget: str, suffixes: list[str]) -> list[str]:
+    """The suffixes among ``suffixes`` of the budget ``budget`` ("" for the common one, else e.g.
+    ``.steps8000``), one per seed, seed 0 first."""
+    return [s for s in suffixes if s.split(".seed")[0] == budget]
+
+
+def _seeds_cell(suffixes: list[str], region: str, against: str, percent: float, test_set: str) -> str:
+    """The mean of :func:`target_margin` over the seeds that have it, its lowest, and in how many seeds it meets
+    ``percent``."""
+    margins = [m for m in (target_margin(s, region, against, test_set) for s in suffixes) if m is not None]
+    if len(margins) < 2:
         return "-"
-    below = (b - a) / b * 100
-    return f"{below:+.2f} % {'met' if below >= percent else 'missed'}"
+    mean = sum(margins) / len(margins)
+    met = sum(m >= percent for m in margins)
+    return (f"{mean:+.2f} % {'met' if mean >= percent else 'missed'} "
+            f"(lowest {min(margins):+.2f} %; {met} of {len(margins)} seeds)")
 
 
 def cmd_report(args) -> None:
@@ -550,6 +573,21 @@ def cmd_report(args) -> None:
             for t in scored_sets[suffix]:
                 lines.append(f"| {suffix or 'common'} | {t} | "
                              + " | ".join(_target_cell(suffix, *target, t) for target in TARGETS) + " |")
+        budgets = sorted({s.split(".seed")[0] for s in pairs}, key=lambda b: int(b[len(".steps"):] or 0))
+        rows = [(b, t, seeds_of(b, pairs)) for b in budgets for t in test_sets]
+        rows = [(b, t, seeds) for b, t, seeds in rows
+                if sum(target_margin(s, "dynamic", "twin", t) is not None for s in seeds) > 1]
+        if rows:
+            lines += ["", "### The model's targets over the seeds: the mean of each seed's margin (the table above), "
+                      "its lowest, and in how many seeds it is met, per budget and test set", "",
+                      "| budget | test set | seeds | " + " | ".join(f"{reg} vs {against} (>= {percent:g} %)"
+                                                                 for reg, against, percent in TARGETS) + " |",
+                      "|" + "---|" * (3 + len(TARGETS))]
+            for b, t, seeds in rows:
+                with_pair = [s for s in seeds if target_margin(s, "dynamic", "twin", t) is not None]
+                names = ", ".join(s.split(".seed")[1] if ".seed" in s else "0" for s in with_pair)
+                lines.append(f"| {b or 'common'} | {t} | {names} | "
+                             + " | ".join(_seeds_cell(with_pair, *target, t) for target in TARGETS) + " |")
         lines.append("")
     text = "\n".join(lines) + "\n"
     from eventdc.io import write_text

@@ -329,3 +329,29 @@ def test_report_tells_each_target_met_or_missed_to_two_decimals(cpu_bench, tmp_p
                                   "+5.00 % met |")
     # seed 1 has no baseline run of its own: seed 0's at the same budget; no twin: no number
     assert rows[".steps8000.seed1"] == "| .steps8000.seed1 | blur | +1.00 % met | +20.00 % met | +16.67 % met | - | - |"
+
+
+def test_report_gives_each_targets_mean_lowest_and_count_over_the_seeds(cpu_bench, capsys):
+    """The seeds table: per budget and test set, the mean of the seeds' margins (the targets table's), the lowest,
+    and in how many seeds the target is met; a budget with a single scored pair has no row."""
+    def score(run, lfd, dyn):
+        cpu_bench.result_path(run, "blur").write_text(json.dumps(
+            {region: {"rmse_mm": v, "mae_mm": v} for region, v in
+             {"lidar_fov": 100.0, "lidar_fov_dynamic": lfd, "dynamic": dyn}.items()}))
+
+    score("eventdc-tiny.steps8000", 90.0, 96.0)
+    score("eventdc-tiny-no-events.steps8000", 100.0, 100.0)  # 10 % and 4 %
+    score("eventdc-tiny.steps8000.seed1", 97.0, 94.0)
+    score("eventdc-tiny-no-events.steps8000.seed1", 100.0, 100.0)  # 3 % and 6 %
+    score("eventdc-tiny.steps8000.seed2", 80.0, 80.0)  # no twin: left out of the pairs
+    score("eventdc-tiny.steps4000", 90.0, 90.0)
+    score("eventdc-tiny-no-events.steps4000", 100.0, 100.0)  # one seed only
+    score("ognidc-cpu.steps8000", 100.0, 100.0)  # seed 0's, for both seeds: 10 / 3 % and 4 / 6 %
+    capsys.readouterr()
+    cpu_bench.main(["report", "--sets", "blur"])
+    out = capsys.readouterr().out
+    table = out[out.index("### The model's targets over the seeds"):]
+    rows = [line for line in table.splitlines() if line.startswith("| .steps") or line.startswith("| common")]
+    assert rows == ["| .steps8000 | blur | 0, 1 | +0.00 % met (lowest +0.00 %; 2 of 2 seeds) | "
+                    "+6.50 % missed (lowest +3.00 %; 1 of 2 seeds) | +5.00 % missed (lowest +4.00 %; 0 of 2 seeds) | "
+                    "+6.50 % met (lowest +3.00 %; 1 of 2 seeds) | +5.00 % met (lowest +4.00 %; 1 of 2 seeds) |"]
