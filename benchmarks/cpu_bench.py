@@ -294,13 +294,20 @@ def _rmse(run: str, region: str = HEADLINE[0], test_set: str = HEADLINE[1], cap:
     return (_results(run, test_set, cap) or {}).get(region, {}).get("rmse_mm", float("inf"))
 
 
+def budget_and_seed(suffix: str) -> tuple[str, str]:
+    """A run suffix's budget part ("" for the common budget, else e.g. ``.steps8000``) and its seed ("0" where
+    it has no ``.seedS``)."""
+    budget, _, seed = suffix.partition(".seed")
+    return budget, seed or "0"
+
+
 def baseline_run(method: str, suffix: str, test_set: str) -> str:
     """The run of baseline ``method`` that eventdc-tiny's run of ``suffix`` (budget and seed, e.g.
     ``.steps4000.seed1``) is compared with: the baseline's own run of that seed where it has one scored
     on ``test_set``, else its seed 0 at that budget."""
     if _rmse(method + suffix, test_set=test_set) < float("inf"):
         return method + suffix
-    return method + suffix.split(".seed")[0]
+    return method + budget_and_seed(suffix)[0]
 
 
 def best_non_learned() -> str:
@@ -483,12 +490,6 @@ def _target_cell(suffix: str, region: str, against: str, percent: float, test_se
     return "-" if below is None else f"{below:+.2f} % {'met' if below >= percent else 'missed'}"
 
 
-def seeds_of(budget: str, suffixes: list[str]) -> list[str]:
-    """The suffixes among ``suffixes`` of the budget ``budget`` ("" for the common one, else e.g.
-    ``.steps8000``), one per seed, seed 0 first."""
-    return [s for s in suffixes if s.split(".seed")[0] == budget]
-
-
 def _seeds_cell(suffixes: list[str], region: str, against: str, percent: float, test_set: str) -> str:
     """The mean of :func:`target_margin` over the seeds that have it, its lowest, and in how many seeds it meets
     ``percent``."""
@@ -556,7 +557,7 @@ def cmd_report(args) -> None:
         scored_sets = {suffix: [t for t in test_sets if _results("eventdc-tiny" + suffix, t)]  # rows with a number
                        for suffix in pairs}
         for suffix in pairs:
-            budget = suffix.split(".seed")[0]
+            budget = budget_and_seed(suffix)[0]
             for t in scored_sets[suffix]:
                 cells = []
                 for reg in ("lidar_fov", "lidar_fov_dynamic", "dynamic"):
@@ -573,10 +574,11 @@ def cmd_report(args) -> None:
             for t in scored_sets[suffix]:
                 lines.append(f"| {suffix or 'common'} | {t} | "
                              + " | ".join(_target_cell(suffix, *target, t) for target in TARGETS) + " |")
-        budgets = sorted({s.split(".seed")[0] for s in pairs}, key=lambda b: int(b[len(".steps"):] or 0))
-        rows = [(b, t, seeds_of(b, pairs)) for b in budgets for t in test_sets]
-        rows = [(b, t, seeds) for b, t, seeds in rows
-                if sum(target_margin(s, "dynamic", "twin", t) is not None for s in seeds) > 1]
+        budgets = sorted({budget_and_seed(s)[0] for s in pairs}, key=lambda b: int(b[len(".steps"):] or 0))
+        rows = [(b, t, [s for s in pairs if budget_and_seed(s)[0] == b  # the seeds with the pair scored on t
+                        and target_margin(s, "dynamic", "twin", t) is not None])
+                for b in budgets for t in test_sets]
+        rows = [(b, t, seeds) for b, t, seeds in rows if len(seeds) > 1]
         if rows:
             lines += ["", "### The model's targets over the seeds: the mean of each seed's margin (the table above), "
                       "its lowest, and in how many seeds it is met, per budget and test set", "",
@@ -584,10 +586,9 @@ def cmd_report(args) -> None:
                                                                  for reg, against, percent in TARGETS) + " |",
                       "|" + "---|" * (3 + len(TARGETS))]
             for b, t, seeds in rows:
-                with_pair = [s for s in seeds if target_margin(s, "dynamic", "twin", t) is not None]
-                names = ", ".join(s.split(".seed")[1] if ".seed" in s else "0" for s in with_pair)
+                names = ", ".join(budget_and_seed(s)[1] for s in seeds)
                 lines.append(f"| {b or 'common'} | {t} | {names} | "
-                             + " | ".join(_seeds_cell(with_pair, *target, t) for target in TARGETS) + " |")
+                             + " | ".join(_seeds_cell(seeds, *target, t) for target in TARGETS) + " |")
         lines.append("")
     text = "\n".join(lines) + "\n"
     from eventdc.io import write_text
