@@ -290,7 +290,18 @@ TARGETS = (("lidar_fov", "baseline", 0.0), ("lidar_fov_dynamic", "baseline", 10.
            ("lidar_fov_dynamic", "twin", 5.0), ("dynamic", "twin", 5.0))
 
 
+# Every fresh-seed test set's images as one set, a row of report's comparison and targets tables: the sets'
+# RMSEs weighted by their images with the region, which is the mean per-image RMSE over their union.
+POOLED = {"fresh-pooled": tuple(t for t in DATA if t.startswith("fresh"))}
+
+
 def _rmse(run: str, region: str = HEADLINE[0], test_set: str = HEADLINE[1], cap: str = "80m") -> float:
+    """``run``'s RMSE in mm in ``region`` on ``test_set`` (a :data:`POOLED` name too); inf where it is not scored."""
+    if test_set in POOLED:
+        parts = [(_results(run, t, cap) or {}).get(region) for t in POOLED[test_set]]
+        if not all(parts):
+            return float("inf")
+        return sum(p["rmse_mm"] * p["num_images"] for p in parts) / sum(p["num_images"] for p in parts)
     return (_results(run, test_set, cap) or {}).get(region, {}).get("rmse_mm", float("inf"))
 
 
@@ -491,15 +502,16 @@ def _target_cell(suffix: str, region: str, against: str, percent: float, test_se
 
 
 def _seeds_cell(suffixes: list[str], region: str, against: str, percent: float, test_set: str) -> str:
-    """The mean of :func:`target_margin` over the seeds that have it, its lowest, and in how many seeds it meets
-    ``percent``."""
+    """The mean of :func:`target_margin` over the seeds that have it, its standard deviation over them (n - 1), its
+    lowest, and in how many seeds it meets ``percent``."""
     margins = [m for m in (target_margin(s, region, against, test_set) for s in suffixes) if m is not None]
     if len(margins) < 2:
         return "-"
     mean = sum(margins) / len(margins)
+    sd = (sum((m - mean) ** 2 for m in margins) / (len(margins) - 1)) ** 0.5
     met = sum(m >= percent for m in margins)
     return (f"{mean:+.2f} % {'met' if mean >= percent else 'missed'} "
-            f"(lowest {min(margins):+.2f} %; {met} of {len(margins)} seeds)")
+            f"(sd {sd:.2f}; lowest {min(margins):+.2f} %; {met} of {len(margins)} seeds)")
 
 
 def cmd_report(args) -> None:
@@ -552,10 +564,12 @@ def cmd_report(args) -> None:
                                                                 for reg in ("lidar_fov_dynamic", "dynamic")) + " |")
         lines += ["", "### eventdc-tiny against the best RGB-D baseline of each region at the same budget "
                   "(RMSE, mm; positive = eventdc-tiny is better; each baseline's run of the same seed where it has "
-                  "one, else its seed 0, and at a longer budget only those trained at it)", "",
+                  "one, else its seed 0, and at a longer budget only those trained at it; fresh-pooled: every fresh-seed "
+                  "set's images as one set)", "",
                   "| budget | test set | " + " | ".join(("lidar_fov", "lidar_fov_dynamic", "dynamic")) + " |", "|---|---|---|---|---|"]
-        scored_sets = {suffix: [t for t in test_sets if _results("eventdc-tiny" + suffix, t)]  # rows with a number
-                       for suffix in pairs}
+        target_sets = test_sets + [name for name, members in POOLED.items() if set(members) <= set(test_sets)]
+        scored_sets = {suffix: [t for t in target_sets if _rmse("eventdc-tiny" + suffix, test_set=t) < float("inf")]
+                       for suffix in pairs}  # rows with a number
         for suffix in pairs:
             budget = budget_and_seed(suffix)[0]
             for t in scored_sets[suffix]:
@@ -566,7 +580,8 @@ def cmd_report(args) -> None:
                     cells.append("-" if best is None else f"{label}: " + _paired("eventdc-tiny" + suffix, best, reg, t))
                 lines.append(f"| {suffix or 'common'} | {t} | " + " | ".join(cells) + " |")
         lines += ["", "### The model's targets (docs/benchmark.md, judged at 8000 steps): how far eventdc-tiny's RMSE "
-                  "(80 m) is below the comparison's, in % of the comparison's, per budget, seed and test set", "",
+                  "(80 m) is below the comparison's, in % of the comparison's, per budget, seed and test set (fresh-pooled: "
+                  "the images of every fresh-seed set as one set, where all are chosen and scored)", "",
                   "| budget | test set | " + " | ".join(f"{reg} vs {against} (>= {percent:g} %)"
                                                        for reg, against, percent in TARGETS) + " |",
                   "|" + "---|" * (2 + len(TARGETS))]
@@ -577,11 +592,12 @@ def cmd_report(args) -> None:
         budgets = sorted({budget_and_seed(s)[0] for s in pairs}, key=lambda b: int(b[len(".steps"):] or 0))
         rows = [(b, t, [s for s in pairs if budget_and_seed(s)[0] == b  # the seeds with the pair scored on t
                         and target_margin(s, "dynamic", "twin", t) is not None])
-                for b in budgets for t in test_sets]
+                for b in budgets for t in target_sets]
         rows = [(b, t, seeds) for b, t, seeds in rows if len(seeds) > 1]
         if rows:
             lines += ["", "### The model's targets over the seeds: the mean of each seed's margin (the table above), "
-                      "its lowest, and in how many seeds it is met, per budget and test set", "",
+                      "its standard deviation over the seeds, its lowest, and in how many seeds it is met, per budget "
+                      "and test set", "",
                       "| budget | test set | seeds | " + " | ".join(f"{reg} vs {against} (>= {percent:g} %)"
                                                                  for reg, against, percent in TARGETS) + " |",
                       "|" + "---|" * (3 + len(TARGETS))]
@@ -739,6 +755,9 @@ def _per_image_rmse(name: str, test_set: str, regions: tuple[str, ...]) -> dict[
     from eventdc.runtime.data import build_eval_dataset
     from eventdc.runtime.scoring import load_method, scored_images
 
+    if test_set in POOLED:  # the sets' sequences side by side, each named by its set
+        parts = {t: _per_image_rmse(name, t, regions) for t in POOLED[test_set]}
+        return {r: {f"{t}/{seq}": v for t, part in parts.items() for seq, v in part[r].items()} for r in regions}
     source = method_source(name)
     weights, path = _weights_id(source), per_image_path(name, test_set)
     if weights and path.is_file():
@@ -852,7 +871,7 @@ def main(argv: list[str] | None = None) -> None:
     q.add_argument("--a", required=True, help="a run (runs/cpu-bench/RUN, or the shipped weights where they are "
                    "that run's) or a non-learned method")
     q.add_argument("--b", required=True, help="the same, to compare against")
-    q.add_argument("--sets", nargs="+", choices=list(DATA), default=["blur", "fresh-13"])
+    q.add_argument("--sets", nargs="+", choices=[*DATA, *POOLED], default=["blur", "fresh-13"])
     q.add_argument("--draws", type=_positive, default=2000)
     q.add_argument("--threads", type=int, default=2)
     sub.add_parser("val-margins", help="the twin's margin on the validation split at each validation of the last "

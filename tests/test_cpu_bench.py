@@ -251,6 +251,18 @@ def test_paired_command_prints_a_row_per_set_and_region(cpu_bench, capsys):
     assert all(row.endswith("| +0.0 % | +0.0 to +0.0 % |") for row in rows)  # a method against itself
 
 
+def test_paired_pools_every_fresh_sets_sequences_under_their_sets_names(cpu_bench, capsys):
+    one = cpu_bench._per_image_rmse("nearest", "fresh", cpu_bench.PAIRED_REGIONS)
+    pooled = cpu_bench._per_image_rmse("nearest", "fresh-pooled", cpu_bench.PAIRED_REGIONS)
+    for region in cpu_bench.PAIRED_REGIONS:  # the fixture's test sets are one toy set, so five copies of it
+        assert json.dumps(pooled[region]) == json.dumps({f"{t}/{seq}": v for t in cpu_bench.POOLED["fresh-pooled"]
+                                                         for seq, v in one[region].items()})  # NaN too
+    cpu_bench.main(["paired", "--a", "nearest", "--b", "nearest", "--sets", "fresh-pooled", "--draws", "20",
+                    "--threads", "1"])
+    rows = [line for line in capsys.readouterr().out.splitlines() if line.startswith("| fresh-pooled |")]
+    assert [row.split(" | ")[1] for row in rows] == list(cpu_bench.PAIRED_REGIONS)
+
+
 def test_report_shows_only_the_chosen_test_sets(cpu_bench, tmp_path, monkeypatch, capsys):
     monkeypatch.setattr(cpu_bench, "RUNS", tmp_path / "runs")
     (tmp_path / "runs").mkdir()
@@ -352,6 +364,41 @@ def test_report_gives_each_targets_mean_lowest_and_count_over_the_seeds(cpu_benc
     out = capsys.readouterr().out
     table = out[out.index("### The model's targets over the seeds"):]
     rows = [line for line in table.splitlines() if line.startswith("| .steps") or line.startswith("| common")]
-    assert rows == ["| .steps8000 | blur | 0, 1 | +0.00 % met (lowest +0.00 %; 2 of 2 seeds) | "
-                    "+6.50 % missed (lowest +3.00 %; 1 of 2 seeds) | +5.00 % missed (lowest +4.00 %; 0 of 2 seeds) | "
-                    "+6.50 % met (lowest +3.00 %; 1 of 2 seeds) | +5.00 % met (lowest +4.00 %; 1 of 2 seeds) |"]
+    # two seeds: the standard deviation (n - 1) is |a - b| / sqrt(2): 7 / 1.414 = 4.95, 2 / 1.414 = 1.41
+    assert rows == ["| .steps8000 | blur | 0, 1 | +0.00 % met (sd 0.00; lowest +0.00 %; 2 of 2 seeds) | "
+                    "+6.50 % missed (sd 4.95; lowest +3.00 %; 1 of 2 seeds) | "
+                    "+5.00 % missed (sd 1.41; lowest +4.00 %; 0 of 2 seeds) | "
+                    "+6.50 % met (sd 4.95; lowest +3.00 %; 1 of 2 seeds) | +5.00 % met (sd 1.41; lowest +4.00 %; 1 of 2 seeds) |"]
+
+
+def test_fresh_pooled_is_the_mean_per_image_rmse_over_every_fresh_sets_images(cpu_bench, capsys):
+    """fresh-pooled weighs each fresh set's RMSE by its images with the region; its rows appear only where every
+    fresh set is chosen and scored."""
+    fresh = cpu_bench.POOLED["fresh-pooled"]
+    assert fresh == ("fresh", "fresh-11", "fresh-13", "fresh-17", "fresh-19")
+
+    def score(run, test_set, rmse, images):
+        cpu_bench.result_path(run, test_set).write_text(json.dumps(
+            {region: {"rmse_mm": rmse, "mae_mm": rmse, "num_images": images}
+             for region in ("lidar_fov", "lidar_fov_dynamic", "dynamic")}))
+
+    for run in ("eventdc-tiny.steps8000", "eventdc-tiny-no-events.steps8000", "ognidc-cpu.steps8000"):
+        score(run, "blur", 100.0, 400)  # the report's runs are those scored on the key set
+    for i, test_set in enumerate(fresh):  # the twin at 100 mm everywhere; tiny at 90 mm on 400 images, else 96
+        score("eventdc-tiny.steps8000", test_set, 90.0 if i == 0 else 96.0, 400 if i < 3 else 1200)
+        score("eventdc-tiny-no-events.steps8000", test_set, 100.0, 400 if i < 3 else 1200)
+        score("ognidc-cpu.steps8000", test_set, 100.0, 400 if i < 3 else 1200)
+    pooled = (90.0 * 400 + 96.0 * (400 + 400 + 1200 + 1200)) / 3600
+    assert cpu_bench._rmse("eventdc-tiny.steps8000", "dynamic", "fresh-pooled") == pytest.approx(pooled)
+    assert cpu_bench.target_margin(".steps8000", "dynamic", "twin", "fresh-pooled") == pytest.approx(100 - pooled)
+    capsys.readouterr()
+    cpu_bench.main(["report", "--sets", *fresh])
+    out = capsys.readouterr().out
+    assert "| .steps8000 | fresh-pooled | ognidc-cpu: +5 (+4.7 %) |" in out  # the best-baseline table's row
+    table = out[out.index("### The model's targets"):]
+    row = next(line for line in table.splitlines() if line.startswith("| .steps8000 | fresh-pooled |"))
+    assert row == "| .steps8000 | fresh-pooled | +4.67 % met | +4.67 % missed | +4.67 % missed | +4.67 % missed | +4.67 % missed |"
+    cpu_bench.main(["report", "--sets", *fresh[:-1]])  # not every fresh set chosen: no pooled row
+    assert "fresh-pooled |" not in capsys.readouterr().out
+    cpu_bench.result_path("ognidc-cpu.steps8000", "fresh-19").unlink()  # one set unscored: no pooled number
+    assert cpu_bench._rmse("ognidc-cpu.steps8000", "dynamic", "fresh-pooled") == float("inf")
