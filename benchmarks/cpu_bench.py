@@ -503,7 +503,11 @@ def _target_cell(suffix: str, region: str, against: str, percent: float, test_se
 
 def _seeds_cell(suffixes: list[str], region: str, against: str, percent: float, test_set: str) -> str:
     """The mean of :func:`target_margin` over the seeds that have it, its standard deviation over them (n - 1), its
-    lowest, and in how many seeds it meets ``percent``."""
+    lowest, and in how many seeds it meets ``percent``. Against the baseline only the seeds with the baseline's own
+    run of that seed count: a seed-0 stand-in would count seed 0's baseline twice."""
+    if against == "baseline":
+        runs = {s: best_baseline_run(s, region, test_set) for s in suffixes}
+        suffixes = [s for s, run in runs.items() if run is not None and run == method_of(run) + s]
     margins = [m for m in (target_margin(s, region, against, test_set) for s in suffixes) if m is not None]
     if len(margins) < 2:
         return "-"
@@ -597,7 +601,7 @@ def cmd_report(args) -> None:
         if rows:
             lines += ["", "### The model's targets over the seeds: the mean of each seed's margin (the table above), "
                       "its standard deviation over the seeds, its lowest, and in how many seeds it is met, per budget "
-                      "and test set", "",
+                      "and test set; against the baseline, only the seeds with the baseline's run of that seed", "",
                       "| budget | test set | seeds | " + " | ".join(f"{reg} vs {against} (>= {percent:g} %)"
                                                                  for reg, against, percent in TARGETS) + " |",
                       "|" + "---|" * (3 + len(TARGETS))]

@@ -345,7 +345,8 @@ def test_report_tells_each_target_met_or_missed_to_two_decimals(cpu_bench, tmp_p
 
 def test_report_gives_each_targets_mean_lowest_and_count_over_the_seeds(cpu_bench, capsys):
     """The seeds table: per budget and test set, the mean of the seeds' margins (the targets table's), the lowest,
-    and in how many seeds the target is met; a budget with a single scored pair has no row."""
+    and in how many seeds the target is met; a budget with a single scored pair has no row, and a seed whose
+    baseline is seed 0's stand-in counts against its twin only."""
     def score(run, lfd, dyn):
         cpu_bench.result_path(run, "blur").write_text(json.dumps(
             {region: {"rmse_mm": v, "mae_mm": v} for region, v in
@@ -358,17 +359,21 @@ def test_report_gives_each_targets_mean_lowest_and_count_over_the_seeds(cpu_benc
     score("eventdc-tiny.steps8000.seed2", 80.0, 80.0)  # no twin: left out of the pairs
     score("eventdc-tiny.steps4000", 90.0, 90.0)
     score("eventdc-tiny-no-events.steps4000", 100.0, 100.0)  # one seed only
-    score("ognidc-cpu.steps8000", 100.0, 100.0)  # seed 0's, for both seeds: 10 / 3 % and 4 / 6 %
+    score("eventdc-tiny.steps8000.seed4", 80.0, 80.0)
+    score("eventdc-tiny-no-events.steps8000.seed4", 100.0, 100.0)  # 20 % and 20 %, no baseline run of seed 4
+    score("ognidc-cpu.steps8000", 100.0, 100.0)  # seeds 0 and 1 against their own: 10 / 3 % and 4 / 6 %
+    score("ognidc-cpu.steps8000.seed1", 100.0, 100.0)
     capsys.readouterr()
     cpu_bench.main(["report", "--sets", "blur"])
     out = capsys.readouterr().out
     table = out[out.index("### The model's targets over the seeds"):]
     rows = [line for line in table.splitlines() if line.startswith("| .steps") or line.startswith("| common")]
-    # two seeds: the standard deviation (n - 1) is |a - b| / sqrt(2): 7 / 1.414 = 4.95, 2 / 1.414 = 1.41
-    assert rows == ["| .steps8000 | blur | 0, 1 | +0.00 % met (sd 0.00; lowest +0.00 %; 2 of 2 seeds) | "
+    # against the baseline seeds 0 and 1; the sd (n - 1) of two is |a - b| / sqrt(2): 7 / 1.414 = 4.95, 2 / 1.414 = 1.41
+    # against the twin seeds 0, 1 and 4: 10, 3, 20 (sd sqrt(73) = 8.54) and 4, 6, 20 (sd sqrt(76) = 8.72)
+    assert rows == ["| .steps8000 | blur | 0, 1, 4 | +0.00 % met (sd 0.00; lowest +0.00 %; 2 of 2 seeds) | "
                     "+6.50 % missed (sd 4.95; lowest +3.00 %; 1 of 2 seeds) | "
                     "+5.00 % missed (sd 1.41; lowest +4.00 %; 0 of 2 seeds) | "
-                    "+6.50 % met (sd 4.95; lowest +3.00 %; 1 of 2 seeds) | +5.00 % met (sd 1.41; lowest +4.00 %; 1 of 2 seeds) |"]
+                    "+11.00 % met (sd 8.54; lowest +3.00 %; 2 of 3 seeds) | +10.00 % met (sd 8.72; lowest +4.00 %; 2 of 3 seeds) |"]
 
 
 def test_fresh_pooled_is_the_mean_per_image_rmse_over_every_fresh_sets_images(cpu_bench, capsys):
