@@ -25,6 +25,7 @@ import argparse
 import datetime
 import json
 import os
+import statistics
 import subprocess
 import sys
 import time
@@ -511,8 +512,7 @@ def _seeds_cell(suffixes: list[str], region: str, against: str, percent: float, 
     margins = [m for m in (target_margin(s, region, against, test_set) for s in suffixes) if m is not None]
     if len(margins) < 2:
         return "-"
-    mean = sum(margins) / len(margins)
-    sd = (sum((m - mean) ** 2 for m in margins) / (len(margins) - 1)) ** 0.5
+    mean, sd = statistics.mean(margins), statistics.stdev(margins)
     met = sum(m >= percent for m in margins)
     return (f"{mean:+.2f} % {'met' if mean >= percent else 'missed'} "
             f"(sd {sd:.2f}; lowest {min(margins):+.2f} %; {met} of {len(margins)} seeds)")
@@ -755,13 +755,14 @@ class PerImageRMSE:
 def _per_image_rmse(name: str, test_set: str, regions: tuple[str, ...]) -> dict[str, dict[str, list[float]]]:
     """``{region: {sequence: [RMSE in mm per image]}}`` of a run, a shipped model or a non-learned method
     (:func:`method_source`) on ``test_set``'s test split, GT to 80 m. A trained model's values are kept
-    (:func:`per_image_path`; ``eval`` writes them as it scores) and reused while its weights are the same."""
+    (:func:`per_image_path`; ``eval`` writes them as it scores) and reused while its weights are the same. A
+    :data:`POOLED` name gives its sets' sequences side by side, each named ``SET/SEQUENCE``."""
+    if test_set in POOLED:
+        parts = {t: _per_image_rmse(name, t, regions) for t in POOLED[test_set]}
+        return {r: {f"{t}/{seq}": v for t, part in parts.items() for seq, v in part[r].items()} for r in regions}
     from eventdc.runtime.data import build_eval_dataset
     from eventdc.runtime.scoring import load_method, scored_images
 
-    if test_set in POOLED:  # the sets' sequences side by side, each named by its set
-        parts = {t: _per_image_rmse(name, t, regions) for t in POOLED[test_set]}
-        return {r: {f"{t}/{seq}": v for t, part in parts.items() for seq, v in part[r].items()} for r in regions}
     source = method_source(name)
     weights, path = _weights_id(source), per_image_path(name, test_set)
     if weights and path.is_file():
